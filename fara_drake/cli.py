@@ -1,0 +1,126 @@
+"""The `fara-drake` command line. Composes the library, writes files, shows progress."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics as metrics_lib
+from .controllers import METHODS, get_method
+from .controllers.params import parse_override
+from .errors import SimulationDiverged
+from .results import write_run
+from .scenario import PAPER_CASES, load_scenario
+from .simulation import simulate
+
+
+class UsageError(Exception):
+    """Bad input: one line on stderr, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="fara-drake", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="simulate one case under one controller")
+    run.add_argument("--case", required=True,
+                     help=f"{' | '.join(PAPER_CASES)} | PATH.toml")
+    run.add_argument("--controller", required=True, help=" | ".join(METHODS))
+    run.add_argument("--duration", type=float, help="seconds (default: the case's, 15)")
+    run.add_argument("--out", help="output folder (default results/runs/CASE-CONTROLLER)")
+    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                     help="override a controller parameter, e.g. --param a=4 (repeatable)")
+    return parser
+
+
+def main(argv=None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except UsageError as err:
+        print(f"fara-drake: error: {err}", file=sys.stderr)
+        return 2
+    except SimulationDiverged as err:
+        print(f"fara-drake: {err}", file=sys.stderr)
+        return 1
+    except ValueError as err:  # scenario and parameter checks name the field
+        print(f"fara-drake: error: {err}", file=sys.stderr)
+        return 2
+
+
+def resolve_run(case: str, controller: str, duration, param_texts):
+    """(scenario, params) from command-line text; raises ValueError naming the field."""
+    scenario = load_scenario(case)
+    if duration is not None:
+        scenario = scenario.replace(duration=duration)
+    method = get_method(controller)
+    overrides = dict(scenario.params.get(controller, {}))
+    overrides.update(parse_override(text) for text in param_texts)
+    params = method.params().with_overrides(overrides)
+    return scenario, params
+
+
+def cmd_run(args) -> int:
+    scenario, params = resolve_run(args.case, args.controller, args.duration, args.param)
+    out = Path(args.out or f"results/runs/{scenario.name}-{args.controller}")
+    print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
+          flush=True)
+    start = time.perf_counter()
+    trajectory = simulate(scenario, args.controller, params)
+    wall = time.perf_counter() - start
+    metrics = metrics_lib.compute(trajectory)
+    extra = {"wall_time": wall, "params": params.as_dict()}
+    bounds = settling_bounds(args.controller, params, scenario.num_joints)
+    if bounds is not None:
+        extra["settling_time_bound"] = bounds
+    write_run(out, trajectory, metrics, extra)
+    print(format_table(metrics, bounds))
+    print(f"wall time {wall:.2f} s; wrote {out}/metrics.json and {out}/timeseries.csv")
+    return 0
+
+
+def settling_bounds(controller: str, params, n: int):
+    """A5's guaranteed convergence time per joint (eqs 25, 43) and T_max (eq 44)."""
+    if controller != "A5":
+        return None
+    from .fixed_time import a5_settling_bounds
+    b = a5_settling_bounds(params, n)
+    return {"sliding": list(map(float, b.sliding)), "reaching": list(map(float, b.reaching)),
+            "total": list(map(float, b.total)), "t_max": float(b.t_max)}
+
+
+def format_table(m, bounds=None) -> str:
+    head = f"{'joint':>5} {'RMSE rad':>11} {'IAE rad s':>11} {'conv s':>8} " \
+           f"{'chatter Nm':>11} {'peak Nm':>9} {'at s':>7}"
+    if bounds:
+        head += f" {'bound s':>8}"
+    rows = [head]
+    for i in range(len(m.rmse)):
+        row = (f"{i + 1:>5} {m.rmse[i]:>11.4e} {m.iae[i]:>11.4e} "
+               f"{_num(m.convergence_time[i]):>8} {m.chattering[i]:>11.4e} "
+               f"{m.max_abs_torque[i]:>9.2f} {m.max_torque_time[i]:>7.3f}")
+        if bounds:
+            row += f" {bounds['total'][i]:>8.3f}"
+        rows.append(row)
+    if bounds:
+        rows.append(f"T_max (eq 44) = {bounds['t_max']:.3f} s; measured convergence "
+                    f"(|e| < 1e-3 rad) max = {_num(np.nanmax(m.convergence_time))} s")
+    return "\n".join(rows)
+
+
+def _num(x) -> str:
+    return "never" if x is None or not np.isfinite(x) else f"{x:.3f}"
+
+
+COMMANDS = {"run": cmd_run}
+
+if __name__ == "__main__":
+    sys.exit(main())

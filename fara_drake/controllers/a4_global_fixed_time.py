@@ -1,0 +1,144 @@
+"""A4: global fixed-time nonsingular terminal SMC with a fixed-time disturbance
+observer, eqs (52)-(56).
+
+Readings of the printed equations (docs/paper-notes.md):
+- eq (53) prints `C6 edot` in s; phi4 contains `C6 edot`, so s has `C6 e`.
+- eq (52) prints `Xi_hat = C9(...)`; it is the derivative d/dt Xi_hat (a second-order
+  fixed-time differentiator, hence C8 >= 2 sqrt(C9)).
+- With `o` only inside the brackets, as printed, the integral channel is too weak at
+  Table 1's gains. By default the observer runs in fast time t/o, i.e.
+  d/dt Xi_hat = (C9 / o)(...); `observer_scaling = "as_printed"` keeps the printed form.
+- eq (54)'s `iota2 [e]^2` is the sign-power |e| e (its derivative in eq 55 is 2 |e| edot).
+- The observer is integrated by explicit Euler, one step per 1 ms sample while that is
+  stable. Its first channel's gain grows with the error (theta9 > 1): a single step is
+  unstable once |qdot - x2_hat| exceeds about 4.5 rad/s at Table 1's gains, so the update
+  then sub-steps (up to `observer_max_substeps`) to keep h * gain <= 1. Sub-steps hold the
+  1 ms measurement, which biases the steady state by a few per cent, so they are used
+  only when needed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .base import ModelBasedController
+from .params import ABOVE_ONE, UNIT_OPEN, ControllerParams, Rule, param
+from .shaping import sig, sig_rate
+
+OBSERVER_SCALINGS = ("time_scaled", "as_printed")
+
+
+@dataclass(frozen=True)
+class A4Params(ControllerParams):
+    """Table 1 values; admissible ranges as in the paper's text below eqs (52) and (56)."""
+
+    method = "A4"
+    C5: float | tuple = param(6.0)
+    C6: float | tuple = param(6.0)
+    C7: float | tuple = param(6.0)
+    theta5: float | tuple = param(1.1, ABOVE_ONE)
+    theta7: float | tuple = param(0.8, Rule(low=0.5, high=1.0))
+    l: float | tuple = param(0.002, UNIT_OPEN)
+    M3: float | tuple = param(0.05)
+    M4: float | tuple = param(3.0)
+    M5: float | tuple = param(3.0)
+    M6: float | tuple = param(3.0)
+    chi4: float | tuple = param(1.1, ABOVE_ONE)
+    chi6: float | tuple = param(0.8, UNIT_OPEN)
+    C8: float | tuple = param(2.0 * math.sqrt(6.0))
+    C9: float | tuple = param(5.0)
+    theta8: float | tuple = param(0.8, UNIT_OPEN)
+    theta9: float | tuple = param(1.2, Rule(low=1.0, high=1.5))
+    o: float | tuple = param(0.01, UNIT_OPEN)
+    observer_scaling: str = field(default="time_scaled")
+    observer_max_substeps: int = field(default=32)
+
+    def check_relations(self):
+        if np.any(np.asarray(self.C8) < 2.0 * np.sqrt(np.asarray(self.C9))):
+            self.fail("C8", self.C8, f"C8 >= 2 sqrt(C9) = {2.0 * np.sqrt(np.max(self.C9)):.4g}")
+        if self.observer_scaling not in OBSERVER_SCALINGS:
+            raise ValueError(f"A4: parameter observer_scaling = {self.observer_scaling!r} must be "
+                             f"one of {', '.join(OBSERVER_SCALINGS)}")
+        steps = self.observer_max_substeps
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ValueError(f"A4: parameter observer_max_substeps = {steps!r} must be a "
+                             f"whole number >= 1")
+
+
+def iota(theta7, l):
+    """The coefficients iota1..3 of eq (54), which make omega C^1 at |e| = l."""
+    return ((theta7 - 2.0) * (theta7 - 3.0) * l ** (theta7 - 1.0) / 2.0,
+            (1.0 - theta7) * (theta7 - 3.0) * l ** (theta7 - 2.0),
+            (theta7 - 1.0) * (theta7 - 2.0) * l ** (theta7 - 3.0) / 2.0)
+
+
+class A4Controller(ModelBasedController):
+    """s = edot + C5 [e]^theta5 + C6 e + C7 omega(e) (53-55);
+    tau = Hhat(qddot_d + phi4 - Xi_hat + M3 sign(s) + M4 [s]^chi4 + M5 s + M6 [s]^chi6)
+          + Vhat qdot + ghat (56), Xi_hat from the observer (52)."""
+
+    name = "A4"
+
+    def __init__(self, params: A4Params, nominal, period: float):
+        n = nominal.num_joints
+        # memory = [x2_hat; Xi_hat], both zero at t = 0 (the arm starts at rest).
+        super().__init__(nominal, period, initial_memory=np.zeros(2 * n))
+        get = lambda k: params.per_joint(k, n)  # noqa: E731
+        self.C5, self.C6, self.C7, self.theta5, self.theta7, self.l = map(
+            get, ("C5", "C6", "C7", "theta5", "theta7", "l"))
+        self.M3, self.M4, self.M5, self.M6, self.chi4, self.chi6 = map(
+            get, ("M3", "M4", "M5", "M6", "chi4", "chi6"))
+        self.C8, self.theta8, self.theta9, self.o = map(get, ("C8", "theta8", "theta9", "o"))
+        self.C9_rate = get("C9") / (self.o if params.observer_scaling == "time_scaled" else 1.0)
+        self.iota1, self.iota2, self.iota3 = iota(self.theta7, self.l)
+        self.max_substeps = params.observer_max_substeps
+
+    def sliding_terms(self, e, edot):
+        """(s, phi4) of eqs (53)-(55)."""
+        outer = np.abs(e) >= self.l
+        safe = np.where(outer, np.abs(e), 1.0)
+        omega = np.where(outer, sig(e, self.theta7),
+                         self.iota1 * e + self.iota2 * np.abs(e) * e + self.iota3 * e**3)
+        omega_rate = np.where(
+            outer, self.theta7 * safe ** (self.theta7 - 1.0) * edot,
+            (self.iota1 + 2.0 * self.iota2 * np.abs(e) + 3.0 * self.iota3 * e**2) * edot)
+        s = edot + self.C5 * sig(e, self.theta5) + self.C6 * e + self.C7 * omega
+        phi4 = self.C5 * sig_rate(e, edot, self.theta5) + self.C6 * edot + self.C7 * omega_rate
+        return s, phi4
+
+    def virtual_acceleration(self, e, edot):
+        s, phi4 = self.sliding_terms(e, edot)
+        reaching = (self.M3 * np.sign(s) + self.M4 * sig(s, self.chi4) + self.M5 * s
+                    + self.M6 * sig(s, self.chi6))
+        return phi4 + reaching, s
+
+    def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
+        n = self.num_joints
+        x2_hat, xi_hat = memory[:n], memory[n:]
+        w, s = self.virtual_acceleration(q_d - q, qdot_d - qdot)
+        H, Vqdot, g = self.nominal.terms(q, qdot)
+        # Hhat^-1 (tau - Vhat qdot - ghat) of eq (52) is exactly qddot_d + w - Xi_hat.
+        nominal_acceleration = qddot_d + w - xi_hat
+        tau = H @ nominal_acceleration + Vqdot + g
+        return tau, s, self.observe(qdot, x2_hat, xi_hat, nominal_acceleration)
+
+    def observe(self, qdot, x2_hat, xi_hat, nominal_acceleration):
+        """Eq (52) over one sample, the measured qdot and the torque held (explicit Euler)."""
+        substeps = self.substeps_needed(qdot - x2_hat)
+        h = self.period / substeps
+        for _ in range(substeps):
+            u = (qdot - x2_hat) / self.o
+            dx2 = self.C8 * (sig(u, self.theta8) + sig(u, self.theta9)) + xi_hat + nominal_acceleration
+            dxi = self.C9_rate * (sig(u, 2.0 * self.theta8 - 1.0) + sig(u, 2.0 * self.theta9 - 1.0))
+            x2_hat = x2_hat + h * dx2
+            xi_hat = xi_hat + h * dxi
+        return np.concatenate([x2_hat, xi_hat])
+
+    def substeps_needed(self, error) -> int:
+        """Euler sub-steps so that h * (gain of the theta9 channel) <= 1."""
+        u = np.abs(error) / self.o
+        gain = np.max(self.C8 * self.theta9 * u ** (self.theta9 - 1.0) / self.o)
+        return int(min(self.max_substeps, max(1, np.ceil(self.period * gain))))

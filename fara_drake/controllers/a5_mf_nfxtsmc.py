@@ -1,0 +1,106 @@
+"""A5: the proposed model-free nonsingular fixed-time SMC (MF-NFxTSMC),
+eqs (22)-(24), (29)-(38).
+
+The only model information is the user-chosen diagonal Hbar of eq (2); everything
+else (H, V, g, friction, disturbance) is the lumped term phi of eq (3), estimated by
+time-delay estimation (TDE) from the arm's own delayed samples.
+
+Readings of the printed equations (docs/paper-notes.md):
+- eq (33) prints the delayed *velocity*; TDE needs the delayed acceleration of eq (34).
+- Table 1's "zeta_i = 6" is varsigma of eq (24) and its "H_hat" is Hbar.
+- The delay j must be a whole number of control periods (the samples are at hand only then).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import SampledController
+from .params import ABOVE_ONE, AT_LEAST_ONE, UNIT_OPEN, ControllerParams, Rule, param
+from .shaping import (adaptive_exponent, gain_shape, gain_shape_rate, kappa, kappa_rate, sig)
+
+
+@dataclass(frozen=True)
+class A5Params(ControllerParams):
+    """Table 1: a = 6, vartheta = 0.5, varsigma = 6, alpha = 1.25, phi_bar = 0.01, b = 6,
+    mu = 0.5, epsilon = 6, lambda = 1.25, Hbar = diag(0.4, 0.8, 0.2), j = 0.001 s, P = 0.002 s."""
+
+    method = "A5"
+    aliases = {"lambda": "lambda_"}
+    a: float | tuple = param(6.0)
+    vartheta: float | tuple = param(0.5, UNIT_OPEN)
+    varsigma: float | tuple = param(6.0, AT_LEAST_ONE)
+    alpha: float | tuple = param(1.25, Rule(low=1.0, high=2.0))
+    phi_bar: float | tuple = param(0.01)
+    b: float | tuple = param(6.0)
+    mu: float | tuple = param(0.5, UNIT_OPEN)
+    epsilon: float | tuple = param(6.0, AT_LEAST_ONE)
+    lambda_: float | tuple = param(1.25, ABOVE_ONE)
+    Hbar: float | tuple = param((0.4, 0.8, 0.2))
+    j: float = param(0.001)
+    P: float = param(0.002)
+
+    def check_relations(self):
+        for name in ("j", "P"):
+            if isinstance(getattr(self, name), tuple):
+                self.fail(name, getattr(self, name), f"{name} is one number for all joints")
+        if self.P < 2.0 * self.j - 1e-15:
+            self.fail("P", self.P, f"P >= 2 j = {2.0 * self.j:g}")
+
+
+def a5_law(p: dict, e, edot, qddot_d, phi_hat):
+    """(tau, s, psi) of eqs (22), (30), (36)-(38) for one sample, given phi_hat.
+
+    `p` holds the per-joint parameter vectors (see A5Controller.gains)."""
+    exponent = adaptive_exponent(e, p["alpha"])                         # p_i below (24)
+    z = gain_shape(e, p["vartheta"], p["varsigma"])                     # (24)
+    z_rate = gain_shape_rate(e, edot, p["vartheta"], p["varsigma"])
+    k, k_rate = kappa(e, exponent), kappa_rate(e, edot, exponent)      # (23), (31)
+    s = edot + 2.0 * p["a"] / z * k                                     # (22)
+    psi = 2.0 * p["a"] / z**2 * (k_rate * z - k * z_rate)               # (30)
+    K = 2.0 * p["b"] / gain_shape(s, p["mu"], p["epsilon"])             # K below (38)
+    omega = adaptive_exponent(s, p["lambda"])
+    reaching = p["phi_bar"] * np.sign(s) + K * sig(s, omega)            # (38) / Hbar
+    tau = phi_hat + p["Hbar"] * (qddot_d + psi + reaching)              # (36)-(38)
+    return tau, s, psi
+
+
+def tde_estimate(tau_delayed, Hbar, q, q_delayed, q_delayed2, j, started: bool):
+    """phi_hat = tau(t-j) - Hbar qddot(t-j) (33), qddot(t-j) by eq (34) (0 until t > P)."""
+    if not started:
+        return np.array(tau_delayed, dtype=float)
+    return tau_delayed - Hbar * (q - 2.0 * q_delayed + q_delayed2) / j**2
+
+
+class A5Controller(SampledController):
+    """TDE + fixed-time sliding surface + fixed-time reaching law. Model-free: no plant
+    terms, only Hbar. Memory = the last 2k samples of q and the last k torques (j = k T)."""
+
+    name = "A5"
+
+    def __init__(self, params: A5Params, num_joints: int, period: float):
+        k = round(params.j / period)
+        if k < 1 or abs(k * period - params.j) > 1e-9 * period:
+            raise ValueError(f"A5: parameter j = {params.j:g} must be a whole number of "
+                             f"control periods ({period:g} s)")
+        n = num_joints
+        super().__init__(n, period, initial_memory=np.zeros(3 * k * n))
+        self.k = k
+        self.gains = {name: params.per_joint(attr, n) for name, attr in (
+            ("a", "a"), ("vartheta", "vartheta"), ("varsigma", "varsigma"), ("alpha", "alpha"),
+            ("phi_bar", "phi_bar"), ("b", "b"), ("mu", "mu"), ("epsilon", "epsilon"),
+            ("lambda", "lambda_"), ("Hbar", "Hbar"))}
+        self.j, self.P = params.j, params.P
+
+    def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
+        n, k = self.num_joints, self.k
+        q_hist = memory[:2 * k * n].reshape(2 * k, n)      # q(t - T), ..., q(t - 2kT)
+        tau_hist = memory[2 * k * n:].reshape(k, n)         # tau(t - T), ..., tau(t - kT)
+        started = t > self.P + 1e-9 * self.period
+        phi_hat = tde_estimate(tau_hist[k - 1], self.gains["Hbar"], q, q_hist[k - 1],
+                               q_hist[2 * k - 1], self.j, started)
+        tau, s, _ = a5_law(self.gains, q_d - q, qdot_d - qdot, qddot_d, phi_hat)
+        new_memory = np.concatenate([q, q_hist[:-1].ravel(), tau, tau_hist[:-1].ravel()])
+        return tau, s, new_memory

@@ -1,0 +1,77 @@
+"""Digital controllers: a LeafSystem that samples [q; qdot] and [q_d; qdot_d; qddot_d]
+every control period and holds its torque until the next sample (zero-order hold).
+
+All memory lives in declared discrete state: group `torque`, group `sliding_surface`
+and, for methods that need it, one `memory` group (A4's observer, A5's delayed samples).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from ..errors import SimulationDiverged
+
+
+class SampledController(LeafSystem):
+    """Base of A1-A5. Subclasses implement `control`."""
+
+    name = "?"
+
+    def __init__(self, num_joints: int, period: float, initial_memory=None):
+        super().__init__()
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"control_period = {period}: must be a positive number of seconds")
+        n = num_joints
+        self.num_joints = n
+        self.period = period
+        self._state = self.DeclareVectorInputPort("state", 2 * n)
+        self._reference = self.DeclareVectorInputPort("reference", 3 * n)
+        self._tau = self.DeclareDiscreteState(n)
+        self._s = self.DeclareDiscreteState(n)
+        self._memory = None
+        if initial_memory is not None and len(initial_memory):
+            self._memory = self.DeclareDiscreteState(np.asarray(initial_memory, dtype=float))
+        self.DeclareStateOutputPort("torque", self._tau)
+        self.DeclareStateOutputPort("sliding_surface", self._s)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
+        """Returns (tau, s, new_memory) for one sample."""
+        raise NotImplementedError
+
+    def _update(self, context, discrete_state):
+        n = self.num_joints
+        x = self._state.Eval(context)
+        r = self._reference.Eval(context)
+        memory = None
+        if self._memory is not None:
+            memory = context.get_discrete_state(self._memory).get_value()
+        t = context.get_time()
+        tau, s, memory = self.control(t, x[:n], x[n:], r[:n], r[n:2 * n], r[2 * n:], memory)
+        if not np.all(np.isfinite(tau)):
+            joint = int(np.flatnonzero(~np.isfinite(tau))[0]) + 1
+            raise SimulationDiverged(t, joint, f"{self.name} computed a non-finite torque")
+        discrete_state.get_mutable_vector(self._tau).SetFromVector(tau)
+        discrete_state.get_mutable_vector(self._s).SetFromVector(s)
+        if memory is not None:
+            discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
+
+
+class ModelBasedController(SampledController):
+    """tau = Hhat (qddot_d + w) + Vhat qdot + ghat, the common form of eqs (46), (48), (51), (56).
+
+    Subclasses give the method's virtual acceleration w and sliding surface s."""
+
+    def __init__(self, nominal, period: float, initial_memory=None):
+        super().__init__(nominal.num_joints, period, initial_memory)
+        self.nominal = nominal
+
+    def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
+        e, edot = q_d - q, qdot_d - qdot
+        w, s = self.virtual_acceleration(e, edot)
+        H, Vqdot, g = self.nominal.terms(q, qdot)
+        return H @ (qddot_d + w) + Vqdot + g, s, memory
+
+    def virtual_acceleration(self, e, edot):
+        raise NotImplementedError

@@ -1,0 +1,170 @@
+"""Parameter sets: frozen dataclasses whose defaults are Table 1 and whose
+`__post_init__` enforces the paper's admissible ranges.
+
+A field holds a scalar (broadcast to every joint) or one value per joint.
+Each field's metadata carries its rule, so checking, messages and overrides
+are written once here for every method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Rule:
+    """An interval rule `low <(=) x <(=) high` on every element of a parameter."""
+
+    low: float | None = None
+    high: float | None = None
+    low_closed: bool = False
+    high_closed: bool = False
+
+    def holds(self, x: float) -> bool:
+        if self.low is not None and not (x >= self.low if self.low_closed else x > self.low):
+            return False
+        if self.high is not None and not (x <= self.high if self.high_closed else x < self.high):
+            return False
+        return True
+
+    def text(self, name: str) -> str:
+        low_op = "<=" if self.low_closed else "<"
+        high_op = "<=" if self.high_closed else "<"
+        if self.high is None:
+            return f"{name} {'>=' if self.low_closed else '>'} {_fmt(self.low)}"
+        if self.low is None:
+            return f"{name} {high_op} {_fmt(self.high)}"
+        return f"{_fmt(self.low)} {low_op} {name} {high_op} {_fmt(self.high)}"
+
+
+POSITIVE = Rule(low=0.0)
+UNIT_OPEN = Rule(low=0.0, high=1.0)
+ABOVE_ONE = Rule(low=1.0)
+AT_LEAST_ONE = Rule(low=1.0, low_closed=True)
+
+
+def param(default, rule: Rule = POSITIVE):
+    """A dataclass field with its admissible range."""
+    if isinstance(default, (list, tuple)):
+        return field(default=tuple(default), metadata={"rule": rule})
+    return field(default=default, metadata={"rule": rule})
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+class ParameterError(ValueError):
+    """A parameter outside the paper's admissible range."""
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Base of every method's parameter set."""
+
+    method: ClassVar[str] = "?"
+    # Paper symbols that are Python keywords are spelled with a trailing underscore.
+    aliases: ClassVar[dict[str, str]] = {}
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            rule = f.metadata.get("rule")
+            if rule is None:
+                continue
+            value = _as_numbers(self, f.name, getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
+            for x in np.atleast_1d(value):
+                if not rule.holds(float(x)):
+                    self.fail(f.name, value, rule.text(self.symbol(f.name)))
+        self.check_relations()
+
+    def check_relations(self) -> None:
+        """Rules that tie several parameters together; overridden per method."""
+
+    def fail(self, name: str, value, rule: str):
+        raise ParameterError(
+            f"{self.method}: parameter {self.symbol(name)} = {_show(value)} is out of range "
+            f"(the paper requires {rule})")
+
+    @classmethod
+    def symbol(cls, name: str) -> str:
+        return next((k for k, v in cls.aliases.items() if v == name), name)
+
+    def per_joint(self, name: str, n: int) -> np.ndarray:
+        """The parameter as an n-vector (a scalar is broadcast)."""
+        value = np.asarray(getattr(self, name), dtype=float)
+        if value.ndim == 0:
+            return np.full(n, float(value))
+        if value.shape != (n,):
+            raise ParameterError(f"{self.method}: parameter {self.symbol(name)} = {_show(value)} "
+                                 f"has {value.size} values; the arm has {n} joints")
+        return value.copy()
+
+    def with_overrides(self, overrides: dict[str, object]) -> "ControllerParams":
+        """A copy with some parameters replaced, checked like the defaults."""
+        names = {f.name for f in dataclasses.fields(self)}
+        changes = {}
+        for key, value in overrides.items():
+            name = self.aliases.get(key, key)
+            if name not in names:
+                known = ", ".join(sorted(self.symbol(n) for n in names))
+                raise ParameterError(f"{self.method}: unknown parameter {key!r} (known: {known})")
+            changes[name] = value
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, object]:
+        return {self.symbol(f.name): getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _as_numbers(params: ControllerParams, name: str, value):
+    """A finite float, or a tuple of finite floats; anything else is rejected."""
+    items = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    numbers = []
+    for x in items:
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = {x!r} "
+                                 f"is not a number")
+        if not math.isfinite(float(x)):
+            raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = {x!r} "
+                                 f"is not finite")
+        numbers.append(float(x))
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        return numbers[0]
+    if not numbers:
+        raise ParameterError(f"{params.method}: parameter {params.symbol(name)} is empty")
+    return tuple(numbers)
+
+
+def _show(value) -> str:
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return "(" + ", ".join(_fmt(float(x)) for x in np.ravel(value)) + ")"
+    return _fmt(float(value)) if isinstance(value, (int, float)) else repr(value)
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """`name=value` or `name=v1,v2,v3` from the command line (numbers, or a word)."""
+    if "=" not in text:
+        raise ParameterError(f"--param {text!r}: expected NAME=VALUE, for example a=4")
+    name, raw = (part.strip() for part in text.split("=", 1))
+    if not name or not raw:
+        raise ParameterError(f"--param {text!r}: expected NAME=VALUE, for example a=4")
+    values = [_number(v.strip()) for v in raw.split(",")]
+    if len(values) == 1:
+        return name, values[0]
+    if any(isinstance(v, str) for v in values):
+        raise ParameterError(f"--param {text!r}: {raw!r} is not a comma list of numbers")
+    return name, tuple(values)
+
+
+def _number(text: str):
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text

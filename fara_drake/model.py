@@ -1,0 +1,68 @@
+"""The arm: URDF loading into a MultibodyPlant (paper section 4.1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JointActuatorIndex
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+FARA_AT2_URDF = MODELS_DIR / "fara_at2.urdf"
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """Which URDF to load and how to fix it to the world.
+
+    `joints` lists the actuated joints in control order; empty means every
+    actuated joint in the file, in actuator order."""
+
+    urdf: str = str(FARA_AT2_URDF)
+    base_link: str = "base_link"
+    joints: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if not Path(self.urdf).is_file():
+            raise ValueError(f"arm.urdf = {self.urdf!r}: no such file")
+
+
+def add_arm(plant: MultibodyPlant, arm: ArmSpec) -> None:
+    """Parses the arm into `plant` and welds its base to the world."""
+    parser = Parser(plant)
+    parser.package_map().PopulateFromFolder(str(Path(arm.urdf).parent))
+    parser.AddModels(arm.urdf)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.base_link))
+
+
+def make_plant(arm: ArmSpec = ArmSpec(), time_step: float = 0.0) -> MultibodyPlant:
+    """A finalized stand-alone plant of the arm (gravity on, as by default)."""
+    plant = MultibodyPlant(time_step)
+    add_arm(plant, arm)
+    plant.Finalize()
+    check_fully_actuated(plant, arm)
+    return plant
+
+
+def check_fully_actuated(plant: MultibodyPlant, arm: ArmSpec) -> None:
+    """The controllers need one actuator per degree of freedom, in joint order."""
+    n = plant.num_positions()
+    if plant.num_velocities() != n or plant.num_actuators() != n:
+        raise ValueError(
+            f"arm.urdf = {arm.urdf!r}: the controllers need a fully actuated arm of revolute "
+            f"joints; it has {n} positions, {plant.num_velocities()} velocities and "
+            f"{plant.num_actuators()} actuators")
+    if arm.joints:
+        names = [plant.get_joint_actuator(JointActuatorIndex(i)).joint().name() for i in range(n)]
+        if list(arm.joints) != names:
+            raise ValueError(f"arm.joints = {list(arm.joints)}: the URDF's actuated joints, "
+                             f"in order, are {names}")
+
+
+def effort_limits(plant: MultibodyPlant) -> np.ndarray:
+    """Per-actuator effort limits (N m) that Drake enforces on the actuation input."""
+    return np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
+                     for i in range(plant.num_actuators())])

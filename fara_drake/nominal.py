@@ -1,0 +1,47 @@
+"""The model the model-based methods (A1-A4, CTC) believe in (paper section 4.3).
+
+The paper's uncertainty is Hhat = 0.9 H, Vhat = 0.9 V, ghat = 0.9 g. H, V and g
+are linear in the inertial parameters, so a copy of the plant whose every mass,
+link inertia and rotor inertia is scaled by the factor has exactly those terms;
+it is also a plant context Drake's own controllers accept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
+
+from .model import ArmSpec, make_plant
+
+
+class NominalModel:
+    """Hhat(q), Vhat(q, qdot) qdot and ghat(q) of eq (1) from a scaled plant copy."""
+
+    def __init__(self, arm: ArmSpec, factor: float):
+        if not (np.isfinite(factor) and factor > 0):
+            raise ValueError(f"model_uncertainty = {factor}: must be a positive number")
+        self.factor = factor
+        self.plant = make_plant(arm)
+        self.context = self.plant.CreateDefaultContext()
+        _scale_inertial_parameters(self.plant, self.context, factor)
+        self.num_joints = self.plant.num_positions()
+
+    def terms(self, q: np.ndarray, qdot: np.ndarray):
+        """(Hhat, Vhat qdot, ghat) at one state, in the sign convention of eq (1)."""
+        self.plant.SetPositionsAndVelocities(self.context, np.concatenate([q, qdot]))
+        H = self.plant.CalcMassMatrix(self.context)
+        Vqdot = self.plant.CalcBiasTerm(self.context)
+        # Drake returns the generalized gravity *force*; eq (1) has g on the left side.
+        g = -self.plant.CalcGravityGeneralizedForces(self.context)
+        return H, Vqdot, g
+
+
+def _scale_inertial_parameters(plant, context, factor: float) -> None:
+    for i in range(1, plant.num_bodies()):  # body 0 is the world
+        body = plant.get_body(BodyIndex(i))
+        M = body.CalcSpatialInertiaInBodyFrame(context)
+        body.SetSpatialInertiaInBodyFrame(
+            context, SpatialInertia(M.get_mass() * factor, M.get_com(), M.get_unit_inertia()))
+    for i in range(plant.num_actuators()):
+        actuator = plant.get_joint_actuator(JointActuatorIndex(i))
+        actuator.SetRotorInertia(context, actuator.rotor_inertia(context) * factor)

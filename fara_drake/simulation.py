@@ -1,0 +1,91 @@
+"""Running one scenario: integrator set-up, divergence guard, and the sampled record."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+
+from .controllers.params import ControllerParams
+from .diagram import build_diagram
+from .errors import SimulationDiverged
+from .scenario import IntegratorSpec, Scenario
+
+
+@dataclass
+class Trajectory:
+    """The run sampled every control period. Row k is time t_k = k T; tau[k] is the torque
+    the controller computed at t_k and held over [t_k, t_k+1)."""
+
+    scenario: Scenario
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    q_d: np.ndarray
+    v_d: np.ndarray
+    a_d: np.ndarray
+    tau: np.ndarray
+    s: np.ndarray | None
+
+    @property
+    def e(self) -> np.ndarray:
+        return self.q_d - self.q
+
+
+def simulate(scenario: Scenario, controller: str, params: ControllerParams | None = None,
+             meshcat=None) -> Trajectory:
+    """Simulates `scenario` under `controller`; raises SimulationDiverged on blow-up."""
+    parts = build_diagram(scenario, controller, params, meshcat)
+    simulator = Simulator(parts.diagram)
+    context = simulator.get_mutable_context()
+    plant_context = parts.plant.GetMyMutableContextFromRoot(context)
+    parts.plant.SetPositions(plant_context, np.asarray(scenario.q0))
+    parts.plant.SetVelocities(plant_context, np.asarray(scenario.v0))
+    _configure_integrator(simulator, scenario.integrator)
+    period = scenario.control_period
+    steps = int(round(scenario.duration / period))
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=int(round(1.0 / (10 * period))))
+    try:
+        simulator.Initialize()
+        # One period past the end, so the torque computed at t_N is in the log too.
+        simulator.AdvanceTo((steps + 1) * period)
+    except SimulationDiverged:
+        raise
+    except RuntimeError as err:
+        raise _explain_failure(err, context.get_time(), parts.plant, plant_context) from None
+    if meshcat is not None:
+        meshcat.StopRecording()
+    return _record(parts, context, scenario, controller, steps)
+
+
+def _configure_integrator(simulator: Simulator, spec: IntegratorSpec) -> None:
+    ApplySimulatorConfig(SimulatorConfig(
+        integration_scheme=spec.scheme, max_step_size=spec.max_step, accuracy=spec.accuracy,
+        use_error_control=not spec.fixed_step), simulator)
+    integrator = simulator.get_mutable_integrator()
+    if not spec.fixed_step:
+        integrator.set_requested_minimum_step_size(spec.min_step)
+        integrator.set_throw_on_minimum_step_size_violation(False)
+
+
+def _explain_failure(err, t, plant, plant_context):
+    x = plant_context.get_continuous_state_vector().CopyToVector()
+    bad = np.flatnonzero(~np.isfinite(x))
+    joint = int(bad[0]) % plant.num_positions() + 1 if bad.size else 0
+    return SimulationDiverged(t, joint, f"the integrator failed ({str(err).splitlines()[0]})")
+
+
+def _record(parts, context, scenario, controller, steps) -> Trajectory:
+    n = scenario.num_joints
+    logs = {k: v.FindLog(context) for k, v in parts.loggers.items()}
+    t = logs["state"].sample_times()[: steps + 1]
+    x = logs["state"].data()[:, : steps + 1].T
+    r = logs["reference"].data()[:, : steps + 1].T
+    # A logger at t_k sees the state before that instant's update: shift by one sample.
+    tau = logs["torque"].data()[:, 1: steps + 2].T
+    s = logs["sliding_surface"].data()[:, 1: steps + 2].T if "sliding_surface" in logs else None
+    return Trajectory(scenario, controller, t, x[:, :n], x[:, n:], r[:, :n], r[:, n:2 * n],
+                      r[:, 2 * n:], tau, s)

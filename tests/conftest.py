@@ -1,0 +1,21 @@
+"""Shared fixtures: the paper's closed-loop runs are simulated once per test session."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from fara_drake.scenario import PAPER_CASES
+from fara_drake.simulation import simulate
+
+
+@functools.lru_cache(maxsize=None)
+def paper_run(case: str, controller: str):
+    """The 15 s paper run (cached: several tests look at the same run)."""
+    return simulate(PAPER_CASES[case], controller)
+
+
+@pytest.fixture(scope="session")
+def run_paper():
+    return paper_run

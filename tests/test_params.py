@@ -1,0 +1,111 @@
+"""Every parameter outside the paper's admissible range is rejected with a message naming
+it; in-range values are accepted. Also the per-joint broadcasting and overrides."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from fara_drake.controllers import METHODS, get_method
+from fara_drake.controllers.params import ParameterError, parse_override
+
+RULED = [(name, f.name, f.metadata["rule"]) for name, m in METHODS.items()
+         for f in dataclasses.fields(m.params) if "rule" in f.metadata]
+
+# Relations between parameters, given as the in-range value a draw must respect.
+RELATIONS = {
+    ("A2", "theta1"): lambda p: (p.theta2, None),      # theta1 > theta2
+    ("A2", "theta2"): lambda p: (None, p.theta1),
+    ("A4", "C8"): lambda p: (2 * math.sqrt(p.C9), None),  # C8 >= 2 sqrt(C9)
+    ("A4", "C9"): lambda p: (None, (p.C8 / 2) ** 2),    # the same, solved for C9
+    ("A5", "P"): lambda p: (2 * p.j, None),            # P >= 2 j
+    ("A5", "j"): lambda p: (None, p.P / 2),
+}
+
+
+def bounds(method, field_name, rule):
+    low = rule.low if rule.low is not None else -1e6
+    high = rule.high if rule.high is not None else 1e3
+    relation = RELATIONS.get((method, field_name))
+    if relation:
+        r_low, r_high = relation(get_method(method).params())
+        low = max(low, r_low) if r_low is not None else low
+        high = min(high, r_high) if r_high is not None else high
+    return low, high
+
+
+@pytest.mark.parametrize("method, field_name, rule", RULED,
+                         ids=[f"{m}-{f}" for m, f, _ in RULED])
+@settings(max_examples=25, deadline=None)
+@given(fraction=st.floats(0.0, 1.0))
+def test_in_range_values_are_accepted(method, field_name, rule, fraction):
+    low, high = bounds(method, field_name, rule)
+    value = low + (high - low) * (0.001 + 0.998 * fraction)
+    params = get_method(method).params().with_overrides({field_name: value})
+    assert getattr(params, field_name) == pytest.approx(value)
+
+
+@pytest.mark.parametrize("method, field_name, rule", RULED,
+                         ids=[f"{m}-{f}" for m, f, _ in RULED])
+@settings(max_examples=25, deadline=None)
+@given(distance=st.floats(1e-6, 1e3), above=st.booleans())
+def test_out_of_range_values_are_rejected_by_name(method, field_name, rule, distance, above):
+    if above and rule.high is None or not above and rule.low is None:
+        above = not above
+    edge = rule.high if above else rule.low
+    closed = rule.high_closed if above else rule.low_closed
+    value = edge + distance if above else edge - distance
+    params_cls = get_method(method).params
+    symbol = params_cls.symbol(field_name)
+    with pytest.raises(ParameterError, match=rf"{method}: parameter {symbol} = "):
+        params_cls().with_overrides({field_name: value})
+    if not closed:  # the open edge itself is out of range too
+        with pytest.raises(ParameterError, match=rf"parameter {symbol} = .* out of range"):
+            params_cls().with_overrides({field_name: edge})
+
+
+@pytest.mark.parametrize("method, overrides, message", [
+    ("A2", {"theta1": 1.05}, "theta1 > theta2"),
+    ("A4", {"C8": 4.0}, r"C8 >= 2 sqrt\(C9\)"),
+    ("A5", {"P": 0.0015}, "P >= 2 j"),
+    ("A5", {"Hbar": (0.4, -0.8, 0.2)}, r"Hbar = \(0.4, -0.8, 0.2\)"),
+    ("A5", {"a": float("nan")}, "a = nan is not finite"),
+    ("A5", {"a": "big"}, "a = 'big' is not a number"),
+    ("A5", {"gamma": 1.0}, "unknown parameter 'gamma'"),
+    ("A4", {"observer_scaling": "fast"}, "observer_scaling = 'fast'"),
+])
+def test_relations_and_bad_types(method, overrides, message):
+    with pytest.raises(ValueError, match=message):
+        get_method(method).params().with_overrides(overrides)
+
+
+def test_lambda_is_spelled_as_in_the_paper():
+    params = get_method("A5").params().with_overrides({"lambda": 1.5})
+    assert params.lambda_ == 1.5 and params.as_dict()["lambda"] == 1.5
+    with pytest.raises(ParameterError, match="parameter lambda = 1"):
+        params.with_overrides({"lambda": 1.0})
+
+
+def test_per_joint_values_and_broadcasting():
+    params = get_method("A1").params().with_overrides({"C0": (5.0, 6.0, 7.0)})
+    np.testing.assert_array_equal(params.per_joint("C0", 3), [5, 6, 7])
+    np.testing.assert_array_equal(params.per_joint("M0", 3), [10, 10, 10])
+    with pytest.raises(ParameterError, match="C0 = .* has 3 values; the arm has 6 joints"):
+        params.per_joint("C0", 6)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("a=4", ("a", 4)), ("lambda=1.3", ("lambda", 1.3)),
+    ("Hbar=0.5,0.9,0.3", ("Hbar", (0.5, 0.9, 0.3))),
+    ("observer_scaling=as_printed", ("observer_scaling", "as_printed")),
+])
+def test_parse_override(text, expected):
+    assert parse_override(text) == expected
+
+
+@pytest.mark.parametrize("text", ["a", "=4", "a=", "Hbar=0.5,x"])
+def test_parse_override_rejects_malformed_text(text):
+    with pytest.raises(ParameterError, match="--param"):
+        parse_override(text)
