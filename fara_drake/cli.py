@@ -38,7 +38,25 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default results/runs/CASE-CONTROLLER)")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="override a controller parameter, e.g. --param a=4 (repeatable)")
+    rep = sub.add_parser("reproduce", help="every table and figure of the paper, into DIR")
+    rep.add_argument("--out", default="results", help="output folder (default results/)")
+    rep.add_argument("--quick", action="store_true",
+                     help="3 s horizon instead of 15 s, for smoke tests (the report says so)")
+    rep.add_argument("--jobs", type=_positive_int, help="parallel processes (default: all cores)")
+    rep.add_argument("--no-recordings", action="store_true", help="skip the Meshcat HTML files")
+    rep.add_argument("--update-readme", metavar="README",
+                     help="also refresh the README's headline table and figures")
     return parser
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
 
 
 def main(argv=None) -> int:
@@ -120,7 +138,22 @@ def _num(x) -> str:
     return "never" if x is None or not np.isfinite(x) else f"{x:.3f}"
 
 
-COMMANDS = {"run": cmd_run}
+def cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+    from .reproduce.readme import headline_table, update_readme
+    done = reproduce(args.out, quick=args.quick, jobs=args.jobs,
+                     progress=lambda message: print(message, flush=True),
+                     recordings=not args.no_recordings)
+    print()
+    print(headline_table(done["results"]))
+    if args.update_readme:
+        update_readme(args.update_readme, done)
+        print(f"updated {args.update_readme}")
+    print(f"\nfinished in {done['wall']:.1f} s; report: {done['report']}")
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "reproduce": cmd_reproduce}
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -42,15 +42,16 @@ class DisturbanceSpec:
 class FrictionSpec:
     """f(qdot) = viscous qdot + coulomb sign(qdot); paper: 2 qdot + 0.01 sign(qdot).
 
-    sign is regularized to sat(qdot / coulomb_width): a discontinuous right-hand side makes
-    error-controlled integration grind at its minimum step whenever a joint rests or
-    chatters about zero velocity. The width is a numerical parameter, converged like a
-    step size (docs/integration.md); `coulomb_width = 0` keeps the exact sign (slow)."""
+    sign is computed as sat(qdot / coulomb_width) by native Drake systems (a Python sign
+    would run at every integrator stage). At the default 1e-7 rad/s every metric equals the
+    exact sign's within the runs' own noise floor (docs/integration.md); wider widths smooth
+    the friction and change A4's and A5's RMSE by up to 28 %. `coulomb_width = 0` uses the
+    exact sign in a Python system (slower)."""
 
     enabled: bool = True
     viscous: float = 2.0
     coulomb: float = 0.01
-    coulomb_width: float = 1e-4
+    coulomb_width: float = 1e-7
 
     def __post_init__(self):
         for name in ("viscous", "coulomb", "coulomb_width"):

@@ -34,16 +34,17 @@ def _require_positive(name: str, value) -> None:
 
 @dataclass(frozen=True)
 class IntegratorSpec:
-    """How the continuous plant is integrated (docs/integration.md justifies the default).
+    """How the continuous plant is integrated (docs/integration.md justifies the default:
+    RK3 with a fixed 0.25 ms step, four steps per control period).
 
-    Error-controlled unless `fixed_step`; `max_step` also bounds a fixed step, and
-    `min_step` keeps the Coulomb sign term from stalling error control."""
+    With `fixed_step = false` the step is error-controlled to `accuracy`, bounded by
+    `max_step` and `min_step` (which keeps the Coulomb sign term from stalling it)."""
 
     scheme: str = "runge_kutta3"
     accuracy: float = 1e-8
-    max_step: float = 1e-3
+    max_step: float = 2.5e-4
     min_step: float = 1e-7
-    fixed_step: bool = False
+    fixed_step: bool = True
 
     def __post_init__(self):
         if self.scheme not in INTEGRATORS:

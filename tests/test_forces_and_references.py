@@ -23,12 +23,13 @@ def test_friction_at_known_points():
     f = FrictionSpec()
     np.testing.assert_allclose(f.value(np.array([0.5, -0.25, 0.0])), [1.01, -0.51, 0.0])
     # Inside the regularization width the sign is linear: half way gives half the force.
-    np.testing.assert_allclose(f.value(np.array([0.5e-4])), [2 * 0.5e-4 + 0.005])
+    wide = FrictionSpec(coulomb_width=1e-4)
+    np.testing.assert_allclose(wide.value(np.array([0.5e-4])), [2 * 0.5e-4 + 0.005])
     exact = FrictionSpec(coulomb_width=0.0)
     np.testing.assert_allclose(exact.value(np.array([1e-9, -1e-9])), [0.01 + 2e-9, -0.01 - 2e-9])
 
 
-@pytest.mark.parametrize("width", [1e-4, 0.0])
+@pytest.mark.parametrize("width", [1e-4, 1e-7, 0.0])
 def test_diagram_applies_d_minus_f(width):
     scenario = PAPER_CASES["sinusoidal"].replace(friction=FrictionSpec(coulomb_width=width))
     parts = build_diagram(scenario, "CTC")

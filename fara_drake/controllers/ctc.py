@@ -19,12 +19,13 @@ NON_NEGATIVE = Rule(low=0.0, low_closed=True)
 
 @dataclass(frozen=True)
 class CTCParams(ControllerParams):
-    """PD(+I) gains of the outer loop: kp = 100, kd = 20 (critically damped at 10 rad/s)."""
+    """PID gains of the outer loop: kp = 400, kd = 40 (critically damped at 20 rad/s) and
+    ki = 1000 1/s^3, which removes the offset the 10 % model error and d(t) leave."""
 
     method = "CTC"
-    kp: float | tuple = param(100.0)
-    kd: float | tuple = param(20.0)
-    ki: float | tuple = param(0.0, NON_NEGATIVE)
+    kp: float | tuple = param(400.0)
+    kd: float | tuple = param(40.0)
+    ki: float | tuple = param(1000.0, NON_NEGATIVE)
 
 
 def make_ctc(params: CTCParams, nominal, period: float):

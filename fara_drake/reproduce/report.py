@@ -1,0 +1,257 @@
+"""REPORT.md and tables/*.csv from the runs just made: measured beside published."""
+
+from __future__ import annotations
+
+import csv
+import io
+import platform
+from datetime import datetime, timezone
+
+import numpy as np
+
+from ..controllers import PAPER_METHODS, get_method
+from ..controllers.a5_mf_nfxtsmc import A5Params
+from ..fixed_time import a5_settling_bounds
+from ..model import effort_limits, make_plant
+from .paper_values import PAPER_IAE, PAPER_RMSE, TABLE_NUMBERS
+
+PAPER = {"rmse": PAPER_RMSE, "iae": PAPER_IAE}
+TITLES = {"rmse": "RMSE over 1.5 s <= t <= end (rad)", "iae": "IAE over the whole run (rad s)"}
+
+
+def fmt(x) -> str:
+    return "n/a" if x is None or not np.isfinite(x) else f"{x:.4e}"
+
+
+def fmt_time(x) -> str:
+    return "never" if x is None or not np.isfinite(x) else f"{x:.3f}"
+
+
+def csv_text(header, rows) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def cases_of(results):
+    return list(dict.fromkeys(r.spec.case for r in results.values()))
+
+
+def labels_of(results, case):
+    return [r.spec.label for r in results.values() if r.spec.case == case]
+
+
+def paper_table_csv(results, key, case) -> str:
+    """Table 2-5 as CSV: measured, paper and measured/paper per joint."""
+    rows = []
+    for label in labels_of(results, case):
+        measured = getattr(results[f"{case}-{label}"].metrics, key)
+        paper = PAPER[key][case].get(label, (None,) * 3)
+        ratio = [m / p if p else None for m, p in zip(measured, paper)]
+        rows.append([label, *map(repr, measured), *paper, *ratio])
+    header = ["method"] + [f"{k}{i}" for k in ("measured", "paper", "ratio") for i in (1, 2, 3)]
+    return csv_text(header, [[("" if v is None else v) for v in row] for row in rows])
+
+
+def paper_table_md(results, key, case) -> list[str]:
+    n = TABLE_NUMBERS[(key, case)]
+    lines = [f"### Table {n}: {TITLES[key]}, {case} reference", "",
+             "| method | joint 1 | paper | ratio | joint 2 | paper | ratio | joint 3 | paper | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for label in labels_of(results, case):
+        measured = getattr(results[f"{case}-{label}"].metrics, key)
+        paper = PAPER[key][case].get(label)
+        cells = []
+        for i, m in enumerate(measured):
+            p = paper[i] if paper else None
+            cells += [fmt(m), fmt(p) if p else "-", f"{m / p:.3g}" if p else "-"]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def convergence_rows(results, case):
+    return [[label, *results[f"{case}-{label}"].metrics.convergence_time]
+            for label in labels_of(results, case)]
+
+
+def effort_rows(results, case):
+    rows = []
+    for label in labels_of(results, case):
+        m = results[f"{case}-{label}"].metrics
+        rows.append([label, *m.chattering, *m.max_abs_torque, *m.max_torque_time])
+    return rows
+
+
+def write_tables(results, fig1, write) -> None:
+    """tables/*.csv; `write(relative_path, text)` stores one file."""
+    for case in cases_of(results):
+        for key in ("rmse", "iae"):
+            n = TABLE_NUMBERS[(key, case)]
+            write(f"tables/table{n}_{key}_{case}.csv", paper_table_csv(results, key, case))
+        write(f"tables/convergence_{case}.csv",
+              csv_text(["method", "joint1_s", "joint2_s", "joint3_s"],
+                       [[r[0], *map(repr, r[1:])] for r in convergence_rows(results, case)]))
+        write(f"tables/chattering_peak_{case}.csv", csv_text(
+            ["method", "chattering1", "chattering2", "chattering3", "peak1", "peak2", "peak3",
+             "peak_time1", "peak_time2", "peak_time3"],
+            [[r[0], *map(repr, r[1:])] for r in effort_rows(results, case)]))
+    bounds = a5_settling_bounds(A5Params(), 3)
+    write("tables/a5_bounds.csv", csv_text(
+        ["joint", "sliding_eq25_s", "reaching_eq43_s", "total_s"],
+        [[i + 1, repr(bounds.sliding[i]), repr(bounds.reaching[i]), repr(bounds.total[i])]
+         for i in range(3)] + [["T_max_eq44", "", "", repr(bounds.t_max)]]))
+    write("tables/figure1_settling.csv", csv_text(
+        ["r0"] + [f"{k}_s" for k in fig1] + [f"{k}_bound_s" for k in fig1],
+        [[r0] + [repr(fig1[k]["runs"][r0].settling_time) for k in fig1]
+         + [repr(fig1[k]["bound"]) for k in fig1] for r0 in next(iter(fig1.values()))["runs"]]))
+
+
+def markdown(results, fig1, context) -> str:
+    """The whole report; `context` has quick, wall, jobs, figures, recordings, versions."""
+    out = ["# fara-drake: reproduction of the paper's evidence", ""]
+    out += _header(results, context)
+    out += ["## Tables 2-5: measured beside the paper", "",
+            "Ratio = measured / paper. `A4-as-printed` runs A4's observer exactly as eq (52) is "
+            "printed (docs/paper-notes.md, reading 7); the paper has no value for it.", ""]
+    for case in cases_of(results):
+        for key in ("rmse", "iae"):
+            out += paper_table_md(results, key, case)
+    out += _bounds_section(results)
+    out += _figure1_section(fig1)
+    out += _effort_section(results)
+    out += _agreement(results)
+    out += _figures_section(context)
+    return "\n".join(out) + "\n"
+
+
+def _header(results, c) -> list[str]:
+    scenario = next(iter(results.values())).trajectory.scenario
+    plant = make_plant(scenario.arm)
+    lines = [f"Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC by `fara-drake reproduce"
+             f"{' --quick' if c['quick'] else ''}` in {c['wall']:.1f} s wall on {c['jobs']} "
+             f"process(es), {platform.processor() or platform.machine()}, "
+             f"{c['cpus']} cores. Versions: {c['versions']}.", ""]
+    if c["quick"]:
+        lines += [f"**Quick run: every case is cut to {scenario.duration:g} s (RMSE over "
+                  f"1.5-{scenario.duration:g} s, IAE over 0-{scenario.duration:g} s), so the "
+                  "numbers are not comparable with the paper's 15 s tables.**", ""]
+    masses = [plant.get_joint(plant.get_joint_actuator(a).joint().index()).child_body()
+              .default_mass() for a in plant.GetJointActuatorIndices()]
+    lines += ["## What was run", "",
+              f"- Cases: {', '.join(cases_of(results))}, {scenario.duration:g} s each, "
+              f"controller period {scenario.control_period * 1e3:g} ms (zero-order hold), "
+              f"disturbance d(t) and friction f(qdot) = {scenario.friction.viscous:g} qdot + "
+              f"{scenario.friction.coulomb:g} sign(qdot) (sign regularized below "
+              f"{scenario.friction.coulomb_width:g} rad/s), model error Hhat = "
+              f"{scenario.model_uncertainty:g} H for A1-A4.",
+              f"- Plant: `{scenario.arm.urdf.split('/')[-1]}` (models/README.md), link masses "
+              f"{', '.join(f'{m:g}' for m in masses)} kg, effort limits "
+              f"{', '.join(f'{x:g}' for x in effort_limits(plant))} N m; continuous "
+              f"MultibodyPlant, integrator {scenario.integrator.scheme} "
+              + (f"fixed step {scenario.integrator.max_step:g} s" if scenario.integrator.fixed_step
+                 else f"accuracy {scenario.integrator.accuracy:g}") + " (docs/integration.md).",
+              "- Gains (Table 1 defaults):", ""]
+    for method in PAPER_METHODS:
+        params = get_method(method).params().as_dict()
+        shown = ", ".join(f"{k} = {_value(v)}" for k, v in params.items())
+        lines.append(f"  - {method}: {shown}")
+    walls = ", ".join(f"{r.spec.name} {r.wall:.2f}" for r in results.values())
+    return lines + ["", f"Wall time per run (s): {walls}.", ""]
+
+
+def _value(v):
+    if isinstance(v, tuple):
+        return "(" + ", ".join(f"{x:g}" for x in v) + ")"
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _bounds_section(results) -> list[str]:
+    b = a5_settling_bounds(A5Params(), 3)
+    lines = ["## Settling-time bounds and measured convergence", "",
+             "A5's guaranteed convergence per joint is T_s (eq 25) + T_r (eq 43); T_max is eq (44). "
+             "Measured: first time after which |e| stays below 1e-3 rad.", "",
+             "| joint | T_s eq 25 (s) | T_r eq 43 (s) | T_c (s) |", "|---|---|---|---|"]
+    lines += [f"| {i + 1} | {b.sliding[i]:.4f} | {b.reaching[i]:.4f} | {b.total[i]:.4f} |"
+              for i in range(3)]
+    lines += ["", f"T_max (eq 44) = {b.t_max:.4f} s.", ""]
+    for case in cases_of(results):
+        lines += [f"Measured convergence time (s), {case}:", "",
+                  "| method | joint 1 | joint 2 | joint 3 | below T_max |", "|---|---|---|---|---|"]
+        for row in convergence_rows(results, case):
+            below = all(np.isfinite(x) and x < b.t_max for x in row[1:])
+            lines.append(f"| {row[0]} | " + " | ".join(fmt_time(x) for x in row[1:])
+                         + f" | {'yes' if below else 'no'} |")
+        lines.append("")
+    return lines
+
+
+def _figure1_section(fig1) -> list[str]:
+    kinds = list(fig1)
+    lines = ["## Figure 1: fixed-time systems (Remark 3)", "",
+             "Settling time = first time |r| <= 1e-8, simulated with Drake (error-controlled RK3).", "",
+             "| r(0) | " + " | ".join(f"{k} (s)" for k in kinds) + " | first |",
+             "|---|" + "---|" * (len(kinds) + 1)]
+    for r0 in next(iter(fig1.values()))["runs"]:
+        times = {k: fig1[k]["runs"][r0].settling_time for k in kinds}
+        lines.append(f"| {r0:g} | " + " | ".join(f"{times[k]:.4f}" for k in kinds)
+                     + f" | {min(times, key=times.get)} |")
+    lines.append("| bound | " + " | ".join(f"{fig1[k]['bound']:.4f}" for k in kinds) + " | |")
+    return lines + [""]
+
+
+def _effort_section(results) -> list[str]:
+    lines = ["## Chattering and peak torque", "",
+             "Chattering index: mean |tau_k - tau_(k-1)| over the 1 ms samples after 1.5 s (N m). "
+             "Peak: max |tau| over the run (N m), at the time shown (s).", ""]
+    for case in cases_of(results):
+        lines += [f"{case}:", "", "| method | chattering 1 | 2 | 3 | peak 1 | 2 | 3 | peak time 1 | 2 | 3 |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for row in effort_rows(results, case):
+            lines.append(f"| {row[0]} | " + " | ".join(fmt(x) for x in row[1:4]) + " | "
+                         + " | ".join(f"{x:.1f}" for x in row[4:7]) + " | "
+                         + " | ".join(f"{x:.3f}" for x in row[7:]) + " |")
+        lines.append("")
+    return lines
+
+
+def _agreement(results) -> list[str]:
+    """Where this model agrees with the paper and where not, from the numbers above."""
+    lines = ["## Where this model agrees with the paper, and where not", ""]
+    for case in cases_of(results):
+        for key in ("rmse", "iae"):
+            table = {m: np.array(getattr(results[f"{case}-{m}"].metrics, key)) for m in PAPER_METHODS}
+            best = [min(PAPER_METHODS, key=lambda m: table[m][i]) for i in range(3)]
+            paper_best = [min(PAPER_METHODS, key=lambda m: PAPER[key][case][m][i]) for i in range(3)]
+            order = [sorted(PAPER_METHODS, key=lambda m: table[m][i]) for i in range(3)]
+            paper_order = [sorted(PAPER_METHODS, key=lambda m: PAPER[key][case][m][i]) for i in range(3)]
+            same = sum(o == p for o, p in zip(order, paper_order))
+            ratios = {m: table[m] / np.array(PAPER[key][case][m]) for m in PAPER_METHODS}
+            spread = ", ".join(f"{m} {r.min():.2g}-{r.max():.2g}" for m, r in ratios.items())
+            lines.append(
+                f"- {case}, {key.upper()}: best method per joint here {best}, in the paper "
+                f"{paper_best}; the full ranking of A1-A5 matches the paper on {same} of 3 joints "
+                f"(here: {[' < '.join(o) for o in order]}). Measured/paper ratios: {spread}.")
+    lines += ["",
+              "Why the numbers differ: the paper's CAD inertias are not public, so this arm's "
+              "masses, lengths and rotor inertias are representative values (models/README.md); the "
+              "disturbance, friction, model error, references, gains and 1 ms sampling are the "
+              "paper's. A1-A3 errors scale with the unmodelled part of the dynamics and so with "
+              "the inertias; A4's and A5's sub-micro-radian errors are set by the 1 ms sampling of "
+              "the observer and of TDE and change by about 1 % under any perturbation "
+              "(docs/integration.md), so ratios within a factor of a few are agreement in kind.", ""]
+    return lines
+
+
+def _figures_section(c) -> list[str]:
+    lines = ["## Figures", ""]
+    for title, path in c["figures"]:
+        lines += [f"### {title}", "", f"![{title}]({path})", ""]
+    if c["recordings"]:
+        lines += ["## Meshcat recordings", "",
+                  "Self-contained HTML files that play back offline in a browser (the arm solid, "
+                  "the reference as a ghost arm):", ""]
+        lines += [f"- [{p}]({p})" for p in c["recordings"]]
+        lines.append("")
+    return lines

@@ -1,0 +1,118 @@
+"""The HTML recording: small, self-contained, and the arm really shows in a browser.
+
+The browser check renders the file in headless Chromium (software WebGL, network off)
+and compares the screenshot with one of an empty Meshcat scene under the same camera."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+from pydrake.geometry import Meshcat
+
+from fara_drake.recording import PREFIX, camera_view, set_stage, write_recording
+from fara_drake.scenario import PAPER_CASES
+from fara_drake.simulation import simulate
+
+MAX_BYTES = 10_000_000
+# Measured at 800x600: the arm changes about 14 % of the pixels; 5 % leaves margin for
+# other camera or Chromium versions while still failing on a blank or far-away scene.
+MIN_CHANGED_FRACTION = 0.05
+CHANGED = 0.1  # a pixel differs clearly when a channel moves by more than this (of 1)
+# Where a file would fetch something: tag attributes, CSS, and JS loading calls.
+FETCHING_URL = re.compile(
+    r"""(?:\bsrc\s*=|<link[^>]*\bhref\s*=|url\(|@import|fetch\(|import\(|importScripts\("""
+    r"""|new\s+Worker\(|\.load\()\s*["']?https?://""", re.IGNORECASE)
+ANY_URL = re.compile(r"https?://[^\s\"'<>()\\]+")
+
+
+def find_chromium() -> str:
+    """The Chromium binary; skipped without one, but a failure in CI (never skip there)."""
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if path := shutil.which(name):
+            return path
+    message = "headless Chromium is needed to render the recording (apt-get install chromium)"
+    if os.environ.get("CI"):
+        pytest.fail(f"{message}; CI is set, so this cannot be skipped")
+    pytest.skip(message)
+
+
+def screenshot(chromium: str, html: Path, png: Path) -> np.ndarray:
+    """Renders `html` offline and returns the RGB screenshot, floats in [0, 1].
+
+    Each run gets a fresh profile: headless Chromium 156 hung on a reused one."""
+    command = [
+        chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+        "--enable-unsafe-swiftshader", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--no-first-run",
+        "--host-resolver-rules=MAP * ~NOTFOUND",  # no network: it must play offline
+        f"--user-data-dir={png.with_suffix('.profile')}", "--window-size=800,600",
+        "--virtual-time-budget=3000",  # page time to load, draw, and play the 1 s clip
+        f"--screenshot={png}", html.as_uri()]
+    with subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          text=True, start_new_session=True) as browser:
+        try:
+            _, log = browser.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(browser.pid, signal.SIGKILL)  # the browser and its helpers
+            browser.communicate()
+            pytest.fail(f"Chromium did not finish rendering {html} in 60 s")
+    assert png.is_file(), f"Chromium wrote no screenshot:\n{log[-2000:]}"
+    return imread(png)[:, :, :3]
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return Meshcat()
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return simulate(PAPER_CASES["sinusoidal"].replace(duration=1.0), "A5")
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory, short_run, meshcat):
+    return write_recording(short_run, tmp_path_factory.mktemp("rec") / "run.html",
+                           meshcat=meshcat)
+
+
+@pytest.fixture(scope="module")
+def empty_scene(tmp_path_factory, short_run):
+    """A fresh Meshcat with nothing added, staged like the recording."""
+    meshcat = Meshcat()
+    set_stage(meshcat, camera_view(short_run))
+    path = tmp_path_factory.mktemp("empty") / "empty.html"
+    path.write_text(meshcat.StaticHtml())
+    return path
+
+
+def test_recording_draws_arm_reference_and_tip_path(recording, meshcat):
+    for part in ("arm", "reference", "desired_tip_path"):
+        assert meshcat.HasPath(f"/drake/{PREFIX}/{part}"), part
+
+
+def test_recording_is_small_and_self_contained(recording, empty_scene):
+    html = recording.read_text()
+    assert recording.stat().st_size < MAX_BYTES
+    assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
+    assert not FETCHING_URL.search(html), FETCHING_URL.search(html).group()
+    # The only URLs are the inert ones inside meshcat.js (links, an XML namespace).
+    assert set(ANY_URL.findall(html)) <= set(ANY_URL.findall(empty_scene.read_text()))
+
+
+def test_arm_fills_the_view_in_a_browser(recording, empty_scene, tmp_path):
+    chromium = find_chromium()
+    arm = screenshot(chromium, recording, tmp_path / "arm.png")
+    empty = screenshot(chromium, empty_scene, tmp_path / "empty.png")
+    assert arm.shape == empty.shape
+    changed = np.abs(arm - empty).max(axis=2) > CHANGED
+    assert changed.mean() > MIN_CHANGED_FRACTION, (
+        f"only {changed.mean():.1%} of the pixels show the arm (screenshots in {tmp_path})")
