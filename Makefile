@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 reproduce: install
-	$(BIN)/fara-drake run --case exponential --controller A5
+	$(BIN)/fara-drake reproduce
 
 test: install
 	$(BIN)/python -m pytest

@@ -1,7 +1,9 @@
 """The paper's external disturbance d(t) and joint friction f(qdot) (section 4.3).
 
-Both enter eq (1) on the plant's applied-generalized-force port as d - f.
-Drake's URDF joint friction is not supported, so friction is a system of its own.
+d and the Coulomb part of f enter eq (1) on the plant's applied-generalized-force port;
+the viscous part of f is the plant's own joint damping (Drake's URDF joint friction is
+not supported, and the damping is set here from the scenario, not in the URDF, so the
+nominal model of A1-A4 does not know it).
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import Adder, Gain, MatrixGain, Saturation, Sine
+from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation, Sine
 
 PAPER_DISTURBANCE_AMPLITUDES = ((2.0, 1.0), (-1.0, -1.0), (0.5, -0.5))
 
@@ -68,53 +70,71 @@ class FrictionSpec:
         return self.enabled * (self.viscous * qdot + self.coulomb * sign)
 
 
-def add_disturbance(builder: DiagramBuilder, spec: DisturbanceSpec, n: int) -> OutputPort:
-    """d(t) from native Sine sources (no Python in the integrator's loop)."""
-    A = spec.scale * np.asarray(spec.amplitudes, dtype=float)
-    if A.shape[0] != n:
-        raise ValueError(f"disturbance.amplitudes has {A.shape[0]} rows; the arm has {n} joints")
-    adder = builder.AddNamedSystem("disturbance", Adder(len(spec.frequencies), n))
-    for k, w in enumerate(spec.frequencies):
-        sine = builder.AddNamedSystem(
-            f"disturbance_sin{k}", Sine(A[:, k], np.full(n, w), np.zeros(n)))
-        builder.Connect(sine.get_output_port(0), adder.get_input_port(k))
-    return adder.get_output_port()
+def set_viscous_friction(plant, spec: FrictionSpec) -> None:
+    """The viscous part of f(qdot) as joint damping inside the plant (native, and exact).
+    Call before plant.Finalize()."""
+    for i in plant.GetJointIndices():
+        joint = plant.get_joint(i)
+        if joint.num_velocities() == 1:
+            joint.set_default_damping(spec.viscous if spec.enabled else 0.0)
 
 
-def add_friction(builder: DiagramBuilder, spec: FrictionSpec, state: OutputPort,
-                 n: int) -> OutputPort:
-    """-f(qdot) from the plant state [q; qdot], from native systems when regularized."""
-    if spec.coulomb_width == 0:
-        exact = builder.AddNamedSystem("friction", JointFriction(spec, n))
+def add_applied_forces(builder: DiagramBuilder, plant, disturbance: DisturbanceSpec,
+                       friction: FrictionSpec) -> None:
+    """d(t) - coulomb sign(qdot) into the plant's applied generalized force port.
+
+    One native MatrixGain maps [sin(w_k t); sign(qdot)] to the joint forces, so nothing
+    but a few native systems runs at every integrator stage."""
+    n = plant.num_velocities()
+    blocks, ports = [], []
+    if disturbance.enabled:
+        A = disturbance.scale * np.asarray(disturbance.amplitudes, dtype=float)
+        if A.shape[0] != n:
+            raise ValueError(f"disturbance.amplitudes has {A.shape[0]} rows; the arm has {n} joints")
+        k = len(disturbance.frequencies)
+        sines = builder.AddNamedSystem("disturbance_sines", Sine(
+            np.ones(k), np.asarray(disturbance.frequencies, dtype=float), np.zeros(k)))
+        blocks.append(A)
+        ports.append(sines.get_output_port(0))
+    if friction.enabled and friction.coulomb > 0:
+        blocks.append(-friction.coulomb * np.eye(n))
+        ports.append(_add_sign(builder, plant.get_state_output_port(), friction, n))
+    if not ports:
+        return
+    gain = builder.AddNamedSystem("applied_force", MatrixGain(np.hstack(blocks)))
+    if len(ports) == 1:
+        builder.Connect(ports[0], gain.get_input_port())
+    else:
+        mux = builder.AddNamedSystem("applied_force_sources",
+                                     Multiplexer([p.size() for p in ports]))
+        for i, port in enumerate(ports):
+            builder.Connect(port, mux.get_input_port(i))
+        builder.Connect(mux.get_output_port(), gain.get_input_port())
+    builder.Connect(gain.get_output_port(), plant.get_applied_generalized_force_input_port())
+
+
+def _add_sign(builder, state: OutputPort, friction: FrictionSpec, n: int) -> OutputPort:
+    """sign(qdot), as sat(qdot / width) natively, or exactly (Python) for width 0."""
+    if friction.coulomb_width == 0:
+        exact = builder.AddNamedSystem("friction_sign", VelocitySign(n))
         builder.Connect(state, exact.get_input_port())
         return exact.get_output_port()
-    zero, eye = np.zeros((n, n)), np.eye(n)
-    viscous = builder.AddNamedSystem(
-        "friction_viscous", MatrixGain(np.hstack([zero, -spec.viscous * eye])))
-    scaled = builder.AddNamedSystem(
-        "friction_velocity_scaled", MatrixGain(np.hstack([zero, eye / spec.coulomb_width])))
+    scaled = builder.AddNamedSystem("friction_velocity_scaled", MatrixGain(
+        np.hstack([np.zeros((n, n)), np.eye(n) / friction.coulomb_width])))
     sign = builder.AddNamedSystem("friction_sign", Saturation(-np.ones(n), np.ones(n)))
-    coulomb = builder.AddNamedSystem("friction_coulomb", Gain(-spec.coulomb, n))
-    total = builder.AddNamedSystem("friction", Adder(2, n))
-    builder.Connect(state, viscous.get_input_port())
     builder.Connect(state, scaled.get_input_port())
     builder.Connect(scaled.get_output_port(), sign.get_input_port())
-    builder.Connect(sign.get_output_port(), coulomb.get_input_port())
-    builder.Connect(viscous.get_output_port(), total.get_input_port(0))
-    builder.Connect(coulomb.get_output_port(), total.get_input_port(1))
-    return total.get_output_port()
+    return sign.get_output_port()
 
 
-class JointFriction(LeafSystem):
-    """Generalized force -f(qdot) with the exact sign (a Python system: slow)."""
+class VelocitySign(LeafSystem):
+    """sign(qdot) from the plant state [q; qdot], exactly (a Python system: slower)."""
 
-    def __init__(self, spec: FrictionSpec, n: int):
+    def __init__(self, n: int):
         super().__init__()
-        self._spec = spec
         self._n = n
         self.DeclareVectorInputPort("state", 2 * n)
-        self.DeclareVectorOutputPort("generalized_force", n, self._calc)
+        self.DeclareVectorOutputPort("sign", n, self._calc)
 
     def _calc(self, context, output: BasicVector):
-        qdot = self.get_input_port().Eval(context)[self._n:]
-        output.SetFromVector(-self._spec.value(qdot))
+        output.SetFromVector(np.sign(self.get_input_port().Eval(context)[self._n:]))

@@ -9,7 +9,7 @@ it is also a plant context Drake's own controllers accept.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
+from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, MultibodyForces, SpatialInertia
 
 from .model import ArmSpec, make_plant
 
@@ -25,6 +25,7 @@ class NominalModel:
         self.context = self.plant.CreateDefaultContext()
         _scale_inertial_parameters(self.plant, self.context, factor)
         self.num_joints = self.plant.num_positions()
+        self._forces = MultibodyForces(self.plant)
 
     def terms(self, q: np.ndarray, qdot: np.ndarray):
         """(Hhat, Vhat qdot, ghat) at one state, in the sign convention of eq (1)."""
@@ -34,6 +35,14 @@ class NominalModel:
         # Drake returns the generalized gravity *force*; eq (1) has g on the left side.
         g = -self.plant.CalcGravityGeneralizedForces(self.context)
         return H, Vqdot, g
+
+    def inverse_dynamics(self, q, qdot, qddot) -> np.ndarray:
+        """Hhat(q) qddot + Vhat(q, qdot) qdot + ghat(q) in one recursive Newton-Euler pass
+        (cheaper than forming Hhat; the nominal plant has no damping, so its force
+        elements are gravity alone)."""
+        self.plant.SetPositionsAndVelocities(self.context, list(q) + list(qdot))
+        self.plant.CalcForceElementsContribution(self.context, self._forces)
+        return self.plant.CalcInverseDynamics(self.context, qddot, self._forces).tolist()
 
 
 def _scale_inertial_parameters(plant, context, factor: float) -> None:

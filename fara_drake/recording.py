@@ -32,6 +32,10 @@ VIEW_DIRECTION = (0.3, -1.0, 0.3)
 CAMERA_FOV_DEG = 75.0  # meshcat's default perspective camera (vertical field of view)
 FRAMING_MARGIN = 1.0  # camera distance over the distance at which the arm just fits
 PREFIX = "recording"  # the Meshcat folder (under /drake) the recording draws in
+# Each ghost link is drawn this much larger about its frame origin, so where it lies on
+# the arm (tracking well) it is a thin shell over it instead of flickering in the depth
+# test (z-fighting); at the 0.38 m forearm the tip moves by 4 mm.
+GHOST_INFLATION = 1.01
 
 
 @dataclass(frozen=True)
@@ -211,11 +215,23 @@ def _record(meshcat: Meshcat, scene: _Scene, t, q, q_d, fps: float) -> None:
     Frame k is published at time (k + 1/2)/fps: Meshcat maps a time to a frame with
     floor(time * fps), so k/fps itself lands on frame k - 1 for some k (rounding)."""
     _publish(scene, q[0], q_d[0], 0.0)  # the still scene, shown before the animation runs
+    _inflate_ghost(meshcat, scene)
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     for k in range(len(t)):
         _publish(scene, q[k], q_d[k], (k + 0.5) / fps)
     meshcat.StopRecording()
     meshcat.PublishRecording()
+
+
+def _inflate_ghost(meshcat: Meshcat, scene: _Scene) -> None:
+    """Scales the ghost's link frames in Meshcat (not the recorded poses: the animation
+    sets position and rotation only). A link Meshcat does not have keeps its size."""
+    plant = scene.plant
+    model = plant.GetModelInstanceName(scene.ghost).replace("::", "/")
+    for body in plant.GetBodyIndices(scene.ghost):
+        path = f"/drake/{PREFIX}/{model}/{plant.get_body(body).name()}"
+        if meshcat.HasPath(path):
+            meshcat.SetProperty(path, "scale", [GHOST_INFLATION] * 3)
 
 
 def _publish(scene: _Scene, q, q_d, time: float) -> None:

@@ -34,9 +34,11 @@ class Trajectory:
         return self.q_d - self.q
 
 
-def simulate(scenario: Scenario, controller: str, params: ControllerParams | None = None,
+def simulate(scenario: Scenario, controller, params: ControllerParams | None = None,
              meshcat=None) -> Trajectory:
-    """Simulates `scenario` under `controller`; raises SimulationDiverged on blow-up."""
+    """Simulates `scenario` under `controller` (a method name or a System, see
+    `build_diagram`); raises SimulationDiverged on blow-up. With `meshcat`, the arm is
+    drawn live (fara_drake.recording saves playbacks)."""
     parts = build_diagram(scenario, controller, params, meshcat)
     simulator = Simulator(parts.diagram)
     context = simulator.get_mutable_context()
@@ -46,8 +48,6 @@ def simulate(scenario: Scenario, controller: str, params: ControllerParams | Non
     _configure_integrator(simulator, scenario.integrator)
     period = scenario.control_period
     steps = int(round(scenario.duration / period))
-    if meshcat is not None:
-        meshcat.StartRecording(frames_per_second=int(round(1.0 / (10 * period))))
     try:
         simulator.Initialize()
         # One period past the end, so the torque computed at t_N is in the log too.
@@ -56,9 +56,7 @@ def simulate(scenario: Scenario, controller: str, params: ControllerParams | Non
         raise
     except RuntimeError as err:
         raise _explain_failure(err, context.get_time(), parts.plant, plant_context) from None
-    if meshcat is not None:
-        meshcat.StopRecording()
-    return _record(parts, context, scenario, controller, steps)
+    return _record(parts, context, scenario, parts.controller_name, steps)
 
 
 def _configure_integrator(simulator: Simulator, spec: IntegratorSpec) -> None:

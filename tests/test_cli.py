@@ -64,6 +64,22 @@ def test_bad_arguments_get_one_line_and_exit_2(tmp_path, args, message, capsys):
     assert not any(tmp_path.iterdir())  # nothing written
 
 
+def test_a_bad_parameter_in_a_scenario_file_is_named(tmp_path, capsys):
+    case = tmp_path / "mine.toml"
+    case.write_text('base = "exponential"\nname = "mine"\n[params.A2]\ntheta2 = 2.5\n')
+    assert main(["run", "--case", str(case), "--controller", "A2", "--out", str(tmp_path / "o")]) == 2
+    assert "A2: parameter theta2 = 2.5 is out of range (the paper requires 1 < theta2 < 2)" in \
+        capsys.readouterr().err
+
+
+@pytest.mark.parametrize("case", ["exponential", "sinusoidal"])
+def test_ctc_converges_on_both_paper_cases(case):
+    from fara_drake.scenario import PAPER_CASES
+    from fara_drake.simulation import simulate
+    run = simulate(PAPER_CASES[case].replace(duration=4.0), "CTC")
+    assert np.abs(run.e[run.t >= 3.0]).max() < 1e-2
+
+
 def test_a_diverging_run_says_when_and_which_joint_and_writes_nothing(tmp_path, capsys):
     case = tmp_path / "fast.toml"
     case.write_text('base = "sinusoidal"\nname = "fast"\nv0 = [0.0, 0.0, 2000.0]\n')

@@ -13,27 +13,27 @@ GAINS = A5Controller(A5Params(), 3, 1e-3).gains
 HBAR = np.array([0.4, 0.8, 0.2])
 
 
-def surface(e, edot, p=GAINS):
-    """s of eq (22), written from the paper independently of the controller."""
-    pexp = p["alpha"] ** np.sign(np.abs(e) - 1)
-    z = p["vartheta"] + (1 - p["vartheta"]) * np.exp(-p["varsigma"] * np.abs(e))
-    return edot + 2 * p["a"] / z * np.abs(e) ** pexp * np.sign(e)
+def surface(e, edot):
+    """s of eq (22) with Table 1's A5 values, written from the paper independently of the
+    controller."""
+    pexp = 1.25 ** np.sign(np.abs(e) - 1)
+    z = 0.5 + 0.5 * np.exp(-6.0 * np.abs(e))
+    return edot + 2 * 6.0 / z * np.abs(e) ** pexp * np.sign(e)
 
 
 def test_kappa_at_zero_takes_the_linear_branch():
-    e = np.array([0.0, 0.0, 1e-12])
-    p = np.array([0.8, 1.25, 0.8])
-    np.testing.assert_array_equal(kappa(e[:2], p[:2]), [0.0, 0.0])
-    np.testing.assert_array_equal(kappa_rate(e[:2], np.array([0.3, -2.0]), p[:2]), [0.3, -2.0])
+    assert kappa(0.0, 0.8) == 0.0 and kappa(0.0, 1.25) == 0.0
+    assert kappa_rate(0.0, 0.3, 0.8) == 0.3 and kappa_rate(0.0, -2.0, 1.25) == -2.0
     # Off zero the nonlinear branch holds, and stays finite even very close to zero.
-    assert kappa_rate(e[2:], np.array([1.0]), p[2:])[0] == pytest.approx(0.8 * 1e-12 ** -0.2)
+    assert kappa_rate(1e-12, 1.0, 0.8) == pytest.approx(0.8 * 1e-12 ** -0.2)
+    assert kappa(-0.5, 0.8) == pytest.approx(-(0.5 ** 0.8))
 
 
 def test_a5_law_at_zero_error():
-    edot = np.array([0.1, -0.2, 0.0])
-    _, s, psi = a5_law(GAINS, np.zeros(3), edot, np.zeros(3), np.zeros(3))
+    edot = [0.1, -0.2, 0.0]
+    _, s, psi = a5_law(GAINS, [0.0] * 3, edot, [0.0] * 3, [0.0] * 3)
     np.testing.assert_array_equal(s, edot)           # kappa(0) = 0
-    np.testing.assert_allclose(psi, 2 * 6.0 * edot)  # z(0) = 1, kappa_dot = edot, z_dot = 0
+    np.testing.assert_allclose(psi, 2 * 6.0 * np.array(edot))  # z(0) = 1, kappa_dot = edot
 
 
 @pytest.mark.parametrize("e, edot", [
@@ -48,7 +48,8 @@ def test_a5_law_obeys_the_reaching_law(e, edot):
     e, edot = np.array(e), np.array(edot)
     t, phi = 0.4, np.array([3.0, -7.0, 1.5])
     q_d, qdot_d, qddot_d = np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, -0.1]), np.array([0.5, -0.2, 0.1])
-    tau, s, _ = a5_law(GAINS, e, edot, qddot_d, phi)
+    tau, s, _ = a5_law(GAINS, e.tolist(), edot.tolist(), qddot_d.tolist(), phi.tolist())
+    tau, s = np.array(tau), np.array(s)
     qddot = (tau - phi) / HBAR
     eddot = qddot_d - qddot
     h = 1e-7
@@ -64,9 +65,9 @@ def test_a4_omega_is_c1_at_l():
     ctrl = A4Controller(A4Params(), NominalModel(ArmSpec(), 0.9), 1e-3)
     l = 0.002
     for side in (1, -1):
-        e_in, e_out = np.full(3, side * l * (1 - 1e-9)), np.full(3, side * l * (1 + 1e-9))
-        s_in, phi_in = ctrl.sliding_terms(e_in, np.ones(3))
-        s_out, phi_out = ctrl.sliding_terms(e_out, np.ones(3))
+        e_in, e_out = [side * l * (1 - 1e-9)] * 3, [side * l * (1 + 1e-9)] * 3
+        s_in, phi_in = ctrl.sliding_terms(e_in, [1.0] * 3)
+        s_out, phi_out = ctrl.sliding_terms(e_out, [1.0] * 3)
         np.testing.assert_allclose(s_in, s_out, rtol=1e-6)    # omega continuous
         np.testing.assert_allclose(phi_in, phi_out, rtol=1e-6)  # omega_dot continuous
     i1, i2, i3 = iota(0.8, l)
@@ -77,22 +78,22 @@ def test_a4_sliding_terms_are_consistent():
     """phi4 is the time derivative of s - edot (so s has C6 e, reading 5 of paper-notes)."""
     ctrl = A4Controller(A4Params(), NominalModel(ArmSpec(), 0.9), 1e-3)
     e, edot, h = np.array([0.3, -0.001, 0.0015]), np.array([0.4, 0.2, -0.3]), 1e-8
-    s_plus, _ = ctrl.sliding_terms(e + h * edot, edot)
-    s_minus, _ = ctrl.sliding_terms(e - h * edot, edot)
-    _, phi4 = ctrl.sliding_terms(e, edot)
-    np.testing.assert_allclose((s_plus - s_minus) / (2 * h), phi4, rtol=1e-5)
+    s_plus, _ = ctrl.sliding_terms((e + h * edot).tolist(), edot.tolist())
+    s_minus, _ = ctrl.sliding_terms((e - h * edot).tolist(), edot.tolist())
+    _, phi4 = ctrl.sliding_terms(e.tolist(), edot.tolist())
+    np.testing.assert_allclose((np.array(s_plus) - s_minus) / (2 * h), phi4, rtol=1e-5)
 
 
 def run_observer(scaling, xi, seconds, v0=0.0, max_substeps=32):
     """A4's observer on qddot = u + Xi with u = 0 and constant Xi, sampled every 1 ms."""
     params = A4Params(observer_scaling=scaling, observer_max_substeps=max_substeps)
     ctrl = A4Controller(params, NominalModel(ArmSpec(), 0.9), 1e-3)
-    memory, v = np.zeros(6), np.full(3, v0)
+    memory, v = [0.0] * 6, np.full(3, v0)
     estimates = []
     for k in range(int(seconds / 1e-3)):
-        memory = ctrl.observe(v, memory[:3], memory[3:], np.zeros(3))
+        memory = ctrl.observe(v.tolist(), memory[:3], memory[3:], [0.0] * 3)
         v = v + 1e-3 * xi
-        estimates.append(memory[3:].copy())
+        estimates.append(memory[3:])
     return np.array(estimates)
 
 
@@ -105,9 +106,8 @@ def test_a4_observer_converges_to_a_constant_disturbance():
 
 def test_a4_observer_substeps_keep_large_errors_stable():
     xi = np.array([2.0, -5.0, 0.5])
-    with np.errstate(all="ignore"):
-        single = run_observer("time_scaled", xi, 0.2, v0=100.0, max_substeps=1)
-    assert not np.all(np.isfinite(single[-1]))  # one 1 ms Euler step blows up
+    with pytest.raises(OverflowError):  # one 1 ms Euler step blows up
+        run_observer("time_scaled", xi, 0.2, v0=100.0, max_substeps=1)
     adaptive = run_observer("time_scaled", xi, 0.5, v0=100.0)
     np.testing.assert_allclose(adaptive[-100:], np.tile(xi, (100, 1)), rtol=5e-3)
 
@@ -121,7 +121,8 @@ def test_a4_observer_scalings():
     assert np.max(np.abs(slow - xi) / np.abs(xi)) > 0.5
 
 
-def test_sig_is_odd_and_keeps_sign():
-    x = np.array([-2.0, -0.5, 0.0, 0.5, 2.0])
-    np.testing.assert_allclose(sig(x, 1.5), np.sign(x) * np.abs(x) ** 1.5)
-    np.testing.assert_allclose(sig(-x, 0.7), -sig(x, 0.7))
+@pytest.mark.parametrize("x", [-2.0, -0.5, 0.0, 0.5, 2.0])
+def test_sig_is_odd_and_keeps_sign(x):
+    assert sig(x, 1.5) == pytest.approx(np.sign(x) * abs(x) ** 1.5)
+    assert sig(-x, 0.7) == -sig(x, 0.7)
+    assert sig(0.0, -0.4) == 0.0  # [0]^a = 0 even where |x|^a alone is singular

@@ -147,7 +147,8 @@ def _quadrature_settling(system, r0, threshold, n=40001):
     """T = int_threshold^|r0| dr / |r'| = int r / |r'| d(ln r), smooth in ln r."""
     log_r = np.linspace(math.log(threshold), math.log(abs(r0)), n)
     r = np.exp(log_r)
-    return float(np.trapezoid(r / np.abs(system.rate(r)), log_r))
+    rates = np.abs([system.rate(x) for x in r.tolist()])
+    return float(np.trapezoid(r / rates, log_r))
 
 
 @pytest.mark.parametrize("kind", ["L1", "L2", "T1"])

@@ -5,6 +5,7 @@ import pytest
 
 from fara_drake.diagram import build_diagram
 from fara_drake.forces import DisturbanceSpec, FrictionSpec
+from fara_drake.model import make_plant
 from fara_drake.references import EXPONENTIAL_CASE, SINUSOIDAL_CASE, ReferenceSpec
 from fara_drake.scenario import PAPER_CASES
 
@@ -31,16 +32,23 @@ def test_friction_at_known_points():
 
 @pytest.mark.parametrize("width", [1e-4, 1e-7, 0.0])
 def test_diagram_applies_d_minus_f(width):
+    """The plant's acceleration in the scenario diagram is H^-1 (tau + d - f - V qdot - g)
+    of eq (1), with tau = 0 (the controller's state before its first sample)."""
     scenario = PAPER_CASES["sinusoidal"].replace(friction=FrictionSpec(coulomb_width=width))
-    parts = build_diagram(scenario, "CTC")
+    parts = build_diagram(scenario, "A5")
     context = parts.diagram.CreateDefaultContext()
-    t, qdot = 0.7, np.array([0.3, -1e-5, 0.0])
+    t, q, qdot = 0.7, np.array([0.1, 0.3, -0.8]), np.array([0.3, -1e-5, 0.0])
     context.SetTime(t)
-    parts.plant.SetVelocities(parts.plant.GetMyMutableContextFromRoot(context), qdot)
-    port = parts.plant.get_applied_generalized_force_input_port()
-    applied = port.Eval(parts.plant.GetMyContextFromRoot(context))
-    expected = scenario.disturbance.value(t) - scenario.friction.value(qdot)
-    np.testing.assert_allclose(applied, expected, atol=1e-14)
+    plant, plant_context = parts.plant, parts.plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositionsAndVelocities(plant_context, np.r_[q, qdot])
+    qddot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[3:]
+    reference = make_plant()
+    ref_context = reference.CreateDefaultContext()
+    reference.SetPositionsAndVelocities(ref_context, np.r_[q, qdot])
+    rhs = (scenario.disturbance.value(t) - scenario.friction.value(qdot)
+           - reference.CalcBiasTerm(ref_context) + reference.CalcGravityGeneralizedForces(ref_context))
+    np.testing.assert_allclose(qddot, np.linalg.solve(reference.CalcMassMatrix(ref_context), rhs),
+                               rtol=1e-12, atol=1e-12)
 
 
 def test_disabled_forces_leave_the_port_unconnected():

@@ -22,9 +22,12 @@ from fara_drake.scenario import PAPER_CASES
 from fara_drake.simulation import simulate
 
 MAX_BYTES = 10_000_000
-# Measured at 800x600: the arm changes about 14 % of the pixels; 5 % leaves margin for
-# other camera or Chromium versions while still failing on a blank or far-away scene.
-MIN_CHANGED_FRACTION = 0.05
+ATTEMPTS, ATTEMPT_SECONDS = 3, 20  # a render takes 3-6 s (up to 11 s on a busy machine)
+# Measured at 800x600 (Chromium 156, SwiftShader): at the end of this 1 s run the arm
+# (the ghost on it) changes 6.1 % of the pixels, 8.3 % at the start with the ghost apart;
+# the slender arm, framed for its whole motion, leaves much background. Half of that
+# still fails a blank scene or Meshcat's default far view (where the arm is 0.6 %).
+MIN_CHANGED_FRACTION = 0.03
 CHANGED = 0.1  # a pixel differs clearly when a channel moves by more than this (of 1)
 # Where a file would fetch something: tag attributes, CSS, and JS loading calls.
 FETCHING_URL = re.compile(
@@ -47,25 +50,35 @@ def find_chromium() -> str:
 def screenshot(chromium: str, html: Path, png: Path) -> np.ndarray:
     """Renders `html` offline and returns the RGB screenshot, floats in [0, 1].
 
-    Each run gets a fresh profile: headless Chromium 156 hung on a reused one."""
+    Headless Chromium (156) with --virtual-time-budget now and then never finishes on
+    this page (about 1 run in 12 here, before writing anything; --timeout does not stop
+    it), so a hung attempt is killed and retried with a fresh profile."""
+    for attempt in range(ATTEMPTS):
+        if _render(chromium, html, png, png.with_suffix(f".profile{attempt}")):
+            return imread(png)[:, :, :3]
+    pytest.fail(f"Chromium hung {ATTEMPTS} times rendering {html}")
+
+
+def _render(chromium: str, html: Path, png: Path, profile: Path) -> bool:
+    """One headless run; False if it hung. Network is off: the file must play offline."""
     command = [
         chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
         "--enable-unsafe-swiftshader", "--disable-background-networking",
         "--disable-component-update", "--disable-sync", "--no-first-run",
-        "--host-resolver-rules=MAP * ~NOTFOUND",  # no network: it must play offline
-        f"--user-data-dir={png.with_suffix('.profile')}", "--window-size=800,600",
+        "--host-resolver-rules=MAP * ~NOTFOUND", f"--user-data-dir={profile}",
+        "--window-size=800,600",
         "--virtual-time-budget=3000",  # page time to load, draw, and play the 1 s clip
         f"--screenshot={png}", html.as_uri()]
     with subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                           text=True, start_new_session=True) as browser:
         try:
-            _, log = browser.communicate(timeout=60)
+            _, log = browser.communicate(timeout=ATTEMPT_SECONDS)
         except subprocess.TimeoutExpired:
             os.killpg(browser.pid, signal.SIGKILL)  # the browser and its helpers
             browser.communicate()
-            pytest.fail(f"Chromium did not finish rendering {html} in 60 s")
+            return False
     assert png.is_file(), f"Chromium wrote no screenshot:\n{log[-2000:]}"
-    return imread(png)[:, :, :3]
+    return True
 
 
 @pytest.fixture(scope="module")

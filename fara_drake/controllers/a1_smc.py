@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from .base import ModelBasedController
+from .base import ModelBasedController, per_joint
 from .params import ControllerParams, param
+from .shaping import sign
 
 
 @dataclass(frozen=True)
@@ -27,9 +26,12 @@ class A1Controller(ModelBasedController):
 
     def __init__(self, params: A1Params, nominal, period: float):
         super().__init__(nominal, period)
-        n = nominal.num_joints
-        self.C0, self.M0, self.M1 = (params.per_joint(k, n) for k in ("C0", "M0", "M1"))
+        self.gains = list(zip(*per_joint(params, ("C0", "M0", "M1"), nominal.num_joints)))
 
     def virtual_acceleration(self, e, edot):
-        s = edot + self.C0 * e
-        return self.C0 * edot + self.M0 * np.sign(s) + self.M1 * s, s
+        w, s = [], []
+        for (C0, M0, M1), ei, edi in zip(self.gains, e, edot):
+            si = edi + C0 * ei
+            w.append(C0 * edi + M0 * sign(si) + M1 * si)
+            s.append(si)
+        return w, s

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import ModelBasedController
+from .base import ModelBasedController, per_joint
 from .params import ControllerParams, Rule, param
-from .shaping import sig
+from .shaping import sig, sign
 
 THETA2_RANGE = Rule(low=1.0, high=2.0)
 
@@ -40,12 +40,14 @@ class A2Controller(ModelBasedController):
 
     def __init__(self, params: A2Params, nominal, period: float):
         super().__init__(nominal, period)
-        n = nominal.num_joints
-        self.C1, self.C2, self.theta1, self.theta2, self.M0, self.M1 = (
-            params.per_joint(k, n) for k in ("C1", "C2", "theta1", "theta2", "M0", "M1"))
+        self.gains = list(zip(*per_joint(
+            params, ("C1", "C2", "theta1", "theta2", "M0", "M1"), nominal.num_joints)))
 
     def virtual_acceleration(self, e, edot):
-        s = e + self.C1 * sig(e, self.theta1) + self.C2 * sig(edot, self.theta2)
-        phi2 = ((1.0 + self.C1 * self.theta1 * np.abs(e) ** (self.theta1 - 1.0))
-                * sig(edot, 2.0 - self.theta2) / (self.C2 * self.theta2))
-        return phi2 + self.M0 * np.sign(s) + self.M1 * s, s
+        w, s = [], []
+        for (C1, C2, th1, th2, M0, M1), ei, edi in zip(self.gains, e, edot):
+            si = ei + C1 * sig(ei, th1) + C2 * sig(edi, th2)
+            phi2 = (1.0 + C1 * th1 * abs(ei) ** (th1 - 1.0)) * sig(edi, 2.0 - th2) / (C2 * th2)
+            w.append(phi2 + M0 * sign(si) + M1 * si)
+            s.append(si)
+        return w, s

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from .base import ModelBasedController
+from .base import ModelBasedController, per_joint
 from .params import ABOVE_ONE, UNIT_OPEN, ControllerParams, param
-from .shaping import sig, sig_rate
+from .shaping import sig, sig_rate, sign
 
 
 @dataclass(frozen=True)
@@ -35,18 +33,20 @@ class A3Controller(ModelBasedController):
 
     def __init__(self, params: A3Params, nominal, period: float):
         super().__init__(nominal, period)
-        n = nominal.num_joints
-        (self.C3, self.C4, self.theta3, self.theta4, self.zeta, self.M0, self.M2,
-         self.chi2) = (params.per_joint(k, n) for k in
-                       ("C3", "C4", "theta3", "theta4", "zeta", "M0", "M2", "chi2"))
+        self.gains = list(zip(*per_joint(
+            params, ("C3", "C4", "theta3", "theta4", "zeta", "M0", "M2", "chi2"),
+            nominal.num_joints)))
 
     def virtual_acceleration(self, e, edot):
-        outer = np.abs(e) >= self.zeta
-        # Inner branch of eq (50): zeta^(theta3 - 1) e, so v is continuous at |e| = zeta.
-        slope = self.zeta ** (self.theta3 - 1.0)
-        safe = np.where(outer, np.abs(e), 1.0)
-        v = np.where(outer, sig(e, self.theta3), slope * e)
-        v_rate = np.where(outer, self.theta3 * safe ** (self.theta3 - 1.0) * edot, slope * edot)
-        s = edot + self.C3 * v + self.C4 * sig(e, self.theta4)
-        phi3 = self.C3 * v_rate + self.C4 * sig_rate(e, edot, self.theta4)
-        return phi3 + self.M0 * np.sign(s) + self.M2 * sig(s, self.chi2), s
+        w, s = [], []
+        for (C3, C4, th3, th4, zeta, M0, M2, chi2), ei, edi in zip(self.gains, e, edot):
+            if abs(ei) >= zeta:
+                v, v_rate = sig(ei, th3), th3 * abs(ei) ** (th3 - 1.0) * edi
+            else:  # eq (50)'s inner branch keeps v continuous at |e| = zeta
+                slope = zeta ** (th3 - 1.0)
+                v, v_rate = slope * ei, slope * edi
+            si = edi + C3 * v + C4 * sig(ei, th4)
+            phi3 = C3 * v_rate + C4 * sig_rate(ei, edi, th4)
+            w.append(phi3 + M0 * sign(si) + M2 * sig(si, chi2))
+            s.append(si)
+        return w, s

@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import ModelBasedController
+from .base import ModelBasedController, per_joint
 from .params import ABOVE_ONE, UNIT_OPEN, ControllerParams, Rule, param
-from .shaping import sig, sig_rate
+from .shaping import sig, sig_rate, sign
 
 OBSERVER_SCALINGS = ("time_scaled", "as_printed")
 
@@ -86,59 +86,66 @@ class A4Controller(ModelBasedController):
         n = nominal.num_joints
         # memory = [x2_hat; Xi_hat], both zero at t = 0 (the arm starts at rest).
         super().__init__(nominal, period, initial_memory=np.zeros(2 * n))
-        get = lambda k: params.per_joint(k, n)  # noqa: E731
-        self.C5, self.C6, self.C7, self.theta5, self.theta7, self.l = map(
-            get, ("C5", "C6", "C7", "theta5", "theta7", "l"))
-        self.M3, self.M4, self.M5, self.M6, self.chi4, self.chi6 = map(
-            get, ("M3", "M4", "M5", "M6", "chi4", "chi6"))
-        self.C8, self.theta8, self.theta9, self.o = map(get, ("C8", "theta8", "theta9", "o"))
-        self.C9_rate = get("C9") / (self.o if params.observer_scaling == "time_scaled" else 1.0)
-        self.iota1, self.iota2, self.iota3 = iota(self.theta7, self.l)
+        theta7, l = params.per_joint("theta7", n), params.per_joint("l", n)
+        iotas = np.transpose(iota(theta7, l)).tolist()
+        self.surface_gains = [tuple(g) + tuple(i) for g, i in zip(zip(*per_joint(
+            params, ("C5", "C6", "C7", "theta5", "theta7", "l"), n)), iotas)]
+        self.reaching_gains = list(zip(*per_joint(
+            params, ("M3", "M4", "M5", "M6", "chi4", "chi6"), n)))
+        C9 = params.per_joint("C9", n)
+        o = params.per_joint("o", n)
+        C9_rate = C9 / o if params.observer_scaling == "time_scaled" else C9
+        self.observer_gains = list(zip(*per_joint(params, ("C8", "theta8", "theta9", "o"), n),
+                                       C9_rate.tolist()))
         self.max_substeps = params.observer_max_substeps
 
     def sliding_terms(self, e, edot):
-        """(s, phi4) of eqs (53)-(55)."""
-        outer = np.abs(e) >= self.l
-        safe = np.where(outer, np.abs(e), 1.0)
-        omega = np.where(outer, sig(e, self.theta7),
-                         self.iota1 * e + self.iota2 * np.abs(e) * e + self.iota3 * e**3)
-        omega_rate = np.where(
-            outer, self.theta7 * safe ** (self.theta7 - 1.0) * edot,
-            (self.iota1 + 2.0 * self.iota2 * np.abs(e) + 3.0 * self.iota3 * e**2) * edot)
-        s = edot + self.C5 * sig(e, self.theta5) + self.C6 * e + self.C7 * omega
-        phi4 = self.C5 * sig_rate(e, edot, self.theta5) + self.C6 * edot + self.C7 * omega_rate
+        """(s, phi4) of eqs (53)-(55), lists over the joints."""
+        s, phi4 = [], []
+        for (C5, C6, C7, th5, th7, l, i1, i2, i3), ei, edi in zip(self.surface_gains, e, edot):
+            if abs(ei) >= l:
+                omega, omega_rate = sig(ei, th7), th7 * abs(ei) ** (th7 - 1.0) * edi
+            else:
+                omega = i1 * ei + i2 * abs(ei) * ei + i3 * ei**3
+                omega_rate = (i1 + 2.0 * i2 * abs(ei) + 3.0 * i3 * ei * ei) * edi
+            s.append(edi + C5 * sig(ei, th5) + C6 * ei + C7 * omega)
+            phi4.append(C5 * sig_rate(ei, edi, th5) + C6 * edi + C7 * omega_rate)
         return s, phi4
 
     def virtual_acceleration(self, e, edot):
         s, phi4 = self.sliding_terms(e, edot)
-        reaching = (self.M3 * np.sign(s) + self.M4 * sig(s, self.chi4) + self.M5 * s
-                    + self.M6 * sig(s, self.chi6))
-        return phi4 + reaching, s
+        w = [p + M3 * sign(si) + M4 * sig(si, chi4) + M5 * si + M6 * sig(si, chi6)
+             for (M3, M4, M5, M6, chi4, chi6), si, p in zip(self.reaching_gains, s, phi4)]
+        return w, s
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         n = self.num_joints
         x2_hat, xi_hat = memory[:n], memory[n:]
-        w, s = self.virtual_acceleration(q_d - q, qdot_d - qdot)
-        H, Vqdot, g = self.nominal.terms(q, qdot)
+        w, s = self.virtual_acceleration([a - b for a, b in zip(q_d, q)],
+                                         [a - b for a, b in zip(qdot_d, qdot)])
         # Hhat^-1 (tau - Vhat qdot - ghat) of eq (52) is exactly qddot_d + w - Xi_hat.
-        nominal_acceleration = qddot_d + w - xi_hat
-        tau = H @ nominal_acceleration + Vqdot + g
+        nominal_acceleration = [a + b - c for a, b, c in zip(qddot_d, w, xi_hat)]
+        tau = self.nominal.inverse_dynamics(q, qdot, nominal_acceleration)
         return tau, s, self.observe(qdot, x2_hat, xi_hat, nominal_acceleration)
 
     def observe(self, qdot, x2_hat, xi_hat, nominal_acceleration):
-        """Eq (52) over one sample, the measured qdot and the torque held (explicit Euler)."""
-        substeps = self.substeps_needed(qdot - x2_hat)
-        h = self.period / substeps
-        for _ in range(substeps):
-            u = (qdot - x2_hat) / self.o
-            dx2 = self.C8 * (sig(u, self.theta8) + sig(u, self.theta9)) + xi_hat + nominal_acceleration
-            dxi = self.C9_rate * (sig(u, 2.0 * self.theta8 - 1.0) + sig(u, 2.0 * self.theta9 - 1.0))
-            x2_hat = x2_hat + h * dx2
-            xi_hat = xi_hat + h * dxi
-        return np.concatenate([x2_hat, xi_hat])
+        """Eq (52) over one sample per joint, the measured qdot and the torque held
+        (explicit Euler); returns [x2_hat; Xi_hat] at the next sample."""
+        x2_next, xi_next = [], []
+        for (C8, th8, th9, o, C9_rate), v, x2, xi, a in zip(
+                self.observer_gains, qdot, x2_hat, xi_hat, nominal_acceleration):
+            substeps = self.substeps_needed(v - x2, C8, th9, o)
+            h = self.period / substeps
+            for _ in range(substeps):
+                u = (v - x2) / o
+                dx2 = C8 * (sig(u, th8) + sig(u, th9)) + xi + a
+                dxi = C9_rate * (sig(u, 2.0 * th8 - 1.0) + sig(u, 2.0 * th9 - 1.0))
+                x2, xi = x2 + h * dx2, xi + h * dxi
+            x2_next.append(x2)
+            xi_next.append(xi)
+        return x2_next + xi_next
 
-    def substeps_needed(self, error) -> int:
+    def substeps_needed(self, error, C8, theta9, o) -> int:
         """Euler sub-steps so that h * (gain of the theta9 channel) <= 1."""
-        u = np.abs(error) / self.o
-        gain = np.max(self.C8 * self.theta9 * u ** (self.theta9 - 1.0) / self.o)
-        return int(min(self.max_substeps, max(1, np.ceil(self.period * gain))))
+        gain = C8 * theta9 * (abs(error) / o) ** (theta9 - 1.0) / o
+        return int(min(self.max_substeps, max(1, math.ceil(self.period * gain))))

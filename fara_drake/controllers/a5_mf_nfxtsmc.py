@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import SampledController
+from .base import SampledController, per_joint
 from .params import ABOVE_ONE, AT_LEAST_ONE, UNIT_OPEN, ControllerParams, Rule, param
-from .shaping import (adaptive_exponent, gain_shape, gain_shape_rate, kappa, kappa_rate, sig)
+from .shaping import (adaptive_exponent, gain_shape, gain_shape_rate, kappa, kappa_rate, sig,
+                      sign)
 
 
 @dataclass(frozen=True)
@@ -50,33 +51,45 @@ class A5Params(ControllerParams):
             self.fail("P", self.P, f"P >= 2 j = {2.0 * self.j:g}")
 
 
-def a5_law(p: dict, e, edot, qddot_d, phi_hat):
-    """(tau, s, psi) of eqs (22), (30), (36)-(38) for one sample, given phi_hat.
-
-    `p` holds the per-joint parameter vectors (see A5Controller.gains)."""
-    exponent = adaptive_exponent(e, p["alpha"])                         # p_i below (24)
-    z = gain_shape(e, p["vartheta"], p["varsigma"])                     # (24)
-    z_rate = gain_shape_rate(e, edot, p["vartheta"], p["varsigma"])
-    k, k_rate = kappa(e, exponent), kappa_rate(e, edot, exponent)      # (23), (31)
-    s = edot + 2.0 * p["a"] / z * k                                     # (22)
-    psi = 2.0 * p["a"] / z**2 * (k_rate * z - k * z_rate)               # (30)
-    K = 2.0 * p["b"] / gain_shape(s, p["mu"], p["epsilon"])             # K below (38)
-    omega = adaptive_exponent(s, p["lambda"])
-    reaching = p["phi_bar"] * np.sign(s) + K * sig(s, omega)            # (38) / Hbar
-    tau = phi_hat + p["Hbar"] * (qddot_d + psi + reaching)              # (36)-(38)
-    return tau, s, psi
+GAIN_NAMES = ("a", "vartheta", "varsigma", "alpha", "phi_bar", "b", "mu", "epsilon",
+              "lambda_", "Hbar")
 
 
-def tde_estimate(tau_delayed, Hbar, q, q_delayed, q_delayed2, j, started: bool):
+def a5_joint_law(g, e, edot, qddot_d, phi_hat):
+    """(tau, s, psi) of one joint, eqs (22)-(24), (30), (36)-(38), given phi_hat.
+
+    `g` holds that joint's (a, vartheta, varsigma, alpha, phi_bar, b, mu, epsilon,
+    lambda, Hbar)."""
+    a, vartheta, varsigma, alpha, phi_bar, b, mu, epsilon, lam, hbar = g
+    p = adaptive_exponent(e, alpha)                          # p_i below (24)
+    z = gain_shape(e, vartheta, varsigma)                    # (24)
+    z_rate = gain_shape_rate(e, edot, vartheta, varsigma)
+    k, k_rate = kappa(e, p), kappa_rate(e, edot, p)          # (23), (31)
+    s = edot + 2.0 * a / z * k                               # (22)
+    psi = 2.0 * a / (z * z) * (k_rate * z - k * z_rate)      # (30)
+    K = 2.0 * b / gain_shape(s, mu, epsilon)                 # K below (38)
+    reaching = phi_bar * sign(s) + K * sig(s, adaptive_exponent(s, lam))  # (38) / Hbar
+    return phi_hat + hbar * (qddot_d + psi + reaching), s, psi           # (36)-(38)
+
+
+def a5_law(gains, e, edot, qddot_d, phi_hat):
+    """a5_joint_law over the joints: lists (tau, s, psi)."""
+    out = [a5_joint_law(*args) for args in zip(gains, e, edot, qddot_d, phi_hat)]
+    return [o[0] for o in out], [o[1] for o in out], [o[2] for o in out]
+
+
+def tde_estimate(tau_delayed, hbar, q, q_delayed, q_delayed2, j, started: bool):
     """phi_hat = tau(t-j) - Hbar qddot(t-j) (33), qddot(t-j) by eq (34) (0 until t > P)."""
     if not started:
-        return np.array(tau_delayed, dtype=float)
-    return tau_delayed - Hbar * (q - 2.0 * q_delayed + q_delayed2) / j**2
+        return list(tau_delayed)
+    return [tau - h * (x - 2.0 * x1 + x2) / (j * j)
+            for tau, h, x, x1, x2 in zip(tau_delayed, hbar, q, q_delayed, q_delayed2)]
 
 
 class A5Controller(SampledController):
     """TDE + fixed-time sliding surface + fixed-time reaching law. Model-free: no plant
-    terms, only Hbar. Memory = the last 2k samples of q and the last k torques (j = k T)."""
+    terms, only Hbar. Memory = the last 2k samples of q and the last k torques (j = k T),
+    newest first."""
 
     name = "A5"
 
@@ -88,19 +101,19 @@ class A5Controller(SampledController):
         n = num_joints
         super().__init__(n, period, initial_memory=np.zeros(3 * k * n))
         self.k = k
-        self.gains = {name: params.per_joint(attr, n) for name, attr in (
-            ("a", "a"), ("vartheta", "vartheta"), ("varsigma", "varsigma"), ("alpha", "alpha"),
-            ("phi_bar", "phi_bar"), ("b", "b"), ("mu", "mu"), ("epsilon", "epsilon"),
-            ("lambda", "lambda_"), ("Hbar", "Hbar"))}
+        self.gains = list(zip(*per_joint(params, GAIN_NAMES, n)))
+        self.hbar = [g[-1] for g in self.gains]
         self.j, self.P = params.j, params.P
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         n, k = self.num_joints, self.k
-        q_hist = memory[:2 * k * n].reshape(2 * k, n)      # q(t - T), ..., q(t - 2kT)
-        tau_hist = memory[2 * k * n:].reshape(k, n)         # tau(t - T), ..., tau(t - kT)
+        q_hist, tau_hist = memory[:2 * k * n], memory[2 * k * n:]
         started = t > self.P + 1e-9 * self.period
-        phi_hat = tde_estimate(tau_hist[k - 1], self.gains["Hbar"], q, q_hist[k - 1],
-                               q_hist[2 * k - 1], self.j, started)
-        tau, s, _ = a5_law(self.gains, q_d - q, qdot_d - qdot, qddot_d, phi_hat)
-        new_memory = np.concatenate([q, q_hist[:-1].ravel(), tau, tau_hist[:-1].ravel()])
-        return tau, s, new_memory
+        phi_hat = tde_estimate(tau_hist[(k - 1) * n:k * n], self.hbar, q,
+                               q_hist[(k - 1) * n:k * n], q_hist[(2 * k - 1) * n:], self.j,
+                               started)
+        e = [a - b for a, b in zip(q_d, q)]
+        edot = [a - b for a, b in zip(qdot_d, qdot)]
+        tau, s, _ = a5_law(self.gains, e, edot, qddot_d, phi_hat)
+        memory = q + q_hist[:-n] + tau + tau_hist[:-n]
+        return tau, s, memory

@@ -3,9 +3,12 @@ every control period and holds its torque until the next sample (zero-order hold
 
 All memory lives in declared discrete state: group `torque`, group `sliding_surface`
 and, for methods that need it, one `memory` group (A4's observer, A5's delayed samples).
+The update works on lists of floats, one entry per joint (see shaping.py for why).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -37,20 +40,26 @@ class SampledController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
-        """Returns (tau, s, new_memory) for one sample."""
+        """(tau, s, new_memory) for one sample; all arguments are lists of floats."""
         raise NotImplementedError
 
     def _update(self, context, discrete_state):
         n = self.num_joints
-        x = self._state.Eval(context)
-        r = self._reference.Eval(context)
+        x = self._state.Eval(context).tolist()
+        r = self._reference.Eval(context).tolist()
         memory = None
         if self._memory is not None:
-            memory = context.get_discrete_state(self._memory).get_value()
+            memory = context.get_discrete_state(self._memory).get_value().tolist()
         t = context.get_time()
-        tau, s, memory = self.control(t, x[:n], x[n:], r[:n], r[n:2 * n], r[2 * n:], memory)
-        if not np.all(np.isfinite(tau)):
-            joint = int(np.flatnonzero(~np.isfinite(tau))[0]) + 1
+        try:
+            tau, s, memory = self.control(t, x[:n], x[n:], r[:n], r[n:2 * n], r[2 * n:], memory)
+        except (ArithmeticError, ValueError) as err:  # overflow, 0 ** -a, math domain
+            errors = [abs(a - b) for a, b in zip(r[:n], x[:n])]
+            joint = errors.index(max(errors)) + 1
+            raise SimulationDiverged(t, joint, f"{self.name}'s control law failed ({err}); "
+                                     f"largest tracking error on this joint") from None
+        if not math.isfinite(math.fsum(abs(v) for v in tau)):
+            joint = next(i for i, v in enumerate(tau) if not math.isfinite(v)) + 1
             raise SimulationDiverged(t, joint, f"{self.name} computed a non-finite torque")
         discrete_state.get_mutable_vector(self._tau).SetFromVector(tau)
         discrete_state.get_mutable_vector(self._s).SetFromVector(s)
@@ -59,19 +68,26 @@ class SampledController(LeafSystem):
 
 
 class ModelBasedController(SampledController):
-    """tau = Hhat (qddot_d + w) + Vhat qdot + ghat, the common form of eqs (46), (48), (51), (56).
+    """tau = Hhat (qddot_d + w) + Vhat qdot + ghat, the common form of eqs (46), (48), (51),
+    (56), evaluated as the nominal model's inverse dynamics at acceleration qddot_d + w.
 
-    Subclasses give the method's virtual acceleration w and sliding surface s."""
+    Subclasses give the method's virtual acceleration w and sliding surface s per joint."""
 
     def __init__(self, nominal, period: float, initial_memory=None):
         super().__init__(nominal.num_joints, period, initial_memory)
         self.nominal = nominal
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
-        e, edot = q_d - q, qdot_d - qdot
-        w, s = self.virtual_acceleration(e, edot)
-        H, Vqdot, g = self.nominal.terms(q, qdot)
-        return H @ (qddot_d + w) + Vqdot + g, s, memory
+        w, s = self.virtual_acceleration([a - b for a, b in zip(q_d, q)],
+                                         [a - b for a, b in zip(qdot_d, qdot)])
+        tau = self.nominal.inverse_dynamics(q, qdot, [a + b for a, b in zip(qddot_d, w)])
+        return tau, s, memory
 
     def virtual_acceleration(self, e, edot):
+        """(w, s), lists over the joints."""
         raise NotImplementedError
+
+
+def per_joint(params, names, n):
+    """The named parameters as lists of n floats (a scalar is broadcast)."""
+    return [params.per_joint(name, n).tolist() for name in names]
