@@ -208,7 +208,7 @@ class FixedTimeSystem:
         return float(_KINDS[self.kind][1](*self._args()))
 
     def simulate(self, r0: float, t_end: float | None = None, threshold: float = 1e-8, *,
-                 accuracy: float = 1e-10, publish_period: float = 1e-3,
+                 accuracy: float = 1e-8, publish_period: float = 1e-3,
                  min_step: float = 1e-7) -> SettlingRun:
         """Integrate from r0 to t_end (default: the bound) with Drake; see simulate_settling."""
         return simulate_settling(self.rate, r0, self.bound() if t_end is None else t_end,
@@ -217,7 +217,7 @@ class FixedTimeSystem:
 
 
 def simulate_settling(rate_fn: Callable[[float], float], r0: float, t_end: float,
-                      threshold: float = 1e-8, *, accuracy: float = 1e-10,
+                      threshold: float = 1e-8, *, accuracy: float = 1e-8,
                       publish_period: float = 1e-3, min_step: float = 1e-7) -> SettlingRun:
     """Run r' = rate_fn(r) from r0 in a Drake Simulator (error-controlled RK3), log r
     every publish_period, and measure the first time |r| <= threshold.

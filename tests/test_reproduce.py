@@ -98,10 +98,10 @@ def test_a_failed_reproduce_leaves_nothing_behind(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("figure failed")
 
-    monkeypatch.setattr(rep, "draw_figures", broken)
+    monkeypatch.setattr(rep, "record", broken)
     monkeypatch.setattr(rep, "paper_specs", lambda quick: [
         RunSpec("exponential", "A5", "A5", duration=2.0)])
     out = tmp_path / "results"
     with pytest.raises(RuntimeError, match="figure failed"):
-        reproduce(out, quick=True, jobs=1, progress=lambda m: None, recordings=False)
+        reproduce(out, quick=True, jobs=1, progress=lambda m: None, recordings=True)
     assert list(tmp_path.iterdir()) == []

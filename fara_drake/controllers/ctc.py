@@ -19,13 +19,13 @@ NON_NEGATIVE = Rule(low=0.0, low_closed=True)
 
 @dataclass(frozen=True)
 class CTCParams(ControllerParams):
-    """PID gains of the outer loop: kp = 400, kd = 40 (critically damped at 20 rad/s) and
-    ki = 1000 1/s^3, which removes the offset the 10 % model error and d(t) leave."""
+    """PD gains of the outer loop: kp = 900, kd = 60 (critically damped at 30 rad/s), which
+    keep the offset the 10 % model error and d(t) leave below 1e-2 rad (ki = 0)."""
 
     method = "CTC"
-    kp: float | tuple = param(400.0)
-    kd: float | tuple = param(40.0)
-    ki: float | tuple = param(1000.0, NON_NEGATIVE)
+    kp: float | tuple = param(900.0)
+    kd: float | tuple = param(60.0)
+    ki: float | tuple = param(0.0, NON_NEGATIVE)
 
 
 def make_ctc(params: CTCParams, nominal, period: float):
@@ -42,13 +42,17 @@ def make_ctc(params: CTCParams, nominal, period: float):
     desired_acceleration = builder.AddNamedSystem(
         "desired_acceleration", MatrixGain(np.hstack([zero, zero, eye])))
     hold = builder.AddNamedSystem("zero_order_hold", ZeroOrderHold(period, n))
+    # The reference is sampled too: Drake's PID keeps an integrator state (even at ki = 0)
+    # whose derivative would otherwise pull the reference at every integrator stage.
+    sampled = builder.AddNamedSystem("reference_sample", ZeroOrderHold(period, 3 * n))
     builder.Connect(desired_state.get_output_port(), idc.get_input_port_desired_state())
     builder.Connect(desired_acceleration.get_output_port(),
                     idc.get_input_port_desired_acceleration())
     builder.Connect(idc.get_output_port_control(), hold.get_input_port())
     builder.ExportInput(idc.get_input_port_estimated_state(), "state")
-    reference = builder.ExportInput(desired_state.get_input_port(), "reference")
-    builder.ConnectInput(reference, desired_acceleration.get_input_port())
+    builder.ExportInput(sampled.get_input_port(), "reference")
+    builder.Connect(sampled.get_output_port(), desired_state.get_input_port())
+    builder.Connect(sampled.get_output_port(), desired_acceleration.get_input_port())
     builder.ExportOutput(hold.get_output_port(), "torque")
     diagram = builder.Build()
     diagram.set_name("CTC")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import shutil
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from importlib import metadata
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from ..results import atomic_write_text
 from . import figures as fig
 from .paper_values import PAPER_IAE, PAPER_RMSE
 from .report import markdown, write_tables
-from .runs import paper_specs, run_all
+from .runs import execute, paper_specs
 
 FIGURE_NUMBERS = {"exponential": (4, 5, 8, 9), "sinusoidal": (10, 11, 14, 15)}
 
@@ -35,22 +36,22 @@ def versions() -> str:
 
 
 def reproduce(out_dir="results", quick=False, jobs=None, progress=print, recordings=True):
-    """Builds the whole results tree; returns {"report": path, "results": runs, "wall": s}."""
+    """Builds the whole results tree; returns {"report": path, "results": runs, "wall": s}.
+
+    One process pool does everything that takes time: the closed-loop runs, the fixed-time
+    systems of Figure 1, and each case's figures as soon as that case's runs are done."""
     start = time.perf_counter()
     out_dir = Path(out_dir)
     jobs = jobs or os.cpu_count() or 1
     stage = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
     shutil.rmtree(stage, ignore_errors=True)
     try:
-        specs = paper_specs(quick)
-        progress(f"simulating {len(specs)} closed-loop runs on {jobs} process(es) ...")
-        results = run_all(specs, stage, jobs, lambda done, total, r: progress(
-            f"  [{done}/{total}] {r.spec.name}: {r.wall:.2f} s, "
-            f"RMSE {', '.join(f'{x:.3e}' for x in r.metrics.rmse)} rad"))
-        progress("simulating the fixed-time systems of Remark 3 (Figure 1) ...")
-        fig1 = fig.figure1_data()
-        progress("drawing figures ...")
-        figures = draw_figures(results, fig1, stage)
+        specs = sorted(paper_specs(quick), key=lambda s: list(FIGURE_NUMBERS).index(s.case))
+        progress(f"simulating {len(specs)} closed-loop runs and Figure 1 on {jobs} process(es) ...")
+        with ProcessPoolExecutor(jobs) as pool:
+            results, fig1, figures = _run_pipeline(pool, specs, stage, progress)
+        fig.save(fig.figure1(fig1), stage / "figures" / "fig01_fixed_time.png")
+        figures = [("Figure 1: fixed-time systems", "figures/fig01_fixed_time.png")] + figures
         paths = []
         if recordings:
             progress("recording Meshcat playbacks ...")
@@ -68,29 +69,49 @@ def reproduce(out_dir="results", quick=False, jobs=None, progress=print, recordi
             "wall": time.perf_counter() - start}
 
 
-def draw_figures(results, fig1, stage: Path):
-    """Every paper figure as figures/*.png; returns [(title, relative path)]."""
-    made = []
+def _run_pipeline(pool, specs, stage, progress):
+    runs = {pool.submit(execute, spec, stage): spec for spec in specs}
+    fig1 = pool.submit(fig.figure1_data)
+    pending = {case: {s.name for s in specs if s.case == case} for case in FIGURE_NUMBERS}
+    results, figure_jobs = {}, []
+    for future in as_completed(runs):
+        r = future.result()
+        results[r.spec.name] = r
+        progress(f"  [{len(results)}/{len(specs)}] {r.spec.name}: {r.wall:.2f} s, "
+                 f"RMSE {', '.join(f'{x:.3e}' for x in r.metrics.rmse)} rad")
+        pending[r.spec.case].discard(r.spec.name)
+        if not pending[r.spec.case]:
+            case_runs = {n: v for n, v in results.items() if v.spec.case == r.spec.case
+                         and v.spec.label in fig.PAPER_LABELS}
+            figure_jobs += [pool.submit(draw_figure, case_runs, r.spec.case, item, stage)
+                            for item in case_figures(r.spec.case)]
+            progress(f"  drawing the {r.spec.case} figures ...")
+    figures = [job.result() for job in figure_jobs]
+    results = {spec.name: results[spec.name] for spec in specs}
+    return results, fig1.result(), sorted(figures, key=lambda item: item[1])
 
-    def keep(title, name, figure):
-        fig.save(figure, stage / "figures" / name)
-        made.append((title, f"figures/{name}"))
 
-    keep("Figure 1: fixed-time systems", "fig01_fixed_time.png", fig.figure1(fig1))
-    for case, (n_track, n_err, n_bar, n_tau) in FIGURE_NUMBERS.items():
-        runs = {r.spec.label: r for r in results.values()
-                if r.spec.case == case and r.spec.label in fig.COLORS and "-" not in r.spec.label}
-        keep(f"Figure {n_track}: tracking, {case}", f"fig{n_track:02d}_tracking_{case}.png",
-             fig.tracking(runs, case, n_track))
-        for j in range(3):
-            keep(f"Figure {n_err + j}: joint {j + 1} error, {case}",
-                 f"fig{n_err + j:02d}_error_joint{j + 1}_{case}.png",
-                 fig.tracking_error(runs, case, j, n_err + j))
-        keep(f"Figure {n_bar}: RMSE and IAE, {case}", f"fig{n_bar:02d}_rmse_iae_{case}.png",
-             fig.rmse_iae_bars(runs, case, PAPER_RMSE[case], PAPER_IAE[case], n_bar))
-        keep(f"Figure {n_tau}: torques, {case}", f"fig{n_tau:02d}_torque_{case}.png",
-             fig.torques(runs, case, n_tau))
-    return made
+def case_figures(case):
+    """(title, file name, drawing function, extra args) of one case's paper figures."""
+    n_track, n_err, n_bar, n_tau = FIGURE_NUMBERS[case]
+    items = [(f"Figure {n_track}: tracking, {case}", f"fig{n_track:02d}_tracking_{case}.png",
+              fig.tracking, (n_track,))]
+    items += [(f"Figure {n_err + j}: joint {j + 1} error, {case}",
+               f"fig{n_err + j:02d}_error_joint{j + 1}_{case}.png", fig.tracking_error,
+               (j, n_err + j)) for j in range(3)]
+    items += [(f"Figure {n_bar}: RMSE and IAE, {case}", f"fig{n_bar:02d}_rmse_iae_{case}.png",
+               fig.rmse_iae_bars, (PAPER_RMSE[case], PAPER_IAE[case], n_bar)),
+              (f"Figure {n_tau}: torques, {case}", f"fig{n_tau:02d}_torque_{case}.png",
+               fig.torques, (n_tau,))]
+    return items
+
+
+def draw_figure(results, case, item, stage: Path):
+    """Draws one figure of `case_figures` to figures/NAME; returns (title, relative path)."""
+    title, name, draw, args = item
+    runs = {r.spec.label: r for r in results.values() if r.spec.label in fig.PAPER_LABELS}
+    fig.save(draw(runs, case, *args), stage / "figures" / name)
+    return title, f"figures/{name}"
 
 
 def record(results, stage: Path):

@@ -18,15 +18,17 @@ from ..results import atomic_write_bytes  # noqa: E402
 
 COLORS = {"A1": "#1f77b4", "A2": "#ff7f0e", "A3": "#2ca02c", "A4": "#9467bd", "A5": "#d62728",
           "A4-as-printed": "#8c564b", "CTC": "#7f7f7f"}
+PAPER_LABELS = ("A1", "A2", "A3", "A4", "A5")
 SYSTEM_COLORS = {"L1": "#1f77b4", "L2": "#2ca02c", "T1": "#d62728"}
 FIG1_R0 = (0.2, 0.5, 1.0, 2.0, 5.0, 20.0, 100.0)
 plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
-                     "figure.dpi": 100, "savefig.dpi": 110, "legend.fontsize": 8})
+                     "figure.dpi": 100, "savefig.dpi": 110, "legend.fontsize": 8,
+                     "figure.constrained_layout.use": True, "path.simplify_threshold": 0.5})
 
 
 def save(fig, path) -> None:
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", bbox_inches="tight")
+    fig.savefig(buffer, format="png")
     plt.close(fig)
     atomic_write_bytes(path, buffer.getvalue())
 
