@@ -17,6 +17,9 @@ from .references import ReferenceSource
 from .scenario import Scenario
 
 
+GUARD_SAMPLES = 10  # the divergence guard looks every 10 control periods
+
+
 @dataclass
 class ScenarioDiagram:
     diagram: Diagram
@@ -63,7 +66,7 @@ def build_diagram(scenario: Scenario, controller: str | System,
     builder.Connect(torque, plant.get_actuation_input_port())
 
     period = scenario.control_period
-    guard = builder.AddNamedSystem("divergence_guard", DivergenceGuard(n, period))
+    guard = builder.AddNamedSystem("divergence_guard", DivergenceGuard(n, GUARD_SAMPLES * period))
     builder.Connect(plant.get_state_output_port(), guard.get_input_port())
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, period),

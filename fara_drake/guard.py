@@ -14,7 +14,8 @@ VELOCITY_LIMIT = 1000.0
 
 class DivergenceGuard(LeafSystem):
     """Samples the plant state [q; qdot] every `period` and raises SimulationDiverged
-    on a non-finite value or one beyond the limits."""
+    on a non-finite value or one beyond the limits. (A1-A5 also stop on a non-finite
+    torque at every sample; the guard covers any controller, every few samples.)"""
 
     def __init__(self, num_joints: int, period: float):
         super().__init__()

@@ -7,6 +7,7 @@ Case 2 (sinusoidal):  q_d = offset + amplitude sin(frequency t + phase).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -36,9 +37,13 @@ class ReferenceSpec:
     def num_joints(self) -> int:
         return len(self.offset)
 
+    @cached_property
+    def _arrays(self):
+        return np.asarray(self.offset, dtype=float), np.asarray(self.amplitude, dtype=float)
+
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, qdot_d, qddot_d) at time t."""
-        c, A = np.asarray(self.offset), np.asarray(self.amplitude)
+        c, A = self._arrays
         if self.kind == "exponential":
             x = A * np.exp(-self.rate * t)
             return c + x, -self.rate * x, self.rate**2 * x

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from importlib import metadata
 from pathlib import Path
 
@@ -18,7 +18,7 @@ from ..results import atomic_write_text
 from . import figures as fig
 from .paper_values import PAPER_IAE, PAPER_RMSE
 from .report import markdown, write_tables
-from .runs import execute, paper_specs
+from .runs import execute, paper_specs, process_pool
 
 FIGURE_NUMBERS = {"exponential": (4, 5, 8, 9), "sinusoidal": (10, 11, 14, 15)}
 
@@ -48,7 +48,7 @@ def reproduce(out_dir="results", quick=False, jobs=None, progress=print, recordi
     try:
         specs = sorted(paper_specs(quick), key=lambda s: list(FIGURE_NUMBERS).index(s.case))
         progress(f"simulating {len(specs)} closed-loop runs and Figure 1 on {jobs} process(es) ...")
-        with ProcessPoolExecutor(jobs) as pool:
+        with process_pool(jobs) as pool:
             results, fig1, figures = _run_pipeline(pool, specs, stage, progress)
         fig.save(fig.figure1(fig1), stage / "figures" / "fig01_fixed_time.png")
         figures = [("Figure 1: fixed-time systems", "figures/fig01_fixed_time.png")] + figures

@@ -3,6 +3,7 @@ DIR/runs/<case>-<label>/ as `fara-drake run` writes it."""
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -63,6 +64,12 @@ def execute(spec: RunSpec, out_dir: Path) -> RunResult:
     return RunResult(spec, trajectory, m, record, wall)
 
 
+def process_pool(jobs: int) -> ProcessPoolExecutor:
+    """Worker processes started from a clean fork server: forking the caller directly is
+    unsafe once it runs threads (Meshcat's server, for one)."""
+    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("forkserver"))
+
+
 def run_all(specs, out_dir: Path, jobs: int, progress=None) -> dict[str, RunResult]:
     """Runs every spec on `jobs` processes; `progress(done, total, result)` after each."""
     results = {}
@@ -72,7 +79,7 @@ def run_all(specs, out_dir: Path, jobs: int, progress=None) -> dict[str, RunResu
             if progress:
                 progress(len(results), len(specs), results[spec.name])
         return results
-    with ProcessPoolExecutor(jobs) as pool:
+    with process_pool(jobs) as pool:
         futures = [pool.submit(execute, spec, out_dir) for spec in specs]
         for future in as_completed(futures):
             result = future.result()
