@@ -97,6 +97,9 @@ class A4Controller(ModelBasedController):
         C9_rate = C9 / o if params.observer_scaling == "time_scaled" else C9
         self.observer_gains = list(zip(*per_joint(params, ("C8", "theta8", "theta9", "o"), n),
                                        C9_rate.tolist()))
+        # |qdot - x2_hat| up to which one Euler step per sample keeps h * gain <= 1.
+        self.single_step_limit = [o * (o / (period * C8 * th9)) ** (1.0 / (th9 - 1.0))
+                                  for C8, _, th9, o, _ in self.observer_gains]
         self.max_substeps = params.observer_max_substeps
 
     def sliding_terms(self, e, edot):
@@ -132,9 +135,10 @@ class A4Controller(ModelBasedController):
         """Eq (52) over one sample per joint, the measured qdot and the torque held
         (explicit Euler); returns [x2_hat; Xi_hat] at the next sample."""
         x2_next, xi_next = [], []
-        for (C8, th8, th9, o, C9_rate), v, x2, xi, a in zip(
-                self.observer_gains, qdot, x2_hat, xi_hat, nominal_acceleration):
-            substeps = self.substeps_needed(v - x2, C8, th9, o)
+        for (C8, th8, th9, o, C9_rate), limit, v, x2, xi, a in zip(
+                self.observer_gains, self.single_step_limit, qdot, x2_hat, xi_hat,
+                nominal_acceleration):
+            substeps = 1 if abs(v - x2) <= limit else self.substeps_needed(v - x2, C8, th9, o)
             h = self.period / substeps
             for _ in range(substeps):
                 u = (v - x2) / o
