@@ -178,7 +178,7 @@ def _bounds_section(results) -> list[str]:
     lines += ["", f"T_max (eq 44) = {b.t_max:.4f} s.", ""]
     for case in cases_of(results):
         lines += [f"Measured convergence time (s), {case}:", "",
-                  "| method | joint 1 | joint 2 | joint 3 | below T_max |", "|---|---|---|---|---|"]
+                  "| method | joint 1 | joint 2 | joint 3 | below A5's T_max |", "|---|---|---|---|---|"]
         for row in convergence_rows(results, case):
             below = all(np.isfinite(x) and x < b.t_max for x in row[1:])
             lines.append(f"| {row[0]} | " + " | ".join(fmt_time(x) for x in row[1:])
