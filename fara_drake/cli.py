@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -14,8 +15,8 @@ from .controllers import METHODS, get_method
 from .controllers.params import parse_override
 from .errors import SimulationDiverged
 from .results import write_run
-from .scenario import PAPER_CASES, load_scenario
-from .simulation import simulate
+from .scenario import PAPER_CASES, from_dict, load_scenario, to_dict
+from .simulation import resolve_params, simulate
 
 
 class UsageError(Exception):
@@ -38,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default results/runs/CASE-CONTROLLER)")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="override a controller parameter, e.g. --param a=4 (repeatable)")
+    add_perturbation_options(run)
     rep = sub.add_parser("reproduce", help="every table and figure of the paper, into DIR")
     rep.add_argument("--out", default="results", help="output folder (default results/)")
     rep.add_argument("--quick", action="store_true",
@@ -46,7 +48,68 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-recordings", action="store_true", help="skip the Meshcat HTML files")
     rep.add_argument("--update-readme", metavar="README",
                      help="also refresh the README's headline table and figures")
+    sweep = sub.add_parser("sweep", help="many runs from a sweep spec (TOML)")
+    sweep.add_argument("spec", help="the sweep spec, see fara_drake/sweep.py")
+    sweep.add_argument("--out", help="output folder (default results/sweeps/NAME)")
+    sweep.add_argument("--jobs", type=_positive_int, help="local processes (default: all cores)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on a Dask cluster, e.g. tcp://host:8786")
+    study = sub.add_parser("study", help="a robustness study shipped in scenarios/studies/")
+    study.add_argument("name", help="initial-conditions | noise | saturation | payload")
+    study.add_argument("--out", help="output folder (default results/studies/NAME)")
+    study.add_argument("--jobs", type=_positive_int)
+    study.add_argument("--scheduler", metavar="ADDRESS")
+    study.add_argument("--samples", type=_positive_int, help="override the number of random samples")
     return parser
+
+
+PERTURBATION_OPTIONS = (  # flag, scenario field, type, help
+    ("--noise-q", "perturbations.noise_q", float, "std of Gaussian noise on measured q (rad)"),
+    ("--noise-v", "perturbations.noise_v", float, "std of noise on measured qdot (rad/s)"),
+    ("--seed", "perturbations.seed", int, "seed of the measurement noise"),
+    ("--torque-limit", "perturbations.torque_limit", "list", "actuator limits, N m (1 or n values)"),
+    ("--payload", "perturbations.payload", float, "unknown payload at the tip (kg)"),
+    ("--tde-delay", "perturbations.tde_delay", float, "A5's TDE delay j (s)"),
+    ("--disturbance-scale", "disturbance.scale", float, "scale factor on d(t)"),
+    ("--uncertainty", "model_uncertainty", float, "model factor of A1-A4 (paper: 0.9)"),
+    ("--urdf", "arm.urdf", str, "another arm's URDF (fully actuated, base link base_link)"),
+    ("--joints", "arm.joints", "names", "the URDF's actuated joints, in order (comma list)"),
+)
+
+
+def add_perturbation_options(parser) -> None:
+    for flag, field, kind, text in PERTURBATION_OPTIONS:
+        parser.add_argument(flag, dest=field, type=str if kind in ("list", "names") else kind,
+                            help=text, default=None)
+
+
+def apply_options(scenario, args):
+    """The scenario with the command line's perturbation options applied (and checked)."""
+    data, changed = to_dict(scenario), False
+    for flag, field, kind, _ in PERTURBATION_OPTIONS:
+        value = getattr(args, field, None)
+        if value is None:
+            continue
+        if kind == "list":
+            value = [float(v) for v in _split(flag, value)]
+        elif kind == "names":
+            value = _split(flag, value)
+        elif kind is str:
+            value = str(Path(value).resolve())
+        section, _, key = field.rpartition(".")
+        (data.setdefault(section, {}) if section else data)[key] = value
+        changed = True
+    return from_dict(data, source="command line") if changed else scenario
+
+
+def _split(flag, text):
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise UsageError(f"{flag} {text!r}: expected a comma list")
+    try:
+        return items if flag == "--joints" else [float(t) for t in items]
+    except ValueError:
+        raise UsageError(f"{flag} {text!r}: expected numbers") from None
 
 
 def _positive_int(text):
@@ -74,20 +137,20 @@ def main(argv=None) -> int:
         return 2
 
 
-def resolve_run(case: str, controller: str, duration, param_texts):
+def resolve_run(case: str, controller: str, duration, param_texts, args=None):
     """(scenario, params) from command-line text; raises ValueError naming the field."""
     scenario = load_scenario(case)
+    if args is not None:
+        scenario = apply_options(scenario, args)
     if duration is not None:
         scenario = scenario.replace(duration=duration)
-    method = get_method(controller)
-    overrides = dict(scenario.params.get(controller, {}))
-    overrides.update(parse_override(text) for text in param_texts)
-    params = method.params().with_overrides(overrides)
+    get_method(controller)
+    params = resolve_params(scenario, controller, dict(parse_override(t) for t in param_texts))
     return scenario, params
 
 
 def cmd_run(args) -> int:
-    scenario, params = resolve_run(args.case, args.controller, args.duration, args.param)
+    scenario, params = resolve_run(args.case, args.controller, args.duration, args.param, args)
     out = Path(args.out or f"results/runs/{scenario.name}-{args.controller}")
     print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
           flush=True)
@@ -129,8 +192,10 @@ def format_table(m, bounds=None) -> str:
             row += f" {bounds['total'][i]:>8.3f}"
         rows.append(row)
     if bounds:
+        times = np.array(m.convergence_time, dtype=float)
+        worst = _num(np.nan if np.isnan(times).any() else times.max())
         rows.append(f"T_max (eq 44) = {bounds['t_max']:.3f} s; measured convergence "
-                    f"(|e| < 1e-3 rad) max = {_num(np.nanmax(m.convergence_time))} s")
+                    f"(|e| < 1e-3 rad), slowest joint: {worst}" + ("" if worst == "never" else " s"))
     return "\n".join(rows)
 
 
@@ -153,7 +218,31 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "reproduce": cmd_reproduce}
+def cmd_sweep(args) -> int:
+    from .sweep import load_spec, run_sweep
+    from .sweep_plots import write_plots
+    spec = load_spec(args.spec)
+    out = Path(args.out or f"results/sweeps/{spec.name}")
+    start = time.perf_counter()
+    rows = run_sweep(spec, out, args.jobs or os.cpu_count(), args.scheduler,
+                     progress=lambda m: print(m, flush=True))
+    plots = write_plots(spec, rows, out)
+    failed = sum(r["status"] != "ok" for r in rows)
+    print(f"{len(rows)} points ({failed} failed or diverged) in {time.perf_counter() - start:.1f} s; "
+          f"wrote {out}/results.csv and {len(plots)} plots")
+    return 0
+
+
+def cmd_study(args) -> int:
+    from .studies import run_study
+    start = time.perf_counter()
+    summary = run_study(args.name, args.out, args.jobs or os.cpu_count(), args.scheduler,
+                        args.samples, progress=lambda m: print(m, flush=True))
+    print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "reproduce": cmd_reproduce, "sweep": cmd_sweep, "study": cmd_study}
 
 if __name__ == "__main__":
     sys.exit(main())

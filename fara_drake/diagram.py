@@ -4,15 +4,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import (Adder, LogVectorOutput, MatrixGain, RandomSource,
+                                        Saturation, VectorLogSink)
+from pydrake.common import RandomDistribution
 
 from .controllers import make_controller
 from .controllers.params import ControllerParams
 from .forces import add_applied_forces, set_viscous_friction
 from .guard import DivergenceGuard
-from .model import add_arm, check_fully_actuated
+from .model import add_arm, add_payload, check_fully_actuated
 from .references import ReferenceSource
 from .scenario import Scenario
 
@@ -41,6 +45,7 @@ def build_diagram(scenario: Scenario, controller: str | System,
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     plant.set_name("plant")
     add_arm(plant, scenario.arm)
+    add_payload(plant, scenario.arm, scenario.perturbations.payload)
     set_viscous_friction(plant, scenario.friction)
     plant.Finalize()
     check_fully_actuated(plant, scenario.arm)
@@ -58,11 +63,12 @@ def build_diagram(scenario: Scenario, controller: str | System,
         ctrl = controller
     name = controller if isinstance(controller, str) else ctrl.get_name()
     ctrl = builder.AddNamedSystem("controller", ctrl)
-    for port, source in (("state", plant.get_state_output_port()),
-                         ("reference", reference.get_output_port())):
+    measured = _add_measurement(builder, plant.get_state_output_port(), scenario)
+    for port, source in (("state", measured), ("reference", reference.get_output_port())):
         if ctrl.HasInputPort(port):
             builder.Connect(source, ctrl.GetInputPort(port))
     torque = ctrl.GetOutputPort("torque") if ctrl.HasOutputPort("torque") else ctrl.get_output_port()
+    torque = _add_actuators(builder, torque, scenario, n)
     builder.Connect(torque, plant.get_actuation_input_port())
 
     period = scenario.control_period
@@ -82,3 +88,31 @@ def build_diagram(scenario: Scenario, controller: str | System,
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-{name}")
     return ScenarioDiagram(diagram, plant, ctrl, loggers, scene_graph, name)
+
+
+def _add_measurement(builder, state, scenario: Scenario):
+    """The state the controller samples: the plant's, plus Gaussian noise if asked."""
+    p = scenario.perturbations
+    if not p.noisy:
+        return state
+    n = scenario.num_joints
+    noise = builder.AddNamedSystem("measurement_noise", RandomSource(
+        RandomDistribution.kGaussian, 2 * n, scenario.control_period))
+    scale = builder.AddNamedSystem("measurement_noise_std", MatrixGain(
+        np.diag([p.noise_q] * n + [p.noise_v] * n)))
+    total = builder.AddNamedSystem("measured_state", Adder(2, 2 * n))
+    builder.Connect(noise.get_output_port(), scale.get_input_port())
+    builder.Connect(state, total.get_input_port(0))
+    builder.Connect(scale.get_output_port(), total.get_input_port(1))
+    return total.get_output_port()
+
+
+def _add_actuators(builder, torque, scenario: Scenario, n: int):
+    """The torque that reaches the joints: clamped to the actuator limits if given."""
+    limits = scenario.perturbations.torque_limit
+    if not limits:
+        return torque
+    limit = np.broadcast_to(np.asarray(limits, dtype=float), (n,))
+    clamp = builder.AddNamedSystem("actuator_limits", Saturation(-limit, limit))
+    builder.Connect(torque, clamp.get_input_port())
+    return clamp.get_output_port()

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import JointActuatorIndex, SpatialInertia
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 FARA_AT2_URDF = MODELS_DIR / "fara_at2.urdf"
@@ -19,15 +20,21 @@ class ArmSpec:
     """Which URDF to load and how to fix it to the world.
 
     `joints` lists the actuated joints in control order; empty means every
-    actuated joint in the file, in actuator order."""
+    actuated joint in the file, in actuator order. The tip (where a payload sits) is the
+    point `tip_offset` (m) in the frame of `tip_link`; an empty `tip_link` means the child
+    link of the last actuated joint. The default is the FARA AT2's flange."""
 
     urdf: str = str(FARA_AT2_URDF)
     base_link: str = "base_link"
     joints: tuple[str, ...] = ()
+    tip_link: str = ""
+    tip_offset: tuple[float, ...] = (0.38, 0.0, 0.0)
 
     def __post_init__(self):
         if not Path(self.urdf).is_file():
             raise ValueError(f"arm.urdf = {self.urdf!r}: no such file")
+        if len(self.tip_offset) != 3:
+            raise ValueError(f"arm.tip_offset = {self.tip_offset}: expected 3 numbers (m)")
 
 
 def add_arm(plant: MultibodyPlant, arm: ArmSpec) -> None:
@@ -36,6 +43,25 @@ def add_arm(plant: MultibodyPlant, arm: ArmSpec) -> None:
     parser.package_map().PopulateFromFolder(str(Path(arm.urdf).parent))
     parser.AddModels(arm.urdf)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.base_link))
+
+
+def add_payload(plant: MultibodyPlant, arm: ArmSpec, mass: float) -> None:
+    """A payload (a 1 cm solid sphere of `mass` kg) welded at the arm's tip; call before
+    Finalize. It is added to the simulated plant only, so no controller's model knows it."""
+    if mass <= 0:
+        return
+    tip = _tip_body(plant, arm)
+    payload = plant.AddRigidBody("payload", tip.model_instance(),
+                                 SpatialInertia.SolidSphereWithMass(mass, 0.01))
+    plant.WeldFrames(tip.body_frame(), payload.body_frame(),
+                     RigidTransform(np.asarray(arm.tip_offset, dtype=float)))
+
+
+def _tip_body(plant, arm: ArmSpec):
+    if arm.tip_link:
+        return plant.GetBodyByName(arm.tip_link)
+    joints = [plant.get_joint(i) for i in plant.GetJointIndices() if plant.get_joint(i).num_velocities()]
+    return joints[-1].child_body()
 
 
 def make_plant(arm: ArmSpec = ArmSpec(), time_step: float = 0.0) -> MultibodyPlant:

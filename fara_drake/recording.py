@@ -9,6 +9,8 @@ that animation, the scene and meshcat.js in one file, so it plays offline in a b
 
 from __future__ import annotations
 
+import gc
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,15 +78,25 @@ def recording_html(trajectory, fps: float = 30.0, meshcat: Meshcat | None = None
     if not fps > 0:
         raise ValueError(f"fps = {fps!r}: must be positive")
     meshcat = meshcat if meshcat is not None else Meshcat()
-    meshcat.Delete()
-    meshcat.DeleteRecording()
-    scene = _build_scene(trajectory.scenario.arm, meshcat)
-    t, q, q_d = _frames(trajectory, fps)
-    tips = _tip_path(scene, q_d, tip_in_last_link)
-    set_stage(meshcat, _view(scene, q, q_d, tip_in_last_link))
-    meshcat.SetLine(f"/drake/{PREFIX}/desired_tip_path", tips.T, 3.0, PATH_COLOR)
-    _record(meshcat, scene, t, q, q_d, fps)
-    return meshcat.StaticHtml()
+    try:
+        meshcat.Delete()
+        meshcat.DeleteRecording()
+        scene = _build_scene(trajectory.scenario.arm, meshcat)
+        t, q, q_d = _frames(trajectory, fps)
+        tips = _tip_path(scene, q_d, tip_in_last_link)
+        set_stage(meshcat, _view(scene, q, q_d, tip_in_last_link))
+        meshcat.SetLine(f"/drake/{PREFIX}/desired_tip_path", tips.T, 3.0, PATH_COLOR)
+        _record(meshcat, scene, t, q, q_d, fps)
+        return meshcat.StaticHtml()
+    finally:
+        release_meshcat_references()
+
+
+def release_meshcat_references() -> None:
+    """Collects the diagrams that hold a Meshcat now, on this thread. Drake aborts when a
+    Meshcat dies on another thread than its own, which a later garbage-collection pass
+    (in a worker pool's manager thread, say) would otherwise do."""
+    gc.collect()
 
 
 def camera_view(trajectory, fps: float = 30.0, tip_in_last_link=TIP_IN_LAST_LINK) -> CameraView:

@@ -55,6 +55,41 @@ class IntegratorSpec:
 
 
 @dataclass(frozen=True)
+class PerturbationSpec:
+    """What the paper did not test; every entry is off by default, so the paper's cases
+    stay as they are. Unknown to every controller's model.
+
+    - noise_q, noise_v: standard deviations (rad, rad/s) of Gaussian noise on the measured
+      q and qdot the controller samples, new at every sample, seeded by `seed`;
+    - torque_limit: per-joint actuator limits (N m), one value for all joints or one each;
+      the actuator clamps the command;
+    - payload: a point mass (kg) at the arm's tip (ArmSpec.tip_link/tip_offset);
+    - tde_delay: A5's TDE delay j (s), a whole number of control periods; P follows as
+      max(P, 2 j). (The disturbance scale and the model-error factor of A1-A4 are
+      `disturbance.scale` and `model_uncertainty`.)"""
+
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    seed: int = 0
+    torque_limit: tuple[float, ...] = ()
+    payload: float = 0.0
+    tde_delay: float = 0.0
+
+    def __post_init__(self):
+        for name in ("noise_q", "noise_v", "payload", "tde_delay"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    math.isfinite(value) and value >= 0):
+                raise ScenarioError(f"perturbations.{name} = {value!r}: must be a number >= 0")
+        for limit in self.torque_limit:
+            _require_positive("perturbations.torque_limit", limit)
+
+    @property
+    def noisy(self) -> bool:
+        return self.noise_q > 0 or self.noise_v > 0
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One closed-loop experiment. Angles in rad, times in s."""
 
@@ -69,6 +104,7 @@ class Scenario:
     model_uncertainty: float = 0.9
     arm: ArmSpec = ArmSpec()
     integrator: IntegratorSpec = IntegratorSpec()
+    perturbations: PerturbationSpec = PerturbationSpec()
     params: dict = field(default_factory=dict)  # per-method overrides: {"A5": {"a": 4.0}}
 
     def __post_init__(self):
@@ -85,6 +121,9 @@ class Scenario:
         if self.control_period > self.duration:
             raise ScenarioError(f"control_period = {self.control_period} exceeds "
                                 f"duration = {self.duration}")
+        if len(self.perturbations.torque_limit) not in (0, 1, n):
+            raise ScenarioError(f"perturbations.torque_limit has "
+                                f"{len(self.perturbations.torque_limit)} values; give 1 or {n}")
         if not isinstance(self.params, dict) or not all(
                 isinstance(v, dict) for v in self.params.values()):
             raise ScenarioError("params: expected one table per method, e.g. [params.A5]")
@@ -116,6 +155,10 @@ def load_scenario(text_or_path: str | Path) -> Scenario:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML ({err})") from None
+    arm = data.get("arm")
+    if isinstance(arm, dict) and isinstance(arm.get("urdf"), str):
+        # A relative URDF path is relative to the scenario file, not to the working folder.
+        data["arm"] = {**arm, "urdf": str((path.parent / arm["urdf"]).resolve())}
     return from_dict(data, source=str(path))
 
 
@@ -169,6 +212,8 @@ def _convert(value, hint, name: str):
     if hint is float or hint is int:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{name} = {value!r}: expected a number")
+        if hint is int and value != int(value):
+            raise ScenarioError(f"{name} = {value!r}: expected a whole number")
         return hint(value)
     if hint is str:
         if not isinstance(value, str):

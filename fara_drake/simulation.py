@@ -7,6 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
+from pydrake.common import RandomGenerator
+
+from .controllers import get_method
 from .controllers.params import ControllerParams
 from .diagram import build_diagram
 from .errors import SimulationDiverged
@@ -39,9 +42,13 @@ def simulate(scenario: Scenario, controller, params: ControllerParams | None = N
     """Simulates `scenario` under `controller` (a method name or a System, see
     `build_diagram`); raises SimulationDiverged on blow-up. With `meshcat`, the arm is
     drawn live (fara_drake.recording saves playbacks)."""
+    if params is None and isinstance(controller, str):
+        params = resolve_params(scenario, controller)
     parts = build_diagram(scenario, controller, params, meshcat)
     simulator = Simulator(parts.diagram)
     context = simulator.get_mutable_context()
+    if scenario.perturbations.noisy:
+        parts.diagram.SetRandomContext(context, RandomGenerator(scenario.perturbations.seed))
     plant_context = parts.plant.GetMyMutableContextFromRoot(context)
     parts.plant.SetPositions(plant_context, np.asarray(scenario.q0))
     parts.plant.SetVelocities(plant_context, np.asarray(scenario.v0))
@@ -57,6 +64,19 @@ def simulate(scenario: Scenario, controller, params: ControllerParams | None = N
     except RuntimeError as err:
         raise _explain_failure(err, context.get_time(), parts.plant, plant_context) from None
     return _record(parts, context, scenario, parts.controller_name, steps)
+
+
+def resolve_params(scenario: Scenario, method: str, overrides: dict | None = None):
+    """A method's parameters for a scenario: Table 1's defaults, then the scenario's
+    [params.METHOD] table, then its TDE-delay perturbation (A5: j, and P >= 2 j), then
+    `overrides` (the command line's --param). Raises ValueError naming a bad one."""
+    cls = get_method(method).params
+    merged = dict(scenario.params.get(method, {}))
+    delay = scenario.perturbations.tde_delay
+    if method == "A5" and delay > 0:
+        merged.update(j=delay, P=max(cls().with_overrides(merged).P, 2.0 * delay))
+    merged.update(overrides or {})
+    return cls().with_overrides(merged)
 
 
 def _configure_integrator(simulator: Simulator, spec: IntegratorSpec) -> None:

@@ -17,7 +17,8 @@ import pytest
 from matplotlib.image import imread
 from pydrake.geometry import Meshcat
 
-from fara_drake.recording import PREFIX, camera_view, set_stage, write_recording
+from fara_drake.recording import (PREFIX, camera_view, release_meshcat_references, set_stage,
+                                  write_recording)
 from fara_drake.scenario import PAPER_CASES
 from fara_drake.simulation import simulate
 
@@ -83,7 +84,8 @@ def _render(chromium: str, html: Path, png: Path, profile: Path) -> bool:
 
 @pytest.fixture(scope="module")
 def meshcat():
-    return Meshcat()
+    yield Meshcat()
+    release_meshcat_references()  # Drake aborts if a Meshcat dies on another thread
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +106,8 @@ def empty_scene(tmp_path_factory, short_run):
     set_stage(meshcat, camera_view(short_run))
     path = tmp_path_factory.mktemp("empty") / "empty.html"
     path.write_text(meshcat.StaticHtml())
+    del meshcat
+    release_meshcat_references()
     return path
 
 

@@ -117,7 +117,7 @@ def draw_figure(results, case, item, stage: Path):
 def record(results, stage: Path):
     from pydrake.geometry import Meshcat
 
-    from ..recording import write_recording
+    from ..recording import release_meshcat_references, write_recording
     meshcat = Meshcat()
     paths = []
     for r in results.values():
@@ -125,6 +125,8 @@ def record(results, stage: Path):
             rel = f"recordings/{r.spec.case}-A5.html"
             write_recording(r.trajectory, stage / rel, meshcat=meshcat)
             paths.append(rel)
+    del meshcat
+    release_meshcat_references()
     return paths
 
 

@@ -1,0 +1,84 @@
+"""The robustness studies shipped in scenarios/studies/: sweeps with a short Markdown
+summary of what they found, computed from the sweep they just ran."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .controllers.a5_mf_nfxtsmc import A5Params
+from .fixed_time import a5_settling_bounds
+from .results import atomic_write_text
+from .sweep import load_spec, run_sweep
+from .sweep_plots import COLORS, plt, save, scalar, worst, write_plots
+
+STUDIES_DIR = Path(__file__).resolve().parent.parent / "scenarios" / "studies"
+STUDIES = ("initial-conditions", "noise", "saturation", "payload")
+
+
+def run_study(name, out=None, jobs=None, scheduler=None, samples=None, progress=None) -> Path:
+    """Runs a study's sweep and writes DIR/SUMMARY.md; returns its path."""
+    if name not in STUDIES:
+        raise ValueError(f"study = {name!r}: must be one of {', '.join(STUDIES)}")
+    spec = load_spec(STUDIES_DIR / f"{name}.toml")
+    if samples:
+        spec = dataclasses.replace(spec, samples=samples)
+    out = Path(out or f"results/studies/{name}")
+    rows = run_sweep(spec, out, jobs, scheduler, progress)
+    plots = write_plots(spec, rows, out)
+    lines = [f"# Study: {name}", "", f"{len(rows)} closed-loop runs, "
+             f"{sum(r['status'] == 'ok' for r in rows)} completed; spec "
+             f"`scenarios/studies/{name}.toml`, table `results.csv`.", ""]
+    if name == "initial-conditions":
+        lines += _initial_conditions(spec, rows, out)
+    else:
+        lines += _by_axis(spec, rows)
+    lines += [f"![{p}]({p})" for p in plots] + [""]
+    return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
+
+
+def _initial_conditions(spec, rows, out: Path) -> list[str]:
+    """Convergence time against the initial error norm, with A5's T_max (eq 44)."""
+    t_max = a5_settling_bounds(A5Params(), 3).t_max
+    norm = np.array([np.linalg.norm([r[f"initial_error[{i}]"] for i in range(3)]) for r in rows])
+    conv = worst(rows, "convergence_time")
+    fig, ax = plt.subplots(figsize=(8, 5))
+    lines = ["| method | runs | converged | largest convergence time (s) | median (s) | "
+             "slope vs initial error (s/rad) |", "|---|---|---|---|---|---|"]
+    for m in spec.methods:
+        mask = np.array([r["method"] == m for r in rows])
+        ok = mask & np.isfinite(conv)
+        ax.plot(norm[mask], np.where(np.isfinite(conv[mask]), conv[mask], np.nan), "o", ms=3,
+                color=COLORS.get(m), label=m)
+        slope = np.polyfit(norm[ok], conv[ok], 1)[0] if ok.sum() > 2 else np.nan
+        lines.append(f"| {m} | {mask.sum()} | {ok.sum()} | {np.max(conv[ok]) if ok.any() else np.nan:.3f} | "
+                     f"{np.median(conv[ok]) if ok.any() else np.nan:.3f} | {slope:.3f} |")
+    ax.axhline(t_max, color="k", ls="--", label=f"A5 T_max (eq 44) = {t_max:.3f} s")
+    ax.set(xlabel="initial error norm ||e(0)|| (rad)", ylabel="convergence time, slowest joint (s)",
+           title="Convergence time (|e| < 1e-3 rad) against the initial error")
+    ax.legend()
+    save(fig, out / "plots/convergence_vs_initial_error.png")
+    return [f"A5's guaranteed bound T_max (eq 44) = {t_max:.4f} s. Convergence: first time after "
+            "which |e| < 1e-3 rad on every joint (slowest joint shown).", ""] + lines + [
+        "", "![convergence](plots/convergence_vs_initial_error.png)", ""]
+
+
+def _by_axis(spec, rows) -> list[str]:
+    """A table per axis value and method of the worst joint's RMSE, convergence, chattering."""
+    lines = []
+    for axis in spec.axes:
+        lines += [f"Worst joint per run, against `{axis.name}` (mean over the other axes):", "",
+                  "| " + axis.name + " | method | ok | RMSE (rad) | convergence (s) | chattering (N m) | peak torque (N m) |",
+                  "|---|---|---|---|---|---|---|"]
+        values = sorted({scalar(r[axis.name]) for r in rows})
+        metrics = {k: worst(rows, k) for k in ("rmse", "convergence_time", "chattering", "max_abs_torque")}
+        for v in values:
+            for m in spec.methods:
+                mask = np.array([r["method"] == m and scalar(r[axis.name]) == v for r in rows])
+                ok = mask & np.isfinite(metrics["rmse"])
+                cells = [f"{np.nanmean(metrics[k][ok]):.3e}" if ok.any() else "-" for k in metrics]
+                lines.append(f"| {v:g} | {m} | {ok.sum()}/{mask.sum()} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines

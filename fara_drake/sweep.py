@@ -1,0 +1,317 @@
+"""Parameter sweeps: many closed-loop runs from one spec, on local cores or a Dask cluster.
+
+A spec (TOML) names a base scenario, the methods and the axes to vary:
+
+    base = "sinusoidal"            # a paper case or a scenario TOML (relative to the spec)
+    methods = ["A1", "A5"]
+    duration = 5.0                 # optional: overrides the base scenario's
+    samples = 20                   # random axes: this many joint samples ...
+    seed = 1                       # ... from this seed
+
+    [[axis]]
+    name = "perturbations.noise_q" # a scenario field (dotted, [i] for one element),
+    values = [0.0, 1e-5, 1e-4]     # "params.NAME" for a controller parameter, or
+                                   # "initial_error[i]" (q0[i] = q_d(0)[i] - value)
+    [[axis]]
+    name = "initial_error[0]"
+    range = [-1.5, 1.5]            # a random axis
+
+Grid axes multiply; random axes are sampled together. Each point is one run, recorded
+(whatever its outcome) as DIR/points/<id>.json as soon as it finishes, so an interrupted
+sweep resumes where it stopped; DIR/results.csv is the tidy table of all of them.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import re
+import time
+import tomllib
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .controllers import METHODS
+from .results import atomic_write_text, json_safe
+from .scenario import PAPER_CASES, ScenarioError, from_dict, load_scenario, to_dict
+
+METRIC_KEYS = ("rmse", "iae", "convergence_time", "chattering", "max_abs_torque")
+SPEC_KEYS = {"base", "methods", "duration", "samples", "seed", "axis", "name"}
+
+
+class SweepError(ValueError):
+    """A bad sweep spec; the message names the field."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str
+    values: tuple = ()
+    range: tuple = ()
+
+    @property
+    def random(self) -> bool:
+        return bool(self.range)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    base: dict                # the base scenario as plain data
+    methods: tuple[str, ...]
+    axes: tuple[Axis, ...]
+    samples: int = 0
+    seed: int = 0
+    name: str = "sweep"
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep: a method and a value per axis."""
+
+    index: int
+    method: str
+    values: tuple = field(default_factory=tuple)  # ((axis name, value), ...)
+
+    @property
+    def id(self) -> str:
+        text = json.dumps([self.method, [[k, v] for k, v in self.values]])
+        return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def load_spec(path) -> SweepSpec:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SweepError(f"sweep spec {str(path)!r}: no such file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SweepError(f"{path}: not valid TOML ({err})") from None
+    return spec_from_dict(data, path.parent, source=str(path))
+
+
+def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep") -> SweepSpec:
+    unknown = sorted(set(data) - SPEC_KEYS)
+    if unknown:
+        raise SweepError(f"{source}: unknown field {unknown[0]!r} (known: {', '.join(sorted(SPEC_KEYS))})")
+    base_name = data.get("base", "sinusoidal")
+    try:
+        base = load_scenario(base_name if base_name in PAPER_CASES else folder / base_name)
+        if "duration" in data:
+            base = base.replace(duration=float(data["duration"]))
+    except ValueError as err:
+        raise SweepError(f"{source}: base: {err}") from None
+    methods = tuple(data.get("methods", ("A1", "A2", "A3", "A4", "A5")))
+    for m in methods:
+        if m not in METHODS:
+            raise SweepError(f"{source}: methods: {m!r} is not one of {', '.join(METHODS)}")
+    axes = tuple(_axis(a, i, source) for i, a in enumerate(data.get("axis", [])))
+    samples = data.get("samples", 0)
+    if any(a.random for a in axes) and not (isinstance(samples, int) and samples > 0):
+        raise SweepError(f"{source}: samples = {samples!r}: random axes need samples >= 1")
+    return SweepSpec(to_dict(base), methods, axes, samples, int(data.get("seed", 0)),
+                     str(data.get("name", Path(source).stem)))
+
+
+def _axis(data, i, source) -> Axis:
+    where = f"{source}: axis[{i}]"
+    if not isinstance(data, dict) or "name" not in data:
+        raise SweepError(f"{where}: needs a name")
+    extra = sorted(set(data) - {"name", "values", "range"})
+    if extra:
+        raise SweepError(f"{where}: unknown field {extra[0]!r}")
+    if ("values" in data) == ("range" in data):
+        raise SweepError(f"{where} ({data['name']}): give either values or range")
+    if "range" in data and (len(data["range"]) != 2 or not data["range"][0] < data["range"][1]):
+        raise SweepError(f"{where} ({data['name']}): range = {data['range']} must be [low, high]")
+    return Axis(data["name"], tuple(data.get("values", ())), tuple(data.get("range", ())))
+
+
+def points(spec: SweepSpec) -> list[Point]:
+    """Every run of the sweep, in a fixed order (so ids and results are reproducible)."""
+    grid = [a for a in spec.axes if not a.random]
+    rand = [a for a in spec.axes if a.random]
+    combos = list(itertools.product(*[a.values for a in grid])) or [()]
+    rng = np.random.default_rng(spec.seed)
+    draws = [tuple(float(rng.uniform(*a.range)) for a in rand)
+             for _ in range(spec.samples if rand else 1)]
+    out = []
+    for method in spec.methods:
+        for combo in combos:
+            for draw in draws:
+                values = tuple(zip([a.name for a in grid], combo)) + tuple(
+                    zip([a.name for a in rand], draw))
+                out.append(Point(len(out), method, values))
+    return out
+
+
+def run_point(base: dict, point: Point) -> dict:
+    """Simulates one point; always returns a row (status "ok", "error" or "diverged")."""
+    from . import metrics
+    from .errors import SimulationDiverged
+    from .simulation import resolve_params, simulate
+    row = {"id": point.id, "index": point.index, "method": point.method,
+           **{k: v for k, v in point.values}}
+    start = time.perf_counter()
+    try:
+        scenario, overrides = apply_point(base, point)
+        params = resolve_params(scenario, point.method, overrides)
+        m = metrics.compute(simulate(scenario, point.method, params))
+        row.update(status="ok", error="")
+        for key in METRIC_KEYS:
+            for j, x in enumerate(getattr(m, key)):
+                row[f"{key}{j + 1}"] = x
+    except SimulationDiverged as err:
+        row.update(status="diverged", error=str(err))
+    except (ValueError, ArithmeticError) as err:
+        row.update(status="error", error=str(err))
+    except Exception as err:  # a sweep records every failure and goes on
+        row.update(status="error", error=f"{type(err).__name__}: {err}; "
+                   + traceback.format_exc(limit=2).splitlines()[-1])
+    row["wall"] = time.perf_counter() - start
+    return json_safe(row)
+
+
+def apply_point(base: dict, point: Point):
+    """(scenario, controller overrides) for one point."""
+    data = copy.deepcopy(base)
+    overrides = {}
+    errors = {}
+    for name, value in point.values:
+        if name.startswith("params."):
+            overrides[name[len("params."):]] = value
+        elif name.startswith("initial_error["):
+            errors[_index(name)] = value
+        else:
+            _set(data, name, value)
+    scenario = from_dict(data, source=f"point {point.id}")
+    if errors:
+        q_d0 = scenario.reference.evaluate(0.0)[0]
+        q0 = list(scenario.q0)
+        for i, e in errors.items():
+            q0[i] = float(q_d0[i] - e)
+        scenario = scenario.replace(q0=tuple(q0))
+    method_params = METHODS[point.method].params
+    known = {f for f in method_params.__dataclass_fields__} | set(method_params.aliases)
+    return scenario, {k: v for k, v in overrides.items() if k in known}
+
+
+def _index(name: str) -> int:
+    match = re.fullmatch(r".*\[(\d+)\]", name)
+    if not match:
+        raise ScenarioError(f"axis {name!r}: expected NAME[i]")
+    return int(match.group(1))
+
+
+def _set(data: dict, name: str, value) -> None:
+    parts = name.split(".")
+    target = data
+    for part in parts[:-1]:
+        if not isinstance(target.get(part), dict):
+            raise ScenarioError(f"axis {name!r}: {part!r} is not a table of the scenario")
+        target = target[part]
+    last = parts[-1]
+    if "[" in last:
+        key, i = last.split("[")[0], _index(last)
+        if not isinstance(target.get(key), list) or i >= len(target[key]):
+            raise ScenarioError(f"axis {name!r}: no element {i} in {key!r}")
+        target[key] = list(target[key])
+        target[key][i] = value
+    elif last not in target:
+        raise ScenarioError(f"axis {name!r}: the scenario has no field {last!r}")
+    else:
+        target[last] = list(value) if isinstance(value, list) else value
+
+
+def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None) -> list[dict]:
+    """Runs every point not yet recorded under out_dir; returns all rows in point order."""
+    out_dir = Path(out_dir)
+    todo_all = points(spec)
+    done = _recorded(out_dir)
+    todo = [p for p in todo_all if p.id not in done]
+    by_id = {p.id: p for p in todo}
+    if progress:
+        progress(f"{len(todo_all)} points, {len(todo_all) - len(todo)} already done, "
+                 f"{len(todo)} to run" + (f" on {scheduler}" if scheduler else ""))
+    for i, row in enumerate(_execute(spec.base, todo, jobs, scheduler), 1):
+        atomic_write_text(out_dir / "points" / f"{row['id']}.json", json.dumps(row) + "\n")
+        done[row["id"]] = row
+        if progress:
+            progress(f"  [{len(done)}/{len(todo_all)}] {row['method']} "
+                     + ", ".join(f"{k}={_short(v)}" for k, v in by_id[row["id"]].values)
+                     + f": {row['status']} ({row['wall']:.2f} s)")
+    rows = [done[p.id] for p in todo_all]
+    atomic_write_text(out_dir / "results.csv", table_csv(spec, rows))
+    return rows
+
+
+def _short(value):
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _recorded(out_dir: Path) -> dict:
+    rows = {}
+    for path in sorted((out_dir / "points").glob("*.json")):
+        try:
+            row = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue  # unreadable: run that point again
+        rows[row["id"]] = row
+    return rows
+
+
+def _execute(base, todo, jobs, scheduler):
+    """Yields rows as points finish: a Dask cluster if `scheduler`, else local processes."""
+    if not todo:
+        return
+    if scheduler:
+        try:
+            from dask.distributed import Client, as_completed as dask_completed
+        except ImportError:
+            raise SweepError("--scheduler needs dask.distributed: pip install 'fara-drake[dask]'") from None
+        with Client(scheduler) as client:
+            futures = [client.submit(run_point, base, p, pure=False) for p in todo]
+            for future in dask_completed(futures):
+                yield future.result()
+        return
+    from concurrent.futures import as_completed
+    from .reproduce.runs import process_pool
+    with process_pool(jobs or 1) as pool:
+        for future in as_completed([pool.submit(run_point, base, p) for p in todo]):
+            yield future.result()
+
+
+def table_columns(spec: SweepSpec, rows) -> list[str]:
+    n = max((int(k[4:]) for r in rows for k in r if re.fullmatch(r"rmse\d+", k)), default=0)
+    metrics = [f"{k}{j}" for k in METRIC_KEYS for j in range(1, n + 1)]
+    return ["index", "method"] + [a.name for a in spec.axes] + ["status"] + metrics + ["error", "wall"]
+
+
+def table_csv(spec: SweepSpec, rows) -> str:
+    columns = table_columns(spec, rows)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, columns, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in columns})
+    return buffer.getvalue()
+
+
+def read_table(path) -> list[dict]:
+    with open(path) as f:
+        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def _number(text):
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    return value if not math.isnan(value) else float("nan")
