@@ -130,3 +130,16 @@ def test_a5_closes_the_loop_on_all_six_joints(tmp_path, capsys):
         assert abs(e[0]) >= 0.1, f"joint {i} starts with an error"
         assert np.abs(e[settled]).max() < 1e-3, f"joint {i}"
         assert np.abs(data[f"tau{i}"]).max() < (1500.0 if i <= 3 else 500.0), f"joint {i}"
+
+
+def test_the_urdf_and_joints_options_select_the_arm(tmp_path, capsys):
+    """--urdf/--joints override the scenario's arm; a wrong joint list is named."""
+    from fara_drake.cli import main
+    toml = str(Path(__file__).resolve().parent.parent / "scenarios" / "fara_at2_6dof.toml")
+    urdf = str(Path(__file__).resolve().parent.parent / "models" / "fara_at2_6dof.urdf")
+    joints = ",".join(f"joint{i}" for i in range(1, 7))
+    assert main(["run", "--case", toml, "--controller", "A5", "--duration", "1.6",
+                 "--urdf", urdf, "--joints", joints, "--out", str(tmp_path / "ok")]) == 0
+    assert main(["run", "--case", toml, "--controller", "A5", "--duration", "1.6",
+                 "--urdf", urdf, "--joints", "joint1,joint2", "--out", str(tmp_path / "bad")]) == 2
+    assert "arm.joints = ['joint1', 'joint2']" in capsys.readouterr().err

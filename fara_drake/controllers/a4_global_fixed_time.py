@@ -9,12 +9,14 @@ Readings of the printed equations (docs/paper-notes.md):
   Table 1's gains. By default the observer runs in fast time t/o, i.e.
   d/dt Xi_hat = (C9 / o)(...); `observer_scaling = "as_printed"` keeps the printed form.
 - eq (54)'s `iota2 [e]^2` is the sign-power |e| e (its derivative in eq 55 is 2 |e| edot).
-- The observer is integrated by explicit Euler, one step per 1 ms sample while that is
-  stable. Its first channel's gain grows with the error (theta9 > 1): a single step is
-  unstable once |qdot - x2_hat| exceeds about 4.5 rad/s at Table 1's gains, so the update
-  then sub-steps (up to `observer_max_substeps`) to keep h * gain <= 1. Sub-steps hold the
-  1 ms measurement, which biases the steady state by a few per cent, so they are used
-  only when needed.
+- The observer is integrated by explicit Euler, one step per 1 ms sample while
+  h * gain <= 1. Its first channel's gain grows with the error (theta9 > 1): at Table 1's
+  gains that holds up to |qdot - x2_hat| = 0.14 rad/s, and a single step becomes unstable
+  past h * gain = 2 (about 4.5 rad/s), so beyond 0.14 rad/s the update sub-steps (up to
+  `observer_max_substeps`). Sub-steps hold the 1 ms measurement, which biases the steady
+  state by a few per cent, so they are used only when needed.
+- theta8 must exceed 0.5 (the paper prints 0 < theta8 < 1): the Xi_hat channel's exponent
+  2 theta8 - 1 must be positive, or the observer is singular at zero error.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class A4Params(ControllerParams):
     chi6: float | tuple = param(0.8, UNIT_OPEN)
     C8: float | tuple = param(2.0 * math.sqrt(6.0))
     C9: float | tuple = param(5.0)
-    theta8: float | tuple = param(0.8, UNIT_OPEN)
+    theta8: float | tuple = param(0.8, Rule(low=0.5, high=1.0))  # paper-notes reading 14
     theta9: float | tuple = param(1.2, Rule(low=1.0, high=1.5))
     o: float | tuple = param(0.01, UNIT_OPEN)
     observer_scaling: str = field(default="time_scaled")
