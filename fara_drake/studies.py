@@ -65,11 +65,19 @@ def _initial_conditions(spec, rows, out: Path) -> list[str]:
         "", "![convergence](plots/convergence_vs_initial_error.png)", ""]
 
 
+def _mean(values) -> str:
+    """Mean, or "never" when a run never converged (NaN), "-" when there is nothing."""
+    if not len(values):
+        return "-"
+    return "never" if np.isnan(values).any() else f"{np.mean(values):.3e}"
+
+
 def _by_axis(spec, rows) -> list[str]:
     """A table per axis value and method of the worst joint's RMSE, convergence, chattering."""
     lines = []
     for axis in spec.axes:
-        lines += [f"Worst joint per run, against `{axis.name}` (mean over the other axes):", "",
+        lines += [f"Worst joint per run, against `{axis.name}` (mean over the other axes; "
+                  "convergence: |e| < 1e-3 rad on every joint, \"never\" if any run did not):", "",
                   "| " + axis.name + " | method | ok | RMSE (rad) | convergence (s) | chattering (N m) | peak torque (N m) |",
                   "|---|---|---|---|---|---|---|"]
         values = sorted({scalar(r[axis.name]) for r in rows})
@@ -78,7 +86,7 @@ def _by_axis(spec, rows) -> list[str]:
             for m in spec.methods:
                 mask = np.array([r["method"] == m and scalar(r[axis.name]) == v for r in rows])
                 ok = mask & np.isfinite(metrics["rmse"])
-                cells = [f"{np.nanmean(metrics[k][ok]):.3e}" if ok.any() else "-" for k in metrics]
+                cells = [_mean(metrics[k][ok]) for k in metrics]
                 lines.append(f"| {v:g} | {m} | {ok.sum()}/{mask.sum()} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines

@@ -12,12 +12,14 @@ PLOTTED = (("rmse", "RMSE (rad)"), ("convergence_time", "convergence time (s)"),
 
 
 def worst(rows, key):
-    """Per row, the largest metric over the joints (NaN where the run failed)."""
+    """Per row, the largest metric over the joints; NaN where the run failed or, for the
+    convergence time, where any joint never converged (stored as null / empty)."""
     out = []
     for r in rows:
         values = [r[k] for k in r if k.startswith(key) and k[len(key):].isdigit()]
-        values = [v for v in values if isinstance(v, float)]
-        out.append(max(values) if values and r.get("status") == "ok" else np.nan)
+        values = [v if isinstance(v, (int, float)) else np.nan for v in values]
+        ok = values and r.get("status") == "ok"
+        out.append(float(np.max(values)) if ok else np.nan)
     return np.array(out, dtype=float)
 
 
