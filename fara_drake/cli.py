@@ -204,7 +204,10 @@ def _num(x) -> str:
 
 
 def cmd_reproduce(args) -> int:
+    import logging
+
     from .reproduce import reproduce
+    logging.getLogger("drake").setLevel(logging.WARNING)  # Meshcat's "listening on port" line
     from .reproduce.readme import headline_table, update_readme
     done = reproduce(args.out, quick=args.quick, jobs=args.jobs,
                      progress=lambda message: print(message, flush=True),
