@@ -71,7 +71,7 @@ PERTURBATION_OPTIONS = (  # flag, scenario field, type, help
     ("--payload", "perturbations.payload", float, "unknown payload at the tip (kg)"),
     ("--tde-delay", "perturbations.tde_delay", float, "A5's TDE delay j (s)"),
     ("--disturbance-scale", "disturbance.scale", float, "scale factor on d(t)"),
-    ("--uncertainty", "model_uncertainty", float, "model factor of A1-A4 (paper: 0.9)"),
+    ("--uncertainty", "model_uncertainty", float, "model factor of A1-A4 and CTC (paper: 0.9)"),
     ("--urdf", "arm.urdf", str, "another arm's URDF (fully actuated, base link base_link)"),
     ("--joints", "arm.joints", "names", "the URDF's actuated joints, in order (comma list)"),
 )
@@ -151,6 +151,9 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
 
 def cmd_run(args) -> int:
     scenario, params = resolve_run(args.case, args.controller, args.duration, args.param, args)
+    if scenario.duration <= metrics_lib.RMSE_START:
+        raise UsageError(f"duration = {scenario.duration:g}: the RMSE window starts at "
+                         f"{metrics_lib.RMSE_START:g} s, so a run must be longer")
     out = Path(args.out or f"results/runs/{scenario.name}-{args.controller}")
     print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
           flush=True)

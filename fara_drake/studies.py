@@ -76,11 +76,14 @@ def _by_axis(spec, rows) -> list[str]:
     """A table per axis value and method of the worst joint's RMSE, convergence, chattering."""
     lines = []
     for axis in spec.axes:
+        try:
+            values = sorted({scalar(r[axis.name]) for r in rows})
+        except (TypeError, ValueError):
+            continue
         lines += [f"Worst joint per run, against `{axis.name}` (mean over the other axes; "
                   "convergence: |e| < 1e-3 rad on every joint, \"never\" if any run did not):", "",
                   "| " + axis.name + " | method | ok | RMSE (rad) | convergence (s) | chattering (N m) | peak torque (N m) |",
                   "|---|---|---|---|---|---|---|"]
-        values = sorted({scalar(r[axis.name]) for r in rows})
         metrics = {k: worst(rows, k) for k in ("rmse", "convergence_time", "chattering", "max_abs_torque")}
         for v in values:
             for m in spec.methods:

@@ -74,16 +74,22 @@ class SweepSpec:
 
 @dataclass(frozen=True)
 class Point:
-    """One run of a sweep: a method and a value per axis."""
+    """One run of a sweep: a method and a value per axis, on a base scenario (whose
+    digest is part of the id, so a changed base is never resumed from old results)."""
 
     index: int
     method: str
     values: tuple = field(default_factory=tuple)  # ((axis name, value), ...)
+    base_digest: str = ""
 
     @property
     def id(self) -> str:
-        text = json.dumps([self.method, [[k, v] for k, v in self.values]])
+        text = json.dumps([self.base_digest, self.method, [[k, v] for k, v in self.values]])
         return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def _digest(base: dict) -> str:
+    return hashlib.sha1(json.dumps(base, sort_keys=True).encode()).hexdigest()[:12]
 
 
 def load_spec(path) -> SweepSpec:
@@ -108,16 +114,45 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep") 
             base = base.replace(duration=float(data["duration"]))
     except ValueError as err:
         raise SweepError(f"{source}: base: {err}") from None
-    methods = tuple(data.get("methods", ("A1", "A2", "A3", "A4", "A5")))
+    methods = data.get("methods", ["A1", "A2", "A3", "A4", "A5"])
+    if not isinstance(methods, list) or not methods:
+        raise SweepError(f"{source}: methods = {methods!r}: expected a list such as [\"A1\", \"A5\"]")
     for m in methods:
         if m not in METHODS:
             raise SweepError(f"{source}: methods: {m!r} is not one of {', '.join(METHODS)}")
     axes = tuple(_axis(a, i, source) for i, a in enumerate(data.get("axis", [])))
-    samples = data.get("samples", 0)
-    if any(a.random for a in axes) and not (isinstance(samples, int) and samples > 0):
+    samples, seed = data.get("samples", 0), data.get("seed", 0)
+    for key, value in (("samples", samples), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise SweepError(f"{source}: {key} = {value!r}: expected a whole number >= 0")
+    if any(a.random for a in axes) and samples < 1:
         raise SweepError(f"{source}: samples = {samples!r}: random axes need samples >= 1")
-    return SweepSpec(to_dict(base), methods, axes, samples, int(data.get("seed", 0)),
+    spec = SweepSpec(to_dict(base), tuple(methods), axes, samples, seed,
                      str(data.get("name", Path(source).stem)))
+    for axis in axes:
+        _check_axis(spec, axis, source)
+    return spec
+
+
+def _check_axis(spec: SweepSpec, axis: Axis, source: str) -> None:
+    """Applies the axis's first value to the base scenario, so a misspelled field or a
+    parameter no method has is a load-time error, not a sweep of failed points."""
+    if axis.name.startswith("params."):
+        name = axis.name[len("params."):]
+        if not any(name in _param_names(m) for m in spec.methods):
+            raise SweepError(f"{source}: axis {axis.name!r}: {name!r} is a parameter of none "
+                             f"of the methods {', '.join(spec.methods)}")
+        return
+    value = axis.range[0] if axis.random else axis.values[0]
+    try:
+        apply_point(spec.base, Point(0, spec.methods[0], ((axis.name, value),)))
+    except (ValueError, IndexError) as err:
+        raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
+
+
+def _param_names(method: str) -> set:
+    cls = METHODS[method].params
+    return set(cls.__dataclass_fields__) | set(cls.aliases)
 
 
 def _axis(data, i, source) -> Axis:
@@ -129,8 +164,12 @@ def _axis(data, i, source) -> Axis:
         raise SweepError(f"{where}: unknown field {extra[0]!r}")
     if ("values" in data) == ("range" in data):
         raise SweepError(f"{where} ({data['name']}): give either values or range")
-    if "range" in data and (len(data["range"]) != 2 or not data["range"][0] < data["range"][1]):
-        raise SweepError(f"{where} ({data['name']}): range = {data['range']} must be [low, high]")
+    values, rng = data.get("values"), data.get("range")
+    if values is not None and (not isinstance(values, list) or not values):
+        raise SweepError(f"{where} ({data['name']}): values = {values!r} must be a non-empty list")
+    if rng is not None and not (isinstance(rng, list) and len(rng) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in rng) and rng[0] < rng[1]):
+        raise SweepError(f"{where} ({data['name']}): range = {rng!r} must be [low, high] numbers")
     return Axis(data["name"], tuple(data.get("values", ())), tuple(data.get("range", ())))
 
 
@@ -142,13 +181,17 @@ def points(spec: SweepSpec) -> list[Point]:
     rng = np.random.default_rng(spec.seed)
     draws = [tuple(float(rng.uniform(*a.range)) for a in rand)
              for _ in range(spec.samples if rand else 1)]
-    out = []
+    out, digest = [], _digest(spec.base)
     for method in spec.methods:
         for combo in combos:
             for draw in draws:
                 values = tuple(zip([a.name for a in grid], combo)) + tuple(
                     zip([a.name for a in rand], draw))
-                out.append(Point(len(out), method, values))
+                out.append(Point(len(out), method, values, digest))
+    ids = [p.id for p in out]
+    if len(set(ids)) != len(ids):
+        raise SweepError(f"sweep {spec.name!r}: some points repeat (a method or a grid value "
+                         f"listed twice)")
     return out
 
 
@@ -196,10 +239,11 @@ def apply_point(base: dict, point: Point):
         q_d0 = scenario.reference.evaluate(0.0)[0]
         q0 = list(scenario.q0)
         for i, e in errors.items():
+            if i >= len(q0):
+                raise ScenarioError(f"initial_error[{i}]: the scenario has {len(q0)} joints")
             q0[i] = float(q_d0[i] - e)
         scenario = scenario.replace(q0=tuple(q0))
-    method_params = METHODS[point.method].params
-    known = {f for f in method_params.__dataclass_fields__} | set(method_params.aliases)
+    known = _param_names(point.method)
     return scenario, {k: v for k, v in overrides.items() if k in known}
 
 
@@ -247,7 +291,7 @@ def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None
             progress(f"  [{len(done)}/{len(todo_all)}] {row['method']} "
                      + ", ".join(f"{k}={_short(v)}" for k, v in by_id[row["id"]].values)
                      + f": {row['status']} ({row['wall']:.2f} s)")
-    rows = [done[p.id] for p in todo_all]
+    rows = [{**done[p.id], "index": p.index} for p in todo_all]
     atomic_write_text(out_dir / "results.csv", table_csv(spec, rows))
     return rows
 
@@ -263,7 +307,8 @@ def _recorded(out_dir: Path) -> dict:
             row = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             continue  # unreadable: run that point again
-        rows[row["id"]] = row
+        if isinstance(row, dict) and isinstance(row.get("id"), str):
+            rows[row["id"]] = row
     return rows
 
 

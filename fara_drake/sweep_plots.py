@@ -34,7 +34,10 @@ def write_plots(spec, rows, folder) -> list[str]:
     """PNG files under folder/plots; returns their paths relative to folder."""
     made = []
     for axis in spec.axes:
-        x = np.array([scalar(r.get(axis.name, np.nan)) for r in rows], dtype=float)
+        try:
+            x = np.array([scalar(r.get(axis.name, np.nan)) for r in rows], dtype=float)
+        except (TypeError, ValueError):
+            continue  # a non-numeric axis (an integrator's name, say) has no x scale
         fig, axes = plt.subplots(1, len(PLOTTED), figsize=(5 * len(PLOTTED), 4))
         for ax, (key, label) in zip(axes, PLOTTED):
             y = worst(rows, key)

@@ -94,4 +94,4 @@ def test_console_script_is_installed(tmp_path):
     done = subprocess.run([sys.executable, "-m", "fara_drake.cli", "run", "--case", "exponential",
                            "--controller", "A5", "--duration", "0.5"],
                           capture_output=True, text=True, cwd=tmp_path)
-    assert done.returncode == 2 and "RMSE window" in done.stderr
+    assert done.returncode == 2 and "the RMSE window starts at 1.5 s" in done.stderr

@@ -18,6 +18,8 @@ TABLES = {2: ("rmse", "exponential"), 3: ("iae", "exponential"),
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce") / "results"
+    (out / "studies").mkdir(parents=True)
+    (out / "studies" / "keep.txt").write_text("a study's results")
     assert main(["reproduce", "--quick", "--out", str(out), "--jobs", "2"]) == 0
     return out
 
@@ -42,6 +44,8 @@ def test_the_whole_tree_is_there(quick):
         html = quick / "recordings" / f"{case}-A5.html"
         assert 0 < html.stat().st_size < 10e6
     assert not list(quick.parent.glob(".results.*"))  # no staging left behind
+    assert not list(quick.glob(".*old*"))
+    assert (quick / "studies" / "keep.txt").read_text() == "a study's results"  # not ours
 
 
 def report_rows(report, table):

@@ -97,8 +97,29 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_points(tmp_path):
     ('base = "sinusoidal"\nspeed = 1\n', "unknown field 'speed'"),
     ('base = "sinusoidal"\n[[axis]]\nname = "x"\n', "give either values or range"),
     ('base = "sinusoidal"\n[[axis]]\nname = "x"\nrange = [0, 1]\n', "random axes need samples"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "perturbation.noise_q"\nvalues = [0.0]\n',
+     "axis 'perturbation.noise_q'"),
+    ('base = "sinusoidal"\nmethods = ["A1"]\n[[axis]]\nname = "params.a"\nvalues = [1.0]\n',
+     "'a' is a parameter of none of the methods A1"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "initial_error[3]"\nvalues = [0.1]\n',
+     "the scenario has 3 joints"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "disturbance.scale"\nvalues = 5\n',
+     "must be a non-empty list"),
+    ('base = "sinusoidal"\nmethods = ["A1", "A1"]\n', "some points repeat"),
+    ('base = "sinusoidal"\nseed = "x"\n', "seed = 'x'"),
 ])
 def test_bad_specs_are_named(tmp_path, text, message, capsys):
     spec = write_spec(tmp_path, text)
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err
+
+
+def test_a_changed_base_scenario_is_not_resumed_from_old_points(tmp_path, capsys):
+    one_point = SPEC.replace('values = [0.0, 1e-4]', 'values = [0.0]').replace(
+        'values = [1.0, 2.0]', 'values = [1.0]').replace('["A1", "A5"]', '["A5"]')
+    out = str(tmp_path / "out")
+    assert main(["sweep", str(write_spec(tmp_path, one_point)), "--out", out]) == 0
+    longer = one_point.replace("duration = 1.6", "duration = 1.8")
+    assert main(["sweep", str(write_spec(tmp_path, longer)), "--out", out]) == 0
+    assert "1 points, 0 already done, 1 to run" in capsys.readouterr().out

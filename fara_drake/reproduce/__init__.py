@@ -131,9 +131,16 @@ def record(results, stage: Path):
 
 
 def _swap(stage: Path, out_dir: Path) -> None:
-    """Moves the finished tree into place, replacing an older one only at the very end."""
-    old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
-    if out_dir.exists():
-        out_dir.rename(old)
-    stage.rename(out_dir)
-    shutil.rmtree(old, ignore_errors=True)
+    """Moves each finished part (REPORT.md, runs/, figures/, ...) into out_dir, replacing
+    an older one only at the very end; anything else in out_dir (sweeps, studies) stays."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for item in stage.iterdir():
+        target = out_dir / item.name
+        old = out_dir / f".{item.name}.old-{os.getpid()}"
+        if target.exists():
+            target.rename(old)
+        item.rename(target)
+        if old.is_dir():
+            shutil.rmtree(old, ignore_errors=True)
+        elif old.exists():
+            old.unlink()

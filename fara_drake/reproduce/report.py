@@ -100,8 +100,9 @@ def write_tables(results, fig1, write) -> None:
     bounds = a5_settling_bounds(A5Params(), 3)
     write("tables/a5_bounds.csv", csv_text(
         ["joint", "sliding_eq25_s", "reaching_eq43_s", "total_s"],
-        [[i + 1, repr(bounds.sliding[i]), repr(bounds.reaching[i]), repr(bounds.total[i])]
-         for i in range(3)] + [["T_max_eq44", "", "", repr(bounds.t_max)]]))
+        [[i + 1, repr(float(bounds.sliding[i])), repr(float(bounds.reaching[i])),
+          repr(float(bounds.total[i]))] for i in range(3)]
+        + [["T_max_eq44", "", "", repr(float(bounds.t_max))]]))
     write("tables/figure1_settling.csv", csv_text(
         ["r0"] + [f"{k}_s" for k in fig1] + [f"{k}_bound_s" for k in fig1],
         [[r0] + [repr(fig1[k]["runs"][r0].settling_time) for k in fig1]
@@ -234,6 +235,7 @@ def _agreement(results) -> list[str]:
                 f"{paper_best}; the full ranking of A1-A5 matches the paper on {same} of 3 joints "
                 f"(here: {[' < '.join(o) for o in order]}). Measured/paper ratios: {spread}.")
     lines += ["",
+              "Context (from docs/integration.md and models/README.md, not computed in this run). "
               "Why the numbers differ: the paper's CAD inertias are not public, so this arm's "
               "masses, lengths and rotor inertias are representative values (models/README.md); the "
               "disturbance, friction, model error, references, gains and 1 ms sampling are the "
