@@ -24,16 +24,11 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from .controllers.a5_mf_nfxtsmc import A5Params
-from .controllers.params import ABOVE_ONE, AT_LEAST_ONE, POSITIVE, UNIT_OPEN, Rule
+from .controllers.params import ABOVE_ONE, AT_LEAST_ONE, POSITIVE, UNIT_OPEN, Rule, show_value
 from .controllers.shaping import adaptive_exponent, gain_shape, gain_shape_bar, sig
 
 # The conditions the lemmas and theorems state on their parameters.
 _ALPHA = Rule(low=1.0, high=2.0)          # 1 < alpha_i < 2, below eq (24)
-
-
-def _show(value) -> str:
-    flat = np.ravel(np.asarray(value, dtype=float))
-    return f"{flat[0]:g}" if np.ndim(value) == 0 else "(" + ", ".join(f"{x:g}" for x in flat) + ")"
 
 
 def _check(where: str, **named: tuple[object, Rule]) -> None:
@@ -46,7 +41,7 @@ def _check(where: str, **named: tuple[object, Rule]) -> None:
         if flat.size == 0 or not np.all(np.isfinite(flat)):
             raise ValueError(f"{where}: {name} = {value!r} is not a finite number")
         if not all(rule.holds(float(x)) for x in flat):
-            raise ValueError(f"{where}: {name} = {_show(value)} is out of range "
+            raise ValueError(f"{where}: {name} = {show_value(value)} is out of range "
                              f"(requires {rule.text(name)})")
 
 

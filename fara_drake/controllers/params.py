@@ -88,7 +88,7 @@ class ControllerParams:
 
     def fail(self, name: str, value, rule: str):
         raise ParameterError(
-            f"{self.method}: parameter {self.symbol(name)} = {_show(value)} is out of range "
+            f"{self.method}: parameter {self.symbol(name)} = {show_value(value)} is out of range "
             f"(the paper requires {rule})")
 
     @classmethod
@@ -101,7 +101,7 @@ class ControllerParams:
         if value.ndim == 0:
             return np.full(n, float(value))
         if value.shape != (n,):
-            raise ParameterError(f"{self.method}: parameter {self.symbol(name)} = {_show(value)} "
+            raise ParameterError(f"{self.method}: parameter {self.symbol(name)} = {show_value(value)} "
                                  f"has {value.size} values; the arm has {n} joints")
         return value.copy()
 
@@ -140,7 +140,8 @@ def _as_numbers(params: ControllerParams, name: str, value):
     return tuple(numbers)
 
 
-def _show(value) -> str:
+def show_value(value) -> str:
+    """A parameter value as messages print it: 0.5, or (0.4, 0.8, 0.2)."""
     if isinstance(value, (tuple, list, np.ndarray)):
         return "(" + ", ".join(_fmt(float(x)) for x in np.ravel(value)) + ")"
     return _fmt(float(value)) if isinstance(value, (int, float)) else repr(value)
