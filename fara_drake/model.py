@@ -92,3 +92,18 @@ def effort_limits(plant: MultibodyPlant) -> np.ndarray:
     """Per-actuator effort limits (N m) that Drake enforces on the actuation input."""
     return np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
                      for i in range(plant.num_actuators())])
+
+
+def worst_tde_condition(plant: MultibodyPlant, hbar, configurations):
+    """max over q of ||I - H(q)^-1 Hbar||_2, the TDE condition of Remark 5 (it must stay
+    below 1), and the configuration where it is largest. Checks a user's Hbar for any arm."""
+    context = plant.CreateDefaultContext()
+    hbar = np.diag(np.asarray(hbar, dtype=float))
+    eye = np.eye(plant.num_velocities())
+    worst, where = 0.0, None
+    for q in configurations:
+        plant.SetPositions(context, np.asarray(q, dtype=float))
+        value = np.linalg.norm(eye - np.linalg.solve(plant.CalcMassMatrix(context), hbar), 2)
+        if value > worst:
+            worst, where = value, np.asarray(q, dtype=float)
+    return worst, where

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JointActuatorIndex, RevoluteJoint
 
-from fara_drake.model import ArmSpec, effort_limits, make_plant
+from fara_drake.model import ArmSpec, effort_limits, make_plant, worst_tde_condition
 from fara_drake.nominal import NominalModel
 
 # Every configuration the two paper scenarios visit (with margin): H does not depend
@@ -56,11 +56,7 @@ def test_mass_matrix_is_symmetric_positive_definite(plant):
 
 
 def test_tde_condition_of_remark5_holds(plant):
-    worst, where = 0.0, None
-    for q, H in mass_matrices(plant):
-        value = np.linalg.norm(np.eye(3) - np.linalg.solve(H, HBAR), 2)
-        if value > worst:
-            worst, where = value, q
+    worst, where = worst_tde_condition(plant, np.diag(HBAR), itertools.product(Q1, Q2, Q3))
     print(f"worst ||I - H^-1 Hbar||_2 = {worst:.4f} at q = {where}")
     assert worst < 1.0
 

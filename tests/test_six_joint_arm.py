@@ -11,7 +11,7 @@ from pydrake.multibody.tree import JointActuatorIndex, RevoluteJoint
 
 from fara_drake.cli import main
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Params
-from fara_drake.model import MODELS_DIR, ArmSpec, effort_limits, make_plant
+from fara_drake.model import MODELS_DIR, ArmSpec, effort_limits, make_plant, worst_tde_condition
 from fara_drake.results import read_timeseries
 from fara_drake.scenario import load_scenario
 
@@ -106,13 +106,10 @@ def test_mass_matrix_is_symmetric_positive_definite(plant):
 
 def test_tde_condition_of_remark5_holds_with_the_scenarios_hbar(plant, scenario):
     params = A5Params().with_overrides(scenario.params["A5"])
-    hbar = np.diag(params.per_joint("Hbar", 6))
-    np.testing.assert_allclose(np.diag(hbar)[:3], [0.4, 0.8, 0.2])  # the paper's
-    worst, where = 0.0, None
-    for q, H in mass_matrices(plant):
-        value = np.linalg.norm(np.eye(6) - np.linalg.solve(H, hbar), 2)
-        if value > worst:
-            worst, where = value, q
+    hbar = params.per_joint("Hbar", 6)
+    np.testing.assert_allclose(hbar[:3], [0.4, 0.8, 0.2])  # the paper's
+    grid = (np.array([0.0, *q, 0.0]) for q in itertools.product(*GRID))
+    worst, where = worst_tde_condition(plant, hbar, grid)
     print(f"worst ||I - H^-1 Hbar||_2 = {worst:.4f} at q = {np.round(where, 3) + 0.0}")
     assert worst < TDE_MARGIN
 
