@@ -26,6 +26,11 @@ A spec (TOML):
     cases = ["exponential"]         # run with the identified values only
     metrics = ["iae"]
 
+    # Either table may be an array of tables, their cells united: e.g. every method on
+    # Case 1 and A5 alone on Case 2 (scenarios/calibrate/blind.toml):
+    #   [[fit]]  cases = ["exponential"]
+    #   [[fit]]  cases = ["sinusoidal"]   methods = ["A5"]
+
     [unknowns]                      # apply_overrides paths, each with its range
     "perturbations.torque_limit[2]" = {log = [30.0, 1500.0]}   # N m, joint 3's actuator
     "arm.mass_scale[2]" = {log = [0.5, 2.0]}                    # link 3's density

@@ -140,23 +140,25 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "calibrat
     if duration is not None and not is_number(duration):
         raise CalibrateError(f"{where('duration')} = {duration!r}: expected a number of seconds")
     targets = data.get("targets")
-    groups = {key: _group(data.get(key), where(key), key == "fit") for key in ("fit", "validate")}
+    groups = {key: _groups(data.get(key), where(key), key == "fit") for key in ("fit", "validate")}
     sources, cases = {}, {}
-    for key, group in groups.items():
-        for s in scenarios(group["cases"], folder, duration, where(f"{key}.cases"), sources,
-                           CalibrateError, required=key == "fit"):
-            cases[s.name] = s
-            group.setdefault("names", []).append(s.name)
+    for key, parts in groups.items():
+        for i, group in enumerate(parts):
+            at = where(f"{key}.cases" if len(parts) == 1 else f"{key}[{i}].cases")
+            for s in scenarios(group["cases"], folder, duration, at, sources,
+                               CalibrateError, required=key == "fit"):
+                cases[s.name] = s
+                group.setdefault("names", []).append(s.name)
     if targets is None and duration is not None and duration != PAPER_DURATION:
         raise CalibrateError(f"{where('duration')} = {duration!r}: the paper's tables are "
                              f"{PAPER_DURATION:g} s runs; a horizon of its own needs targets of "
                              f"its own ([targets])")
     table = _targets(targets, where("targets"))
-    cells = {key: _cells(group, table, rmse_weight, cases, where(key))
-             for key, group in groups.items()}
+    cells = {key: _union(_cells(group, table, rmse_weight, cases, where(key)) for group in parts)
+             for key, parts in groups.items()}
     fitted = {c.key for c in cells["fit"]}
     cells["validate"] = tuple(c for c in cells["validate"] if c.key not in fitted)
-    if groups["validate"]["cases"] and not cells["validate"]:
+    if any(g["cases"] for g in groups["validate"]) and not cells["validate"]:
         raise CalibrateError(f"{where('validate')}: every cell it names is fitted; a held-out "
                              f"cell must not be fitted")
     fixed = _fixed(data.get("fixed", {}), where("fixed"), list(cases.values()))
@@ -179,6 +181,23 @@ def _positive(value, where) -> float:
     if not (is_number(value) and value > 0):
         raise CalibrateError(f"{where} = {value!r}: expected a positive number")
     return float(value)
+
+
+def _groups(value, where, required) -> list[dict]:
+    """[fit] / [validate] as one table, or as an array of tables ([[fit]]) whose cells are
+    united: e.g. every method on one case and A5 alone on the other."""
+    if isinstance(value, list):
+        if not value:
+            raise CalibrateError(f"{where} = []: expected at least one table of cases")
+        return [_group(v, f"{where}[{i}]", True) for i, v in enumerate(value)]
+    return [_group(value, where, required)]
+
+
+def _union(parts) -> tuple[Cell, ...]:
+    out = {}
+    for cells in parts:
+        out.update((c.key, c) for c in cells if c.key not in out)
+    return tuple(out.values())
 
 
 def _group(value, where, required) -> dict:

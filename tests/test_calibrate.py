@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fara_drake.calibrate import near_best, spread
+from fara_drake.calibrate import CalibrateError, near_best, spread
 from fara_drake.calibrate_spec import Cell, Unknown, overrides
 from fara_drake.calibrate_trial import objective, run_case
 from fara_drake.calibrated import load_model
@@ -244,3 +244,21 @@ def test_a_slice_bisects_where_it_leaves_the_bound_on_each_side():
     assert crossings(u, 4.0, 0.01, points, 0.1) == [pytest.approx(math.sqrt(8.0))]
     lin = Unknown("x", 0.0, 10.0, False)
     assert crossings(lin, 4.0, 0.01, [("x", 0.0, 1.0), ("x", 10.0, None)], 0.1) == [2.0, 7.0]
+
+
+def test_fit_and_validate_as_arrays_of_tables_unite_their_cells(tmp_path):
+    """[[fit]] tables: every method on Case 1 and A5 on Case 2 (blind.toml's split)."""
+    from fara_drake.calibrate_spec import load_spec
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[[fit]]\ncases = ["exponential"]\n'
+                    '[[fit]]\ncases = ["sinusoidal"]\nmethods = ["A5", "A1"]\n'
+                    '[[fit]]\ncases = ["sinusoidal"]\nmethods = ["A5"]\n'
+                    '[validate]\ncases = ["sinusoidal"]\n' + UNKNOWN)
+    s = load_spec(spec)
+    assert len(s.fit) == 15 + 6  # A5 on Case 2 named twice, counted once
+    assert s.methods(s.fit, "sinusoidal") == ["A5", "A1"]
+    assert {c.method for c in s.validate} == {"A2", "A3", "A4"} and len(s.validate) == 9
+    assert not {c.key for c in s.fit} & {c.key for c in s.validate}
+    spec.write_text('[[fit]]\ncases = ["exponential"]\n[[fit]]\nmethods = ["A5"]\n' + UNKNOWN)
+    with pytest.raises(CalibrateError, match=r"fit\[1\]\.cases: missing"):
+        load_spec(spec)
