@@ -262,3 +262,29 @@ def test_fit_and_validate_as_arrays_of_tables_unite_their_cells(tmp_path):
     spec.write_text('[[fit]]\ncases = ["exponential"]\n[[fit]]\nmethods = ["A5"]\n' + UNKNOWN)
     with pytest.raises(CalibrateError, match=r"fit\[1\]\.cases: missing"):
         load_spec(spec)
+
+
+def test_the_blind_spec_fits_case_1_and_a5s_case_2_and_holds_out_the_rest():
+    """docs/calibrate.md 2b: the split written before the run."""
+    from fara_drake.calibrate_spec import load_spec
+    spec = load_spec(SHIPPED.parent / "blind.toml")
+    assert sorted({(c.case, c.method) for c in spec.validate}) == [
+        ("sinusoidal", m) for m in ("A1", "A2", "A3", "A4")]
+    assert len(spec.fit) == 18 and spec.methods(spec.fit, "sinusoidal") == ["A5"]
+    shipped = load_spec(SHIPPED.parent / "paper-no-mass.toml")
+    assert [u.path for u in spec.unknowns] == [u.path for u in shipped.unknowns]
+
+
+@pytest.mark.slow
+def test_the_blind_calibration_puts_its_held_out_cells_in_band():
+    """docs/calibrate.md 2b: A1-A4's Case 2 IAE within 0.9-1.1x on docs/calibrate/blind/."""
+    from fara_drake import metrics
+    from fara_drake.paper_values import PAPER_IAE
+    from fara_drake.simulation import simulate
+    blind = SHIPPED.parent.parent.parent / "docs" / "calibrate" / "blind" / "calibrated.toml"
+    model = load_model(str(blind), tuple(PAPER_CASES.values()))
+    case = PAPER_CASES["sinusoidal"]
+    ratios = [a / b for m in ("A1", "A2", "A3", "A4")
+              for a, b in zip(metrics.compute(simulate(model.apply(case), m)).iae,
+                              PAPER_IAE["sinusoidal"][m])]
+    assert len(ratios) == 12 and all(0.9 <= r <= 1.1 for r in ratios), ratios
