@@ -355,7 +355,7 @@ def format_table(m, bounds=None, limits=None) -> str:
     for i in range(len(m.rmse)):
         row = (f"{i + 1:>5} {m.rmse[i]:>11.4e} {m.iae[i]:>11.4e} "
                f"{_num(m.convergence_time[i]):>8} {m.chattering[i]:>11.4e} "
-               f"{m.max_abs_torque[i]:>9.2f} {m.max_torque_time[i]:>7.3f}")
+               f"{_torque(m.max_abs_torque[i]):>9} {m.max_torque_time[i]:>7.3f}")
         if limits:
             over = limits["effort_limit_exceeded"][i]
             row += f" {limits['effort_limit'][i]:>8.0f}{'!' if over else ' '}"
@@ -373,6 +373,10 @@ def format_table(m, bounds=None, limits=None) -> str:
                     f"{', '.join(joints)} (marked !); Drake clamps the actuation to the limit, so "
                     f"the arm received less torque than the controller commanded")
     return "\n".join(rows)
+
+
+def _torque(x) -> str:
+    return f"{x:.2f}" if abs(x) < 1e6 else f"{x:.3e}"  # the column's width either way
 
 
 def _num(x) -> str:

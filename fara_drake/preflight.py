@@ -5,7 +5,9 @@ Every field of a scenario is checked for its type, sign and finiteness where it 
 (fara_drake.scenario). Some finite values still overflow once used (a disturbance scale of
 1e308 times its amplitudes is inf; a payload of 1e308 kg makes Drake's inertia inf), and
 the run would then be reported as diverged although nothing diverged: the input was bad.
-`check_inputs` rejects those with the field, its value and the rule. Its bounds are far
+`check_inputs` rejects those with the field, its value and the rule; `check_buildable`
+also evaluates the control law's first sample, so a gain that overflows it (a = 1e308)
+is refused naming the parameters changed. Its bounds are far
 beyond anything physical, and each says why it is there.
 
 `run_cost` estimates what a run costs (integration steps, CPU seconds, memory for its
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError, ScenarioError
+from .errors import InputError, ParameterError, ScenarioError, SimulationDiverged
 from .guard import POSITION_LIMIT, VELOCITY_LIMIT
 
 MAX_TORQUE = 1e6          # N m: about 700x the FARA AT2's effort limits
@@ -79,11 +81,53 @@ def check_buildable(scenario, controller: str, params=None) -> None:
     from .diagram import build_diagram
     check_inputs(scenario, params)
     try:
-        build_diagram(scenario, controller, params)
+        parts = build_diagram(scenario, controller, params)
     except InputError:
         raise
     except ValueError as err:  # a part's own check while the diagram is composed
         raise ScenarioError(str(err)) from None
+    _check_first_torque(scenario, parts, params)
+
+
+def _check_first_torque(scenario, parts, params) -> None:
+    """The control law's first sample (t = 0, at the initial state), evaluated once. A
+    finite gain can still overflow it (a = 1e308): that is bad input, refused here, not a
+    run that 'diverged' at t = 0."""
+    from .controllers.base import SampledController
+    from .simulation import initial_simulator
+    ctrl = parts.controller
+    if not isinstance(ctrl, SampledController):
+        return
+    simulator = initial_simulator(scenario, parts)
+    try:
+        simulator.Initialize()
+        tau = ctrl.sampled_torque(ctrl.GetMyContextFromRoot(simulator.get_context()))
+    except SimulationDiverged as err:
+        joint, value = err.joint, math.nan
+    else:
+        if np.all(np.abs(tau) <= MAX_TORQUE):
+            return
+        joint = int(np.argmax(~(np.abs(tau) <= MAX_TORQUE))) + 1
+        value = float(tau[joint - 1])
+    changed = _changed_params(params)
+    error = ParameterError if changed else ScenarioError
+    cause = f"with {changed}" if changed else "with its default parameters, from this initial state"
+    shown = f"{value:.3g} N m" if math.isfinite(value) else "not finite"
+    raise error(f"{parts.controller_name}: its first torque (t = 0) on joint {joint} is "
+                f"{shown} {cause}; at most {MAX_TORQUE:g} N m is simulated (beyond, only "
+                f"floating-point overflow is measured)")
+
+
+def _changed_params(params) -> str:
+    """'a = 1e+308 (default 6)' for each parameter that differs from its default."""
+    if params is None:
+        return ""
+    from .controllers.params import show_value
+    default = type(params)()
+    return ", ".join(f"{params.symbol(f.name)} = {show_value(getattr(params, f.name))} "
+                     f"(default {show_value(getattr(default, f.name))})"
+                     for f in dataclasses.fields(params)
+                     if getattr(params, f.name) != getattr(default, f.name))
 
 
 def _check_bound(field, value, bound, why):

@@ -64,15 +64,8 @@ def simulate_stages(scenario: Scenario, controller, params: ControllerParams | N
         raise
     except ValueError as err:  # a part's own check while the diagram is composed
         raise ScenarioError(str(err)) from None
-    simulator = Simulator(parts.diagram)
+    simulator = initial_simulator(scenario, parts)
     context = simulator.get_mutable_context()
-    if scenario.perturbations.noisy:
-        parts.diagram.SetRandomContext(context, RandomGenerator(scenario.perturbations.seed))
-    plant_context = parts.plant.GetMyMutableContextFromRoot(context)
-    apply_arm_parameters(parts.plant, plant_context, scenario.arm)  # SetRandomContext resets them
-    parts.plant.SetPositions(plant_context, np.asarray(scenario.q0))
-    parts.plant.SetVelocities(plant_context, np.asarray(scenario.v0))
-    _configure_integrator(simulator, scenario)
     guard = DivergenceGuard(parts.plant, scenario.num_joints, scenario.control_period)
     simulator.set_monitor(guard)
     period = scenario.control_period
@@ -84,6 +77,21 @@ def simulate_stages(scenario: Scenario, controller, params: ControllerParams | N
         _guarded(lambda: simulator.AdvanceTo((k + 1) * period), guard, parts, context)
         so_far = scenario if k == steps else scenario.replace(duration=k * period)
         yield _record(parts, context, so_far, parts.controller_name, k)
+
+
+def initial_simulator(scenario: Scenario, parts) -> Simulator:
+    """A Simulator of `parts` (build_diagram's) at the scenario's initial state: noise
+    seeded, the arm's parameters, q0 and v0, the integrator configured."""
+    simulator = Simulator(parts.diagram)
+    context = simulator.get_mutable_context()
+    if scenario.perturbations.noisy:
+        parts.diagram.SetRandomContext(context, RandomGenerator(scenario.perturbations.seed))
+    plant_context = parts.plant.GetMyMutableContextFromRoot(context)
+    apply_arm_parameters(parts.plant, plant_context, scenario.arm)  # SetRandomContext resets them
+    parts.plant.SetPositions(plant_context, np.asarray(scenario.q0))
+    parts.plant.SetVelocities(plant_context, np.asarray(scenario.v0))
+    _configure_integrator(simulator, scenario)
+    return simulator
 
 
 def _guarded(step, guard, parts, context) -> None:

@@ -45,6 +45,11 @@ class SampledController(LeafSystem):
         last period (build_diagram connects it); `control` then gets it as `applied`."""
         self._applied = self.DeclareVectorInputPort("applied_torque", self.num_joints)
 
+    def sampled_torque(self, context) -> np.ndarray:
+        """The torque the periodic update would compute in `context` (this system's),
+        without advancing anything; raises as the update does."""
+        return self.EvalUniquePeriodicDiscreteUpdate(context).get_vector(self._tau).CopyToVector()
+
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         """(tau, s, new_memory) for one sample; all arguments are lists of floats."""
         raise NotImplementedError
@@ -88,6 +93,11 @@ class ModelBasedController(SampledController):
     def __init__(self, nominal, period: float, initial_memory=None):
         super().__init__(nominal.num_joints, period, initial_memory)
         self.nominal = nominal
+
+    def sampled_torque(self, context) -> np.ndarray:
+        """The torque the periodic update would compute in `context` (this system's),
+        without advancing anything; raises as the update does."""
+        return self.EvalUniquePeriodicDiscreteUpdate(context).get_vector(self._tau).CopyToVector()
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         w, s = self.virtual_acceleration([a - b for a, b in zip(q_d, q)],
