@@ -62,7 +62,9 @@ multi-objective tuning only stops runs early on failure.
 Speed. With `fast_trials` (default) trials integrate with RK5 at a fixed step of one control
 period instead of each scenario's own integrator. The numbers reported for Table 1's and
 the chosen gains are never those: the best candidates are re-run faithfully and chosen on
-the faithful numbers.
+the faithful numbers. The setting moves IAE by at most 0.17 % over the paper runs, but A4's
+and A5's Case 1 RMSE and chattering by up to 15 % (docs/integration.md, "The trials'
+setting"); for those objectives `fast_trials = false` ranks trials faithfully.
 
 Choice. One objective: the lowest faithful objective among Table 1 and the three best
 trials. Several: among Table 1 and the three best Pareto points no worse than Table 1 on

@@ -288,3 +288,16 @@ def test_the_blind_calibration_puts_its_held_out_cells_in_band():
               for a, b in zip(metrics.compute(simulate(model.apply(case), m)).iae,
                               PAPER_IAE["sinusoidal"][m])]
     assert len(ratios) == 12 and all(0.9 <= r <= 1.1 for r in ratios), ratios
+
+
+def test_the_trials_integration_moves_iae_by_well_under_one_percent():
+    """docs/integration.md, "The trials' setting": calibration trials rank on IAE at RK5,
+    1 ms; on its worst paper run (A1, Case 1) IAE moves 0.17 % from the faithful run."""
+    from fara_drake import metrics
+    from fara_drake.simulation import simulate
+    from fara_drake.tune_trial import fast
+    case = PAPER_CASES["exponential"]
+    faithful = np.asarray(metrics.compute(simulate(case, "A1")).iae)
+    trial = np.asarray(metrics.compute(simulate(fast(case), "A1")).iae)
+    assert fast(case).simulator.integration_scheme == "runge_kutta5"
+    assert 1e-4 < np.max(np.abs(trial / faithful - 1)) < 5e-3  # different, and close
