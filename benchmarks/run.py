@@ -1,11 +1,14 @@
 """Speed benchmark: one 15 s run of Case 2 (sinusoidal) under each method, against the
-cost of the physics alone and against Drake's native computed-torque controller.
+cost of the physics alone and against Drake's native computed-torque controller
+(InverseDynamicsController, C++, sampled by zero-order holds: a cost reference only; the
+CTC baseline is a sampled system like A1-A5, fara_drake/controllers/ctc.py).
 
     .venv/bin/python benchmarks/run.py [--repeats 5] [--parallel]
 
 Reports the median wall time over repeats (all methods interleaved in one process, so the
 ratios share the machine's state), the real-time factor, the ratio to the plant-only floor
-(same plant, forces, integrator and loggers, torque from a constant source) and to CTC,
+(same plant, forces, integrator and loggers, torque from a constant source) and to
+Drake's IDC,
 as a Markdown table and benchmarks/results/latest.json. With --parallel it also times the
 ten paper runs of `reproduce` on 1 process and on all cores."""
 
@@ -22,7 +25,9 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, ZeroOrderHold
 
 from fara_drake.controllers import PAPER_METHODS
 from fara_drake.nominal import NominalModel
@@ -31,7 +36,8 @@ from fara_drake.scenario import PAPER_CASES
 from fara_drake.simulation import simulate
 
 CASE = "sinusoidal"
-METHODS = ("plant only", "CTC") + PAPER_METHODS
+NATIVE = "Drake IDC"
+METHODS = ("plant only", NATIVE, "CTC") + PAPER_METHODS
 
 
 def holding_torque(scenario):
@@ -42,8 +48,36 @@ def holding_torque(scenario):
     return source
 
 
+def native_ctc(scenario):
+    """Drake's InverseDynamicsController on the nominal model (CTC's gains), its reference
+    and torque held every control period: the C++ controller a Python law is priced
+    against. (Its torque at t_k sees the reference of t_(k-1); cost is all it is for.)"""
+    n, period = scenario.num_joints, scenario.control_period
+    nominal = NominalModel(scenario.arm, scenario.model_uncertainty)
+    builder = DiagramBuilder()
+    idc = builder.AddSystem(InverseDynamicsController(
+        nominal.plant, [900.0] * n, [0.0] * n, [60.0] * n, True, nominal.context))
+    eye, zero = np.eye(n), np.zeros((n, n))
+    desired = builder.AddSystem(MatrixGain(np.block([[eye, zero, zero], [zero, eye, zero]])))
+    acceleration = builder.AddSystem(MatrixGain(np.hstack([zero, zero, eye])))
+    sampled = builder.AddSystem(ZeroOrderHold(period, 3 * n))
+    hold = builder.AddSystem(ZeroOrderHold(period, n))
+    builder.Connect(sampled.get_output_port(), desired.get_input_port())
+    builder.Connect(sampled.get_output_port(), acceleration.get_input_port())
+    builder.Connect(desired.get_output_port(), idc.get_input_port_desired_state())
+    builder.Connect(acceleration.get_output_port(), idc.get_input_port_desired_acceleration())
+    builder.Connect(idc.get_output_port_control(), hold.get_input_port())
+    builder.ExportInput(idc.get_input_port_estimated_state(), "state")
+    builder.ExportInput(sampled.get_input_port(), "reference")
+    builder.ExportOutput(hold.get_output_port(), "torque")
+    diagram = builder.Build()
+    diagram.set_name(NATIVE)
+    return diagram
+
+
 def time_one(method, scenario) -> float:
-    controller = holding_torque(scenario) if method == "plant only" else method
+    controller = {"plant only": holding_torque, NATIVE: native_ctc}.get(method)
+    controller = controller(scenario) if controller else method
     start = time.perf_counter()
     simulate(scenario, controller)
     return time.perf_counter() - start
@@ -74,7 +108,7 @@ def bench_methods(repeats: int) -> dict:
     return {m: {"median_s": median[m], "samples_s": samples[m],
                 "real_time_factor": scenario.duration / median[m],
                 "vs_plant_only": median[m] / median["plant only"],
-                "vs_ctc": median[m] / median["CTC"]} for m in METHODS}
+                "vs_native": median[m] / median[NATIVE]} for m in METHODS}
 
 
 def bench_parallel() -> dict:
@@ -97,10 +131,11 @@ def markdown(result) -> str:
     lines = [f"Case 2 ({CASE}), 15 s, median of {result['repeats']} runs; "
              f"{result['machine']['cpu']}, {result['machine']['cores']} cores, "
              f"drake {result['machine']['drake']}.", "",
-             "| method | wall s | real-time factor | x plant only | x CTC |", "|---|---|---|---|---|"]
+             f"| method | wall s | real-time factor | x plant only | x {NATIVE} |",
+             "|---|---|---|---|---|"]
     for m, r in result["methods"].items():
         lines.append(f"| {m} | {r['median_s']:.3f} | {r['real_time_factor']:.1f} | "
-                     f"{r['vs_plant_only']:.2f} | {r['vs_ctc']:.2f} |")
+                     f"{r['vs_plant_only']:.2f} | {r['vs_native']:.2f} |")
     if "parallel" in result:
         p = result["parallel"]
         walls = ", ".join(f"{k} process(es) {v:.1f} s" for k, v in p["wall_s"].items())

@@ -275,20 +275,36 @@ def test_a4_observer_substep_limit_must_be_a_whole_number(steps):
         A4Params(observer_max_substeps=steps)
 
 
-def test_ctc_outer_loop(nominal):
-    """tau = Hhat (qddot_d + kp e + kd edot + ki int e) + Vhat qdot + ghat, kp = 900,
-    kd = 60, ki = 0: held inputs, read after the second sample (the first sees the reference
-    hold's initial zeros)."""
-    from pydrake.systems.analysis import Simulator
+def test_ctc_outer_loop():
+    """tau = Hhat (qddot_d + kp e + kd edot + ki int e) + Vhat qdot + ghat with the state
+    and the reference of the same sample; int e is the rectangle sum T (e_0 + ... e_(k-1))."""
+    e, edot = Q_D - Q, V_D - V
     ctc = make_controller("CTC", CTCParams(), scenario=_scenario(0.9))
-    simulator = Simulator(ctc)
-    context = simulator.get_mutable_context()
-    ctc.GetInputPort("state").FixValue(context, np.r_[Q, V])
-    ctc.GetInputPort("reference").FixValue(context, np.r_[Q_D, V_D, A_D])
-    simulator.AdvanceTo(1.5 * T)
-    tau = ctc.GetOutputPort("torque").Eval(context)
-    acceleration = A_D + 900 * (Q_D - Q) + 60 * (V_D - V)
+    tau, pd, integral = update(ctc, 0.0, np.r_[Q, V], np.r_[Q_D, V_D, A_D])
+    np.testing.assert_allclose(tau, paper_inverse_dynamics(Q, V, A_D + 900 * e + 60 * edot),
+                               rtol=1e-9)
+    np.testing.assert_allclose(pd, 900 * e + 60 * edot, rtol=1e-12)
+    np.testing.assert_allclose(integral, T * e, rtol=1e-12)
+    before = np.array([0.02, -0.01, 0.03])  # ki = 0 by default: the integral does not act
+    later, _, _ = update(ctc, 0.5, np.r_[Q, V], np.r_[Q_D, V_D, A_D], memory=before)
+    np.testing.assert_allclose(later, tau, rtol=1e-12)
+    ctc = make_controller("CTC", CTCParams(kp=(100.0, 200.0, 300.0), kd=5.0, ki=(40.0, 0.0, 7.0)),
+                          scenario=_scenario(0.9))
+    tau, _, integral = update(ctc, 0.5, np.r_[Q, V], np.r_[Q_D, V_D, A_D], memory=before)
+    acceleration = A_D + np.array([100.0, 200.0, 300.0]) * e + 5.0 * edot \
+        + np.array([40.0, 0.0, 7.0]) * before
     np.testing.assert_allclose(tau, paper_inverse_dynamics(Q, V, acceleration), rtol=1e-9)
+    np.testing.assert_allclose(integral, before + T * e, rtol=1e-12)
+
+
+def test_ctc_reads_the_reference_of_its_own_sample():
+    """In a closed loop the first torque (t = 0) acts on e(0), not on a zero reference."""
+    from fara_drake.simulation import simulate
+    case = _scenario(0.9).replace(duration=0.002)
+    run = simulate(case, "CTC")
+    e0, edot0 = run.q_d[0] - run.q[0], run.v_d[0] - run.v[0]
+    expected = paper_inverse_dynamics(run.q[0], run.v[0], run.a_d[0] + 900 * e0 + 60 * edot0)
+    np.testing.assert_allclose(run.tau[0], expected, rtol=1e-9)
 
 
 def test_a_failing_law_names_the_joint_with_the_largest_error():

@@ -67,7 +67,7 @@ METHODS = {m.name: m for m in (
            lambda *, params, num_joints, period, scenario, **_: A5RController(
                params, num_joints, period, scenario.perturbations.torque_limit,
                scenario.sensors.delay), model_based=False),
-    Method("CTC", "Computed torque (Drake InverseDynamicsController)", CTCParams,
+    Method("CTC", "Computed torque on the nominal model (baseline)", CTCParams,
            lambda *, params, nominal, period, **_: make_ctc(params, nominal, period)),
 )}
 PAPER_METHODS = ("A1", "A2", "A3", "A4", "A5")

@@ -94,11 +94,6 @@ class ModelBasedController(SampledController):
         super().__init__(nominal.num_joints, period, initial_memory)
         self.nominal = nominal
 
-    def sampled_torque(self, context) -> np.ndarray:
-        """The torque the periodic update would compute in `context` (this system's),
-        without advancing anything; raises as the update does."""
-        return self.EvalUniquePeriodicDiscreteUpdate(context).get_vector(self._tau).CopyToVector()
-
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         w, s = self.virtual_acceleration([a - b for a, b in zip(q_d, q)],
                                          [a - b for a, b in zip(qdot_d, qdot)])

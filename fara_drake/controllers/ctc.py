@@ -1,17 +1,21 @@
-"""CTC: computed-torque control with Drake's native InverseDynamicsController on the
-nominal (uncertain) model, sampled and held every control period like A1-A5.
+"""CTC: computed-torque control, the project's baseline (not one of the paper's methods).
+The nominal (uncertain) model's inverse dynamics at a PD(+I)-corrected acceleration,
+sampled and held every control period like A1-A5:
 
-tau = Hhat (qddot_d + kp e + kd edot + ki int e) + Vhat qdot + ghat."""
+    tau = Hhat (qddot_d + kp e + kd edot + ki int e) + Vhat qdot + ghat
+
+It reads the state and the reference at the same sample t_k, as A1-A5 do. (Built from
+Drake's InverseDynamicsController between zero-order holds, it got q(t_k) but q_d(t_(k-1)):
+Drake's simultaneous discrete updates all read the state from before the update.)
+int e is the rectangle sum T (e_0 + ... + e_(k-1)), kept as declared state."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.controllers import InverseDynamicsController
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
+from .base import ModelBasedController, per_joint
 from .params import ControllerParams, Rule, param
 
 NON_NEGATIVE = Rule(low=0.0, low_closed=True)
@@ -28,32 +32,28 @@ class CTCParams(ControllerParams):
     ki: float | tuple = param(0.0, NON_NEGATIVE)
 
 
-def make_ctc(params: CTCParams, nominal, period: float):
-    """A Diagram with input ports `state`, `reference` and output port `torque`."""
-    n = nominal.num_joints
-    builder = DiagramBuilder()
-    idc = builder.AddNamedSystem("inverse_dynamics", InverseDynamicsController(
-        nominal.plant, params.per_joint("kp", n), params.per_joint("ki", n),
-        params.per_joint("kd", n), True, nominal.context))
-    eye = np.eye(n)
-    zero = np.zeros((n, n))
-    desired_state = builder.AddNamedSystem("desired_state", MatrixGain(np.block([
-        [eye, zero, zero], [zero, eye, zero]])))
-    desired_acceleration = builder.AddNamedSystem(
-        "desired_acceleration", MatrixGain(np.hstack([zero, zero, eye])))
-    hold = builder.AddNamedSystem("zero_order_hold", ZeroOrderHold(period, n))
-    # The reference is sampled too: Drake's PID keeps an integrator state (even at ki = 0)
-    # whose derivative would otherwise pull the reference at every integrator stage.
-    sampled = builder.AddNamedSystem("reference_sample", ZeroOrderHold(period, 3 * n))
-    builder.Connect(desired_state.get_output_port(), idc.get_input_port_desired_state())
-    builder.Connect(desired_acceleration.get_output_port(),
-                    idc.get_input_port_desired_acceleration())
-    builder.Connect(idc.get_output_port_control(), hold.get_input_port())
-    builder.ExportInput(idc.get_input_port_estimated_state(), "state")
-    builder.ExportInput(sampled.get_input_port(), "reference")
-    builder.Connect(sampled.get_output_port(), desired_state.get_input_port())
-    builder.Connect(sampled.get_output_port(), desired_acceleration.get_input_port())
-    builder.ExportOutput(hold.get_output_port(), "torque")
-    diagram = builder.Build()
-    diagram.set_name("CTC")
-    return diagram
+class CTCController(ModelBasedController):
+    """Output `sliding_surface` is the PD term kp e + kd edot of the outer loop; memory is
+    int e."""
+
+    name = "CTC"
+
+    def __init__(self, params: CTCParams, nominal, period: float):
+        n = nominal.num_joints
+        super().__init__(nominal, period, initial_memory=np.zeros(n))
+        self.gains = list(zip(*per_joint(params, ("kp", "kd", "ki"), n)))
+
+    def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
+        w, pd, integral = [], [], []
+        for (kp, kd, ki), a, b, c, d, i in zip(self.gains, q_d, q, qdot_d, qdot, memory):
+            e, edot = a - b, c - d
+            pd.append(kp * e + kd * edot)
+            w.append(pd[-1] + ki * i)
+            integral.append(i + self.period * e)
+        tau = self.nominal.inverse_dynamics(q, qdot, [a + b for a, b in zip(qddot_d, w)])
+        return tau, pd, integral
+
+
+def make_ctc(params: CTCParams, nominal, period: float) -> CTCController:
+    """A system with input ports `state`, `reference` and output port `torque`."""
+    return CTCController(params, nominal, period)
