@@ -30,6 +30,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, ZeroOrderHold
 
 from fara_drake.controllers import PAPER_METHODS
+from fara_drake.controllers.ctc import CTCParams
 from fara_drake.nominal import NominalModel
 from fara_drake.results import atomic_write_text
 from fara_drake.scenario import PAPER_CASES
@@ -55,8 +56,10 @@ def native_ctc(scenario):
     n, period = scenario.num_joints, scenario.control_period
     nominal = NominalModel(scenario.arm, scenario.model_uncertainty)
     builder = DiagramBuilder()
+    gains = CTCParams()
     idc = builder.AddSystem(InverseDynamicsController(
-        nominal.plant, [900.0] * n, [0.0] * n, [60.0] * n, True, nominal.context))
+        nominal.plant, gains.per_joint("kp", n), gains.per_joint("ki", n),
+        gains.per_joint("kd", n), True, nominal.context))
     eye, zero = np.eye(n), np.zeros((n, n))
     desired = builder.AddSystem(MatrixGain(np.block([[eye, zero, zero], [zero, eye, zero]])))
     acceleration = builder.AddSystem(MatrixGain(np.hstack([zero, zero, eye])))

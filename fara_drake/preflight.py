@@ -6,8 +6,8 @@ Every field of a scenario is checked for its type, sign and finiteness where it 
 1e308 times its amplitudes is inf; a payload of 1e308 kg makes Drake's inertia inf), and
 the run would then be reported as diverged although nothing diverged: the input was bad.
 `check_inputs` rejects those with the field, its value and the rule; `check_buildable`
-also evaluates the control law's first sample, so a gain that overflows it (a = 1e308)
-is refused naming the parameters changed. Its bounds are far
+also runs the control law's first sample, so a gain that overflows it (a = 1e308) is
+refused naming the parameters that differ from the defaults. Its bounds are far
 beyond anything physical, and each says why it is there.
 
 `run_cost` estimates what a run costs (integration steps, CPU seconds, memory for its
@@ -75,9 +75,10 @@ def check_inputs(scenario, params=None) -> None:
 
 
 def check_buildable(scenario, controller: str, params=None) -> None:
-    """Composes the closed loop without simulating it (a few ms), so a URDF that does not
-    load, a missing link or a parameter a controller refuses is found before a run
-    starts. Raises InputError (or ControllerFailure for a user's factory that fails)."""
+    """Composes the closed loop and runs it over half a control period (its first sample,
+    about a millisecond), so a URDF that does not load, a missing link, a parameter a
+    controller refuses or one that overflows its law is found before a run starts. Raises
+    InputError (or ControllerFailure for a user's factory that fails)."""
     from .diagram import build_diagram
     check_inputs(scenario, params)
     try:
@@ -86,36 +87,33 @@ def check_buildable(scenario, controller: str, params=None) -> None:
         raise
     except ValueError as err:  # a part's own check while the diagram is composed
         raise ScenarioError(str(err)) from None
-    _check_first_torque(scenario, parts, params)
+    _check_first_sample(scenario, parts, params)
 
 
-def _check_first_torque(scenario, parts, params) -> None:
-    """The control law's first sample (t = 0, at the initial state), evaluated once. A
-    finite gain can still overflow it (a = 1e308): that is bad input, refused here, not a
-    run that 'diverged' at t = 0."""
+def _check_first_sample(scenario, parts, params) -> None:
+    """A finite gain can still overflow the control law (a = 1e308): its first torque,
+    at t = 0 and the initial state, is not finite. That is bad input, refused here, not a
+    run that 'diverged' at t = 0. (A finite torque, however large, is the run's to report:
+    the actuators and Drake's effort limits clip what reaches the joints.)"""
     from .controllers.base import SampledController
     from .simulation import initial_simulator
-    ctrl = parts.controller
-    if not isinstance(ctrl, SampledController):
+    if not isinstance(parts.controller, SampledController):
         return
     simulator = initial_simulator(scenario, parts)
+    simulator.set_target_realtime_rate(0.0)  # a check, never held back to wall-clock time
     try:
-        simulator.Initialize()
-        tau = ctrl.sampled_torque(ctrl.GetMyContextFromRoot(simulator.get_context()))
+        simulator.AdvanceTo(0.5 * scenario.control_period)
     except SimulationDiverged as err:
-        joint, value = err.joint, math.nan
-    else:
-        if np.all(np.abs(tau) <= MAX_TORQUE):
+        if err.time > 0:
             return
-        joint = int(np.argmax(~(np.abs(tau) <= MAX_TORQUE))) + 1
-        value = float(tau[joint - 1])
-    changed = _changed_params(params)
-    error = ParameterError if changed else ScenarioError
-    cause = f"with {changed}" if changed else "with its default parameters, from this initial state"
-    shown = f"{value:.3g} N m" if math.isfinite(value) else "not finite"
-    raise error(f"{parts.controller_name}: its first torque (t = 0) on joint {joint} is "
-                f"{shown} {cause}; at most {MAX_TORQUE:g} N m is simulated (beyond, only "
-                f"floating-point overflow is measured)")
+        changed = _changed_params(params)
+        error = ParameterError if changed else ScenarioError
+        cause = f"with {changed}" if changed else "with its default parameters, from this initial state"
+        raise error(f"{parts.controller_name}: its first torque (t = 0) on joint {err.joint} is "
+                    f"not finite, {cause}: the parameters must keep the control law finite (a "
+                    f"finite value can still overflow it)") from None
+    except Exception:  # anything else is the run's to report, as it reports it
+        return
 
 
 def _changed_params(params) -> str:

@@ -178,7 +178,8 @@ def estimated_cost(spec: SweepSpec):
 
 
 def _check_runs(spec: SweepSpec, source: str) -> None:
-    """Composes each built-in method's closed loop on the base scenario (no simulation), so
+    """Composes each built-in method's closed loop on the base scenario and runs its first
+    sample (about a millisecond each, preflight.check_buildable), so
     an arm, a parameter or a setting that no point can run with is a load-time error. (A
     user's controller is only built in the worker processes, where a crash costs one
     point, not the sweep.)"""

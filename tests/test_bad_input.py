@@ -10,6 +10,7 @@ Ctrl-C and orphaned processes.
 from __future__ import annotations
 
 import json
+import re
 import os
 import signal
 import socket
@@ -65,9 +66,7 @@ CASES = [
     case("cli", "param-nan", RUN + ["--param", "a=nan"], "parameter a"),
     case("cli", "param-unknown", RUN + ["--param", "nosuch=1"], "nosuch"),
     case("cli", "param-overflow", RUN + ["--param", "a=1e308"],
-         "A5: its first torque (t = 0) on joint 1 is not finite with a = 1e+308 (default 6)"),
-    case("cli", "gain-overflow", RUN_A1 + ["--param", "M0=1e300"],
-         "A1: its first torque (t = 0) on joint 1 is 4.43e+299 N m with M0 = 1e+300"),
+         "A5: its first torque (t = 0) on joint 1 is not finite, with a = 1e+308 (default 6)"),
     case("cli", "param-syntax", RUN + ["--param", "a"], "--param"),
     case("cli", "uncertainty-1e308", RUN_A1 + ["--uncertainty", "1e308"], "model_uncertainty"),
     case("cli", "uncertainty-zero", RUN_A1 + ["--uncertainty", "0"], "model_uncertainty"),
@@ -446,30 +445,25 @@ def test_a_slow_control_period_cannot_hide_a_divergence(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_the_first_torque_check_reads_the_torque_the_run_applies_first():
-    """The refusal of an overflowing gain (`a = 1e308`) evaluates the first sample: the
-    check's torque is the run's torque at t = 0, and the bound sits between two gains."""
-    from fara_drake.controllers.base import SampledController
-    from fara_drake.diagram import build_diagram
-    from fara_drake.preflight import MAX_TORQUE, check_buildable
-    from fara_drake.scenario import PAPER_CASES
-    from fara_drake.simulation import initial_simulator, resolve_params, simulate
-    case = PAPER_CASES["sinusoidal"].replace(duration=0.003)
-    for method in ("A1", "A4", "A5"):
-        parts = build_diagram(case, method)
-        simulator = initial_simulator(case, parts)
-        simulator.Initialize()
-        assert isinstance(parts.controller, SampledController)
-        first = parts.controller.sampled_torque(
-            parts.controller.GetMyContextFromRoot(simulator.get_context()))
-        assert np.array_equal(first, simulate(case, method).tau[0]), method
-    # A1's torque at t = 0 is affine in M0 (eq 46): two runs give the gain at the bound.
-    tau = [abs(simulate(case, "A1", resolve_params(case, "A1", {"M0": m})).tau[0]).max()
-           for m in (10.0, 20.0)]
-    at_bound = 10.0 + 10.0 * (MAX_TORQUE - tau[0]) / (tau[1] - tau[0])
-    check_buildable(case, "A1", resolve_params(case, "A1", {"M0": 0.999 * at_bound}))
-    with pytest.raises(ParameterError, match=r"A1: its first torque \(t = 0\) on joint 2"):
-        check_buildable(case, "A1", resolve_params(case, "A1", {"M0": 1.001 * at_bound}))
+def test_the_first_sample_check_refuses_only_a_torque_that_is_not_finite():
+    """`a = 1e308` overflows A5's law at t = 0: refused, naming the parameters that differ
+    from the defaults, with noisy sensors too. A finite torque however large is clipped by
+    the actuators and Drake's effort limits, so it runs (and is reported: effort flags)."""
+    from fara_drake.preflight import check_buildable
+    from fara_drake.scenario import PAPER_CASES, apply_overrides
+    from fara_drake.simulation import resolve_params, simulate
+    case = PAPER_CASES["sinusoidal"].replace(duration=0.01)
+    noisy = apply_overrides(case, {"perturbations.noise_q": 1e-3, "perturbations.noise_v": 1e-2,
+                                   "perturbations.tde_delay": 0.002})
+    for scenario, listed in ((case, "a = 1e+308 (default 6)"), (noisy, "j = 0.002 (default 0.001)")):
+        params = resolve_params(scenario, "A5", {"a": 1e308})
+        with pytest.raises(ParameterError, match=r"A5: its first torque \(t = 0\) on joint 1 "
+                                                 r"is not finite, with .*" + re.escape(listed)):
+            check_buildable(scenario, "A5", params)
+    for scenario in (case, apply_overrides(case, {"perturbations.torque_limit": [65.0, 65.0, 18.0]})):
+        params = resolve_params(scenario, "A1", {"M0": 1e300})
+        check_buildable(scenario, "A1", params)
+        assert np.isfinite(simulate(scenario, "A1", params).q).all()
 
 
 def test_a_sweep_with_duration_true_is_refused(tmp_path, capsys):

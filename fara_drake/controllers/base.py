@@ -45,11 +45,6 @@ class SampledController(LeafSystem):
         last period (build_diagram connects it); `control` then gets it as `applied`."""
         self._applied = self.DeclareVectorInputPort("applied_torque", self.num_joints)
 
-    def sampled_torque(self, context) -> np.ndarray:
-        """The torque the periodic update would compute in `context` (this system's),
-        without advancing anything; raises as the update does."""
-        return self.EvalUniquePeriodicDiscreteUpdate(context).get_vector(self._tau).CopyToVector()
-
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         """(tau, s, new_memory) for one sample; all arguments are lists of floats."""
         raise NotImplementedError
