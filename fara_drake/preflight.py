@@ -5,10 +5,10 @@ Every field of a scenario is checked for its type, sign and finiteness where it 
 (fara_drake.scenario). Some finite values still overflow once used (a disturbance scale of
 1e308 times its amplitudes is inf; a payload of 1e308 kg makes Drake's inertia inf), and
 the run would then be reported as diverged although nothing diverged: the input was bad.
-`check_inputs` rejects those with the field, its value and the rule; `check_buildable`
-also runs the control law's first sample, so a gain that overflows it (a = 1e308) is
-refused naming the parameters that differ from the defaults. Its bounds are far
-beyond anything physical, and each says why it is there.
+`check_inputs` rejects those with the field, its value and the rule. Its bounds are far
+beyond anything physical, and each says why it is there. `check_buildable` also runs the
+control law's first sample, so a gain that overflows it (a = 1e308) is refused naming the
+parameters that differ from the defaults.
 
 `run_cost` estimates what a run costs (integration steps, CPU seconds, memory for its
 logs); `check_cost` refuses work above `MAX_CPU_SECONDS` unless asked with --yes, and
