@@ -121,11 +121,8 @@ def _changed_params(params) -> str:
     if params is None:
         return ""
     from .controllers.params import show_value
-    default = type(params)()
-    return ", ".join(f"{params.symbol(f.name)} = {show_value(getattr(params, f.name))} "
-                     f"(default {show_value(getattr(default, f.name))})"
-                     for f in dataclasses.fields(params)
-                     if getattr(params, f.name) != getattr(default, f.name))
+    return ", ".join(f"{k} = {show_value(v)} (default {show_value(d)})"
+                     for k, (v, d) in params.changed().items())
 
 
 def _check_bound(field, value, bound, why):

@@ -603,17 +603,13 @@ def to_dict(scenario: Scenario) -> dict:
     for f in dataclasses.fields(scenario):
         value = getattr(scenario, f.name)
         if f.name == "params":
-            out["params"] = {m: _changed_params(p) for m, p in value.items()}
+            out["params"] = {m: {k: _plain(v) for k, (v, _) in p.changed().items()}
+                             for m, p in value.items()}
         elif isinstance(value, SimulatorConfig):
             out[f.name] = _config_fields(value)
         else:
             out[f.name] = _plain(value)
     return out
-
-
-def _changed_params(params: ControllerParams) -> dict:
-    defaults = type(params)().as_dict()
-    return {k: _plain(v) for k, v in params.as_dict().items() if v != defaults[k]}
 
 
 def _plain(value):

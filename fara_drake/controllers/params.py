@@ -120,6 +120,11 @@ class ControllerParams:
     def as_dict(self) -> dict[str, object]:
         return {self.symbol(f.name): getattr(self, f.name) for f in dataclasses.fields(self)}
 
+    def changed(self) -> dict[str, tuple]:
+        """{symbol: (value, default)} of the parameters that differ from their defaults."""
+        defaults = type(self)().as_dict()
+        return {k: (v, defaults[k]) for k, v in self.as_dict().items() if v != defaults[k]}
+
 
 def _as_numbers(params: ControllerParams, name: str, value):
     """A finite float, or a tuple of finite floats; anything else is rejected."""
