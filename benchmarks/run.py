@@ -31,10 +31,10 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, ZeroOrd
 
 from fara_drake.controllers import PAPER_METHODS
 from fara_drake.controllers.ctc import CTCParams
-from fara_drake.nominal import NominalModel
-from fara_drake.results import atomic_write_text
-from fara_drake.scenario import PAPER_CASES
-from fara_drake.simulation import simulate
+from fara_drake.plant.nominal import NominalModel
+from fara_drake.output.results import atomic_write_text
+from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim.simulation import simulate
 
 CASE = "sinusoidal"
 NATIVE = "Drake IDC"

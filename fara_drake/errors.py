@@ -1,6 +1,7 @@
 """Every error fara-drake raises on purpose, in one place.
 
-- `InputError` (and its kinds `ScenarioError`, `ParameterError`, `SweepError`): bad input,
+- `InputError` (and its kinds `ScenarioError`, `ParameterError`, `SweepError`,
+  `UsageError`): bad input,
   found before any simulation starts; the message names the field, its value and the rule.
   The command line exits 2.
 - `SimulationDiverged`: a closed loop left the admissible region; says when and which
@@ -29,6 +30,10 @@ class ParameterError(InputError):
 
 class SweepError(InputError):
     """A bad sweep, study or tuning spec."""
+
+
+class UsageError(InputError):
+    """Bad input on the command line: one line on stderr, exit status 2."""
 
 
 class SimulationDiverged(FaraDrakeError, RuntimeError):

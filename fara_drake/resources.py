@@ -14,7 +14,6 @@ from pathlib import Path
 
 PACKAGE = "fara_drake"
 FARA_AT2_URDF = f"package://{PACKAGE}/fara_at2.urdf"
-FARA_AT2_6DOF_URDF = f"package://{PACKAGE}/fara_at2_6dof.urdf"
 
 
 def _data_dir(name: str) -> Path:

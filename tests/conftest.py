@@ -6,8 +6,8 @@ import functools
 
 import pytest
 
-from fara_drake.scenario import PAPER_CASES
-from fara_drake.simulation import simulate
+from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim.simulation import simulate
 
 
 @functools.lru_cache(maxsize=None)

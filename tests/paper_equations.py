@@ -6,7 +6,7 @@ The only shared piece is the arm's model: the plant of the URDF, from Drake."""
 
 import numpy as np
 
-from fara_drake.model import make_plant
+from fara_drake.plant.model import make_plant
 
 
 def spow(x, a):

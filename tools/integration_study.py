@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from fara_drake import metrics
+from fara_drake.sim import metrics
 from fara_drake.controllers import PAPER_METHODS
-from fara_drake.pool import process_pool
-from fara_drake.results import atomic_write_text
-from fara_drake.scenario import PAPER_CASES, apply_overrides
-from fara_drake.simulation import simulate
+from fara_drake.runtime.pool import process_pool
+from fara_drake.output.results import atomic_write_text
+from fara_drake.config.scenario import PAPER_CASES, apply_overrides
+from fara_drake.sim.simulation import simulate
 
 KEYS = ("rmse", "iae", "convergence_time", "chattering")
 STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)

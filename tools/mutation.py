@@ -34,23 +34,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 MODULES = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "fara_drake" / "controllers").glob("*.py")) + [
-    "fara_drake/fixed_time.py", "fara_drake/forces.py", "fara_drake/metrics.py",
-    "fara_drake/nominal.py", "fara_drake/references.py"]
+    "fara_drake/paper/fixed_time.py", "fara_drake/plant/forces.py", "fara_drake/sim/metrics.py",
+    "fara_drake/plant/nominal.py", "fara_drake/plant/references.py"]
 
 # The fast suite: unit tests only (seconds). Not test_golden.py, not the paper runs.
 FAST_TESTS = [
-    "tests/test_laws_by_hand.py", "tests/test_tde_and_observer.py", "tests/test_control_laws.py",
-    "tests/test_nominal_by_hand.py", "tests/test_table1.py", "tests/test_params.py",
-    "tests/test_metric_edges.py", "tests/test_metrics.py", "tests/test_fixed_time.py",
-    "tests/test_forces_and_references.py"]
+    "tests/controllers/test_laws_by_hand.py", "tests/controllers/test_tde_and_observer.py", "tests/controllers/test_laws_at_known_points.py",
+    "tests/plant/test_nominal_by_hand.py", "tests/controllers/test_table1.py", "tests/controllers/test_params.py",
+    "tests/sim/test_metric_edges.py", "tests/sim/test_metrics.py", "tests/paper/test_fixed_time.py",
+    "tests/plant/test_forces_and_references.py"]
 
 # Tests most likely to kill a module's mutants run first (all fast tests run in any case).
-FIRST = {"metrics": ["tests/test_metric_edges.py", "tests/test_metrics.py"],
-         "fixed_time": ["tests/test_fixed_time.py"],
-         "forces": ["tests/test_forces_and_references.py"],
-         "references": ["tests/test_forces_and_references.py"],
-         "nominal": ["tests/test_nominal_by_hand.py"],
-         "params": ["tests/test_table1.py", "tests/test_params.py"]}
+FIRST = {"metrics": ["tests/sim/test_metric_edges.py", "tests/sim/test_metrics.py"],
+         "fixed_time": ["tests/paper/test_fixed_time.py"],
+         "forces": ["tests/plant/test_forces_and_references.py"],
+         "references": ["tests/plant/test_forces_and_references.py"],
+         "nominal": ["tests/plant/test_nominal_by_hand.py"],
+         "params": ["tests/controllers/test_table1.py", "tests/controllers/test_params.py"]}
 
 COPY = ["fara_drake", "tests", "models", "scenarios", "pyproject.toml"]
 

@@ -1,5 +1,5 @@
 """How far the trials' cheaper integration (RK5, one fixed step per control period:
-`fara_drake.tune_trial.fast`, used by tune and calibrate trials) moves each metric of the
+`fara_drake.optimize.tune.trial.fast`, used by tune and calibrate trials) moves each metric of the
 ten paper runs against the faithful integration (RK3 at 0.25 ms). docs/integration.md,
 "The trials' setting", quotes the table. About a minute on one core:
 
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from fara_drake import metrics
+from fara_drake.sim import metrics
 from fara_drake.controllers import PAPER_METHODS
-from fara_drake.scenario import PAPER_CASES
-from fara_drake.simulation import simulate
-from fara_drake.tune_trial import fast
+from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim.simulation import simulate
+from fara_drake.optimize.tune.trial import fast
 
 KEYS = ("iae", "rmse", "chattering")
 

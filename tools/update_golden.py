@@ -1,7 +1,7 @@
 """Regenerates tests/golden/paper_metrics.json from fresh simulations of the ten paper runs.
 
 Run it only after a change that is meant to change results (a new integrator, a new
-model, a new Drake version), and say why in the commit; `tests/test_golden.py` fails on any
+model, a new Drake version), and say why in the commit; `tests/sim/test_golden.py` fails on any
 other change:
 
     .venv/bin/python tools/update_golden.py
@@ -17,11 +17,11 @@ import platform
 from importlib.metadata import version
 from pathlib import Path
 
-from fara_drake import metrics
+from fara_drake.sim import metrics
 from fara_drake.controllers import PAPER_METHODS
-from fara_drake.results import atomic_write_text, json_safe
-from fara_drake.scenario import PAPER_CASES
-from fara_drake.simulation import simulate
+from fara_drake.output.results import atomic_write_text, json_safe
+from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim.simulation import simulate
 
 GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "paper_metrics.json"
 
@@ -29,7 +29,7 @@ GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "paper_me
 def main():
     table = {"_environment": {
         "drake": version("drake"), "machine": platform.machine(),
-        "note": "recorded by tools/update_golden.py; tests/test_golden.py is strict "
+        "note": "recorded by tools/update_golden.py; tests/sim/test_golden.py is strict "
                 "(rtol 1e-6) only on this Drake version and machine"}}
     for case in PAPER_CASES:
         for method in PAPER_METHODS:

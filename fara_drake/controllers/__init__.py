@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ControllerFailure, InputError, ParameterError
-from ..nominal import NominalModel
+from ..plant.nominal import NominalModel
 from .a1_smc import A1Controller, A1Params
 from .a2_finite_time import A2Controller, A2Params
 from .a3_approx_fixed_time import A3Controller, A3Params
@@ -165,11 +165,6 @@ def available() -> list[str]:
     return names
 
 
-def default_params(name: str) -> ControllerParams | None:
-    method = get_method(name)
-    return method.params() if method.params is not None else None
-
-
 def make_controller(name: str, params: ControllerParams | None = None, *, scenario):
     """The controller System for `scenario`; model-based methods get a nominal model scaled
     by `scenario.model_uncertainty` (paper: 0.9). Checks the ports a user's System has."""
@@ -205,4 +200,4 @@ def check_ports(name: str, system, n: int) -> None:
 
 
 __all__ = ["METHODS", "PAPER_METHODS", "ControllerParams", "ParameterError", "Method",
-           "available", "get_method", "default_params", "make_controller", "check_ports"]
+           "available", "get_method", "make_controller", "check_ports"]

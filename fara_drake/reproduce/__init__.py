@@ -21,13 +21,13 @@ from importlib import metadata
 from pathlib import Path
 
 from ..errors import InputError
-from ..plotting import save
-from ..pool import process_pool
-from ..results import (atomic_write_text, check_output_dir, remove_leftovers,
+from ..output.plotting import save
+from ..runtime.pool import process_pool
+from ..output.results import (atomic_write_text, check_output_dir, remove_leftovers,
                        staging_folder, swap_in)
-from ..workers import pool_of
+from ..runtime.workers import pool_of
 from . import figures as fig
-from ..paper_values import PAPER_IAE, PAPER_RMSE
+from ..paper.values import PAPER_IAE, PAPER_RMSE
 from .report import markdown, write_tables
 from .runs import execute, paper_specs
 
@@ -51,8 +51,8 @@ def versions() -> str:
 def load_reproduce_model(name: str):
     """None for the representative model, else the CalibratedModel `name` (a shipped one
     or a calibrated.toml), checked on both paper cases."""
-    from ..calibrated import REPRESENTATIVE, load_model
-    from ..scenario import PAPER_CASES
+    from ..optimize.calibrate.model import REPRESENTATIVE, load_model
+    from ..config.scenario import PAPER_CASES
     if name == REPRESENTATIVE:
         return None
     return load_model(name, tuple(PAPER_CASES.values()))
@@ -143,7 +143,7 @@ def draw_figure(results, case, item, stage: Path):
 def record(results, stage: Path):
     from pydrake.geometry import Meshcat
 
-    from ..recording import release_meshcat_references, write_recording
+    from ..output.recording import release_meshcat_references, write_recording
     meshcat = Meshcat()
     paths = []
     for r in results.values():

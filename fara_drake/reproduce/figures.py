@@ -1,6 +1,6 @@
-"""The paper's figures from fresh simulations, on fara_drake.plotting's Figures.
+"""The paper's figures from fresh simulations, on fara_drake.output.plotting's Figures.
 
-Each function returns a Figure (fara_drake.plotting.save writes it); colours are fixed
+Each function returns a Figure (fara_drake.output.plotting.save writes it); colours are fixed
 per method so every figure reads the same way. Every per-joint panel and bar group is
 drawn for as many joints as the runs have."""
 
@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fixed_time import REMARK3
-from ..plotting import COLORS, styled, subplots
+from ..paper.fixed_time import REMARK3
+from ..output.plotting import COLORS, styled, subplots
 
 PAPER_LABELS = ("A1", "A2", "A3", "A4", "A5")
 SYSTEM_COLORS = {"L1": "#1f77b4", "L2": "#2ca02c", "T1": "#d62728"}

@@ -7,8 +7,8 @@ import shutil
 from pathlib import Path
 
 from ..controllers import PAPER_METHODS
-from ..results import atomic_write_text
-from ..paper_values import PAPER_IAE, PAPER_RMSE
+from ..output.results import atomic_write_text
+from ..paper.values import PAPER_IAE, PAPER_RMSE
 
 START, END = "<!-- headline:start -->", "<!-- headline:end -->"
 README_FIGURES = ("fig01_fixed_time.png", "fig13_error_joint3_sinusoidal.png")

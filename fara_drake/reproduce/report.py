@@ -10,10 +10,10 @@ from datetime import datetime, timezone
 import numpy as np
 
 from ..controllers import PAPER_METHODS
-from ..fixed_time import a5_settling_bounds
-from ..model import apply_arm_parameters, effort_limits, make_plant
-from ..simulation import resolve_params
-from ..paper_values import PAPER_IAE, PAPER_RMSE, TABLE_NUMBERS
+from ..paper.fixed_time import a5_settling_bounds
+from ..plant.model import apply_arm_parameters, effort_limits, make_plant
+from ..sim.simulation import resolve_params
+from ..paper.values import PAPER_IAE, PAPER_RMSE, TABLE_NUMBERS
 
 PAPER = {"rmse": PAPER_RMSE, "iae": PAPER_IAE}
 TITLES = {"rmse": "RMSE over 1.5 s <= t <= end (rad)", "iae": "IAE over the whole run (rad s)"}

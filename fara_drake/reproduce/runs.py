@@ -8,13 +8,13 @@ from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import metrics as metrics_lib
+from ..sim import metrics as metrics_lib
 from ..controllers import PAPER_METHODS
-from ..pool import process_pool
-from ..results import write_run
-from ..scenario import PAPER_CASES
-from ..simulation import Trajectory, resolve_params, simulate
-from ..workers import pool_of
+from ..runtime.pool import process_pool
+from ..output.results import write_run
+from ..config.scenario import PAPER_CASES
+from ..sim.simulation import Trajectory, resolve_params, simulate
+from ..runtime.workers import pool_of
 
 QUICK_DURATION = 3.0
 
@@ -26,7 +26,7 @@ class RunSpec:
     label: str  # folder and table name: the method, or a variant such as A4-as-printed
     overrides: dict = field(default_factory=dict)
     duration: float | None = None
-    model: object = None  # a CalibratedModel (fara_drake.calibrated) applied to the case
+    model: object = None  # a CalibratedModel (fara_drake.optimize.calibrate.model) applied to the case
 
 
     @property

@@ -1,0 +1,1 @@
+"""Scenario data: the typed, checked scenario (TOML or YAML), overrides by path, presets."""

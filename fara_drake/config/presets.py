@@ -1,0 +1,94 @@
+"""Presets: sets of [perturbations], [actuators] and [sensors] values applied on top of a
+scenario (`fara-drake run --case sinusoidal --preset realistic`), shipped as
+scenarios/<name>.toml. models/README.md derives every number of the realistic preset;
+`arm_loads` computes the loads it starts from."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..resources import scenarios_dir
+
+PRESETS = ("realistic",)
+PRESET_TABLES = ("perturbations", "actuators", "sensors")
+
+
+class PresetError(ScenarioError):
+    """A bad preset name or file; the message names it."""
+
+
+def load_preset(name: str) -> dict:
+    """The preset's tables as plain data ({"actuators": {...}, ...})."""
+    if name not in PRESETS:
+        raise PresetError(f"preset = {name!r}: must be one of {', '.join(PRESETS)}")
+    path = scenarios_dir() / f"{name}.toml"
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise PresetError(f"{path}: not valid TOML ({err})") from None
+    unknown = sorted(set(data) - set(PRESET_TABLES))
+    if unknown:
+        raise PresetError(f"{path}: {unknown[0]!r} is not a preset table (allowed: "
+                          f"{', '.join(PRESET_TABLES)})")
+    for key, table in data.items():
+        if not isinstance(table, dict):
+            raise PresetError(f"{path}: {key} must be a table, e.g. [{key}]")
+    return data
+
+
+def preset_overrides(name: str) -> dict:
+    """The preset as override paths of `scenario.apply_overrides` ({"actuators.lag": ...});
+    the fields it does not name keep the scenario's values."""
+    return {f"{table}.{key}": value for table, values in load_preset(name).items()
+            for key, value in values.items()}
+
+
+@dataclass(frozen=True)
+class ArmLoads:
+    """Per-joint torques (N m) the arm needs: gravity at its worst configuration inside
+    the joint limits (and where), and the largest non-gravity part of the inverse
+    dynamics tau = H qddot_d + V qdot_d + g + f(qdot_d) - d(t) along the given runs."""
+
+    gravity: np.ndarray
+    gravity_at: list
+    dynamic: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        return self.gravity + self.dynamic
+
+
+def arm_loads(scenarios, grid_step: float = np.deg2rad(1.0)) -> ArmLoads:
+    """ArmLoads of the arm of `scenarios` (all on one arm), gravity searched on a grid of
+    `grid_step` over every joint's limits except the first (a vertical axis), dynamics
+    sampled every control period of each scenario's reference."""
+    from ..plant.model import make_plant
+    plant = make_plant(scenarios[0].arm)
+    context = plant.CreateDefaultContext()
+    n = plant.num_positions()
+    if n > 4:
+        raise ValueError(f"arm_loads searches a grid over every joint; the arm has {n} "
+                         f"joints (at most 4)")
+    low, high = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    axes = [np.array([0.0])] + [np.arange(low[i], high[i] + 1e-12, grid_step) for i in range(1, n)]
+    gravity, where = np.zeros(n), [None] * n
+    for q in np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, n):
+        plant.SetPositions(context, q)
+        g = np.abs(plant.CalcGravityGeneralizedForces(context))
+        for i in np.flatnonzero(g > gravity):
+            gravity[i], where[i] = g[i], q.copy()
+    dynamic = np.zeros(n)
+    for scenario in scenarios:
+        period = scenario.control_period
+        for t in np.arange(0.0, scenario.duration + 0.5 * period, period):
+            q, v, a = scenario.reference.evaluate(t)
+            plant.SetPositions(context, q)
+            plant.SetVelocities(context, v)
+            tau = (plant.CalcMassMatrix(context) @ a + plant.CalcBiasTerm(context)
+                   + scenario.friction.value(v) - scenario.disturbance.value(t))
+            dynamic = np.maximum(dynamic, np.abs(tau))
+    return ArmLoads(gravity, where, dynamic)

@@ -1,0 +1,1 @@
+"""What a run leaves behind: atomically written files, figures, Meshcat recordings."""

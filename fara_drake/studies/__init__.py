@@ -1,0 +1,2 @@
+"""Many runs from one spec: parameter sweeps, the shipped robustness studies, the
+real-world study, and their plots."""

@@ -1,0 +1,264 @@
+"""`fara-drake study realworld`: A1-A5 and A5R on both paper cases under (a) torque limits,
+(b) measurement noise, (c) encoder quantization and (d) the realistic preset, run with the
+sweep machinery from scenarios/studies/realworld-*.toml; SUMMARY.md and its figures are
+computed from the runs just made."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+import numpy as np
+from matplotlib.ticker import NullFormatter
+
+from ..config.presets import preset_overrides
+from ..resources import scenarios_dir
+from ..output.results import atomic_write_text
+from ..config.scenario import apply_overrides
+from .sweep import run_sweep, spec_from_dict
+from ..output.plotting import COLORS, save, styled, subplots
+from .plots import scalar, worst
+
+STUDIES_DIR = scenarios_dir() / "studies"
+PARTS = ("torque-limit", "noise", "encoder", "preset")
+CASES = ("exponential", "sinusoidal")
+TRACKS = 1e-3  # rad: a run "tracks" when its RMSE is below this on every joint
+NOISE_POINT = (6e-6, 1e-3)  # the issue's encoder-class noise: one 20-bit count, 1e-3 rad/s
+MARKERS = {"A5R": "s"}
+
+
+def part_spec(part: str, case: str, duration=None, values_per_axis=None):
+    """The sweep of one part on one case (the spec's base replaced by `case`, its preset
+    applied); `duration` and `values_per_axis` shrink it (CI-sized runs)."""
+    path = STUDIES_DIR / f"realworld-{part}.toml"
+    data = tomllib.loads(path.read_text())
+    preset = data.pop("preset", None)
+    data["base"] = case
+    if duration is not None:
+        data["duration"] = duration
+    spec = spec_from_dict(data, path.parent, source=str(path))
+    if preset:
+        spec = dataclasses.replace(spec, base=apply_overrides(spec.base, preset_overrides(preset)))
+    if values_per_axis:
+        spec = dataclasses.replace(spec, axes=tuple(
+            dataclasses.replace(a, values=_thin(a.values, values_per_axis)) for a in spec.axes))
+    return spec
+
+
+def _thin(values, k):
+    if len(values) <= k:
+        return values
+    return tuple(values[i] for i in np.unique(np.linspace(0, len(values) - 1, k).round().astype(int)))
+
+
+def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, duration=None,
+                        values_per_axis=None, cases=CASES, parts=PARTS) -> Path:
+    """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md."""
+    out = Path(out or "results/studies/realworld")
+    results = {}
+    for part in parts:
+        for case in cases:
+            spec = part_spec(part, case, duration, values_per_axis)
+            if progress:
+                progress(f"realworld {part}, {case}:")
+            results[part, case] = spec, run_sweep(spec, out / part / case, jobs, scheduler, progress)
+    lines = summarize(results, out)
+    return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
+
+
+# ---- summary ---------------------------------------------------------------------------
+
+def tracks(row) -> bool:
+    return row.get("status") == "ok" and all(
+        isinstance(row.get(f"rmse{j}"), (int, float)) and row[f"rmse{j}"] < TRACKS
+        for j in _joints(row))
+
+
+def _joints(row):
+    return sorted(int(k[4:]) for k in row if k.startswith("rmse") and k[4:].isdigit())
+
+
+def _cell(row, key) -> str:
+    if row.get("status") != "ok":
+        return row.get("status", "-")
+    values = [row[f"{key}{j}"] for j in _joints(row)]
+    missing = "never" if key == "convergence_time" else "-"
+    return " / ".join(f"{v:.2e}" if isinstance(v, (int, float)) else missing for v in values)
+
+
+def _worst(row, key) -> float:
+    return float(worst([row], key)[0])
+
+
+def summarize(results, out: Path) -> list[str]:
+    cases = sorted({c for _, c in results}, key=CASES.index)
+    n_runs = sum(len(rows) for _, rows in results.values())
+    n_ok = sum(r["status"] == "ok" for _, rows in results.values() for r in rows)
+    lines = ["# Study: realworld", "",
+             f"{n_runs} closed-loop runs ({n_ok} completed, the rest diverged or failed) of "
+             f"A1-A5 (Table 1's gains) and A5R (its documented defaults) on "
+             f"{' and '.join(cases)}; specs `scenarios/studies/realworld-*.toml`, tables "
+             "`<part>/<case>/results.csv`. \"Tracks\": RMSE (1.5 s to the end) below "
+             f"{TRACKS:g} rad on every joint. Values per joint are joint 1 / 2 / 3; figures "
+             "show the worst joint (x: diverged or failed). Torques are the controllers' "
+             "commands (a limited actuator delivers at most its limit).", ""]
+    for part, writer in (("torque-limit", _torque_limit), ("noise", _noise),
+                         ("encoder", _encoder), ("preset", _preset)):
+        present = {c: results[part, c] for c in cases if (part, c) in results}
+        if present:
+            lines += writer(present, out)
+    return lines
+
+
+def _methods(spec):
+    return list(spec.methods)
+
+
+def _by(rows, method, **values):
+    return [r for r in rows if r["method"] == method and all(
+        scalar(r[k]) == v for k, v in values.items())]
+
+
+def _torque_limit(present, out):
+    axis = "perturbations.torque_limit"
+    lines = ["## (a) Torque limit (the same on every joint)", ""]
+    for case, (spec, rows) in present.items():
+        limits = sorted({scalar(r[axis]) for r in rows})
+        lines += [f"### {case}", "", "| method | tracks from (N m) | " +
+                  " | ".join(f"{v:g}" for v in limits) + " |",
+                  "|---|---|" + "---|" * len(limits)]
+        for m in _methods(spec):
+            ok = {v: any(tracks(r) for r in _by(rows, m, **{axis: v})) for v in limits}
+            above = [v for i, v in enumerate(limits) if all(ok[u] for u in limits[i:])]
+            cells = []
+            for v in limits:
+                r = _by(rows, m, **{axis: v})
+                cells.append(_short(r[0]) if r else "-")
+            lines.append(f"| {m} | {min(above):g} | " if above else f"| {m} | never | ")
+            lines[-1] += " | ".join(cells) + " |"
+        lines += ["", "Cells: worst-joint RMSE (rad), or how the run ended.", ""]
+    name = _figure(present, axis, "torque limit (N m)", out / "plots/torque_limit.png", logx=True)
+    return lines + [f"![torque limit]({name})", ""]
+
+
+def _short(row) -> str:
+    if row.get("status") != "ok":
+        return row.get("status", "-")
+    return f"{_worst(row, 'rmse'):.1e}"
+
+
+def _noise(present, out):
+    q_axis, v_axis = "perturbations.noise_q", "perturbations.noise_v"
+    nq, nv = NOISE_POINT
+    lines = ["## (b) Measurement noise (Gaussian, seed 1)", ""]
+    for case, (spec, rows) in present.items():
+        pairs = {(scalar(r[q_axis]), scalar(r[v_axis])) for r in rows}
+        if (nq, nv) not in pairs:  # a shrunk sweep: its largest noise instead
+            nq, nv = max(pairs)
+        at_point = [r for r in rows if scalar(r[q_axis]) == nq and scalar(r[v_axis]) == nv]
+        lines += [f"### {case}: noise_q = {nq:g} rad, noise_v = {nv:g} rad/s", "",
+                  "| method | RMSE (rad) | chattering (N m) | peak command (N m) |", "|---|---|---|---|"]
+        for m in _methods(spec):
+            for r in (x for x in at_point if x["method"] == m):
+                lines.append(f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
+                             f"{_cell(r, 'max_abs_torque')} |")
+        lines.append("")
+    figures, (nq, nv) = [], NOISE_POINT
+    for axis, fixed, label, name in ((q_axis, (v_axis, nv), "noise on q (rad)", "noise_q"),
+                                     (v_axis, (q_axis, nq), "noise on qdot (rad/s)", "noise_v")):
+        sub = {c: (s, [r for r in rows if scalar(r[fixed[0]]) == fixed[1]])
+               for c, (s, rows) in present.items()}
+        if any(rows for _, rows in sub.values()):
+            figures.append(_figure(sub, axis, f"{label}, {fixed[0].split('.')[1]} = {fixed[1]:g}",
+                                   out / f"plots/{name}.png", logx=True))
+    return lines + [f"![noise]({f})" for f in figures] + [""]
+
+
+def _encoder(present, out):
+    axis = "sensors.encoder_counts"
+    lines = ["## (c) Encoder quantization (velocity = backward difference of the counts)", ""]
+    for case, (spec, rows) in present.items():
+        counts = sorted({scalar(r[axis]) for r in rows})
+        lines += [f"### {case}", "", "| method | " + " | ".join(
+            f"{int(np.log2(c))} bit" for c in counts) + " |", "|---|" + "---|" * len(counts)]
+        for m in _methods(spec):
+            cells = []
+            for c in counts:
+                r = _by(rows, m, **{axis: c})
+                cells.append(f"{_short(r[0])}, {_worst(r[0], 'chattering'):.1e} N m"
+                             if r and r[0]["status"] == "ok" else (_short(r[0]) if r else "-"))
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines += ["", "Cells: worst-joint RMSE (rad), worst-joint chattering.", ""]
+    name = _figure(present, axis, "encoder resolution (bits per revolution)",
+                   out / "plots/encoder.png", x_of=lambda c: np.log2(c))
+    return lines + [f"![encoder]({name})", ""]
+
+
+def _preset(present, out):
+    lines = ["## (d) The realistic preset (`scenarios/realistic.toml`, models/README.md)", ""]
+    for case, (spec, rows) in present.items():
+        lines += [f"### {case}", "",
+                  "| method | RMSE (rad) | chattering (N m) | peak command (N m) | convergence (s) |",
+                  "|---|---|---|---|---|"]
+        for m in _methods(spec):
+            for r in (x for x in rows if x["method"] == m):
+                lines.append(f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
+                             f"{_cell(r, 'max_abs_torque')} | {_cell(r, 'convergence_time')} |")
+        lines += [""] + _winner(rows, "rmse", "worst-joint RMSE") + _winner(
+            rows, "chattering", "worst-joint chattering") + [""]
+    return lines
+
+
+def _winner(rows, key, label) -> list[str]:
+    scored = sorted((_worst(r, key), r["method"]) for r in rows
+                    if r["status"] == "ok" and np.isfinite(_worst(r, key)))
+    if len(scored) < 2:
+        return [f"- {label}: fewer than two methods completed."]
+    (best, m1), (second, m2) = scored[:2]
+    return [f"- Lowest {label}: **{m1}** ({best:.2e}), {second / best:.1f} x below the "
+            f"runner-up {m2} ({second:.2e})."]
+
+
+@styled
+def _figure(present, axis, xlabel, path: Path, logx=False, x_of=None) -> str:
+    """RMSE and chattering (worst joint, log scales) against `axis`, one row per case."""
+    cases = list(present)
+    fig, axes = subplots(len(cases), 2, figsize=(11, 3.6 * len(cases)), squeeze=False)
+    for row_axes, case in zip(axes, cases):
+        spec, rows = present[case]
+        for ax, (key, label) in zip(row_axes, (("rmse", "RMSE (rad)"),
+                                               ("chattering", "chattering (N m)"))):
+            _plot_metric(ax, spec, rows, axis, key, x_of)
+            ax.set(xlabel=xlabel, ylabel=f"worst joint: {label}", title=case, yscale="log")
+            if logx:
+                positive = [scalar(r[axis]) for r in rows if scalar(r[axis]) > 0]
+                if positive and any(scalar(r[axis]) == 0 for r in rows):
+                    ax.set_xscale("symlog", linthresh=min(positive))
+                    ax.set_xlim(left=0.0)
+                else:
+                    ticks = sorted(set(positive))
+                    ax.set_xscale("log")
+                    ax.xaxis.set_minor_formatter(NullFormatter())
+                    ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+            if key == "rmse":
+                ax.axhline(TRACKS, color="k", lw=0.6, ls=":")
+        row_axes[0].legend(fontsize=7, ncol=2)
+    save(fig, path)
+    return str(path.relative_to(path.parent.parent))
+
+
+def _plot_metric(ax, spec, rows, axis, key, x_of):
+    x_of = x_of or (lambda v: v)
+    finite = [_worst(r, key) for r in rows if np.isfinite(_worst(r, key))]
+    ceiling = 3.0 * max(finite) if finite else 1.0
+    for m in spec.methods:
+        mine = sorted((x_of(scalar(r[axis])), _worst(r, key)) for r in rows if r["method"] == m)
+        if not mine:
+            continue
+        x, y = np.array(mine).T
+        style = dict(color=COLORS.get(m, "k"), marker=MARKERS.get(m, "o"), ms=4)
+        ax.plot(x, np.where(np.isfinite(y), y, np.nan), "-", label=m, **style)
+        bad = ~np.isfinite(y)
+        if bad.any():
+            ax.plot(x[bad], np.full(bad.sum(), ceiling), "x", color=style["color"], ms=7)

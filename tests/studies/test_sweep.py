@@ -1,0 +1,125 @@
+"""Sweeps end to end: local and Dask give the same table, failures are recorded and the
+sweep goes on, and an interrupted sweep resumes without redoing finished points."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fara_drake.cli.main import main
+from fara_drake.studies.sweep import load_spec, points, read_table
+
+SPEC = """
+name = "test"
+base = "sinusoidal"
+methods = ["A1", "A5"]
+duration = 1.6
+
+[[axis]]
+name = "perturbations.noise_q"
+values = [0.0, 1e-4]
+
+[[axis]]
+name = "disturbance.scale"
+values = [1.0, 2.0]
+"""
+
+
+def write_spec(folder: Path, text=SPEC) -> Path:
+    path = folder / "spec.toml"
+    path.write_text(text)
+    return path
+
+
+def comparable(rows):
+    return [{k: v for k, v in r.items() if k != "wall"} for r in rows]
+
+
+def test_a_dask_cluster_gives_the_same_table_as_local_cores(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    spec = write_spec(tmp_path)
+    assert len(points(load_spec(spec))) == 8
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "local"), "--jobs", "2"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert main(["sweep", str(spec), "--out", str(tmp_path / "dask"),
+                     "--scheduler", cluster.scheduler_address]) == 0
+    local = read_table(tmp_path / "local" / "results.csv")
+    dask = read_table(tmp_path / "dask" / "results.csv")
+    assert len(local) == 8 and all(r["status"] == "ok" for r in local)
+    assert comparable(dask) == comparable(local)
+    assert (tmp_path / "local" / "plots" / "perturbations_noise_q.png").is_file()
+
+
+def test_an_impossible_point_is_recorded_and_the_others_complete(tmp_path, capsys):
+    spec = write_spec(tmp_path, SPEC.replace(
+        'name = "disturbance.scale"\nvalues = [1.0, 2.0]',
+        'name = "params.lambda"\nvalues = [1.25, 0.5]').replace('["A1", "A5"]', '["A5"]'))
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--jobs", "2"]) == 0
+    rows = read_table(tmp_path / "out" / "results.csv")
+    bad = [r for r in rows if r["params.lambda"] == 0.5]
+    good = [r for r in rows if r["params.lambda"] == 1.25]
+    assert len(bad) == 2 and all(r["status"] == "error" for r in bad)
+    assert all("A5: parameter lambda = 0.5 is out of range" in r["error"] for r in bad)
+    assert len(good) == 2 and all(r["status"] == "ok" and r["rmse1"] > 0 for r in good)
+    assert "4 points (2 failed or diverged)" in capsys.readouterr().out
+
+
+def test_an_interrupted_sweep_resumes_without_redoing_finished_points(tmp_path):
+    spec = write_spec(tmp_path)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "fara_drake.cli", "sweep", str(spec), "--out", str(out),
+               "--jobs", "1"]
+    first = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True)
+    deadline = time.time() + 120
+    while len(list((out / "points").glob("*.json"))) < 3 and time.time() < deadline:
+        time.sleep(0.1)
+    os.killpg(first.pid, signal.SIGKILL)
+    first.wait()
+    finished = {p.name: p.stat().st_mtime_ns for p in (out / "points").glob("*.json")}
+    assert 3 <= len(finished) < 8 and not (out / "results.csv").exists()
+    second = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert f"8 points, {len(finished)} already done, {8 - len(finished)} to run" in second.stdout
+    for name, mtime in finished.items():
+        assert (out / "points" / name).stat().st_mtime_ns == mtime  # not recomputed
+    rows = read_table(out / "results.csv")
+    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+
+
+@pytest.mark.parametrize("text, message", [
+    ('base = "sinusoidal"\nmethods = ["A9"]\n', "methods: controller = 'A9'"),
+    ('base = "sinusoidal"\nspeed = 1\n', "unknown field 'speed'"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "x"\n', "give either values or range"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "x"\nrange = [0, 1]\n', "random axes need samples"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "perturbation.noise_q"\nvalues = [0.0]\n',
+     "axis 'perturbation.noise_q'"),
+    ('base = "sinusoidal"\nmethods = ["A1"]\n[[axis]]\nname = "params.a"\nvalues = [1.0]\n',
+     "'a' is a parameter of none of the methods A1"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "initial_error[3]"\nvalues = [0.1]\n',
+     "the scenario has 3 joints"),
+    ('base = "sinusoidal"\n[[axis]]\nname = "disturbance.scale"\nvalues = 5\n',
+     "must be a non-empty list"),
+    ('base = "sinusoidal"\nmethods = ["A1", "A1"]\n', "some points repeat"),
+    ('base = "sinusoidal"\nseed = "x"\n', "seed = 'x'"),
+])
+def test_bad_specs_are_named(tmp_path, text, message, capsys):
+    spec = write_spec(tmp_path, text)
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err
+
+
+def test_a_changed_base_scenario_is_not_resumed_from_old_points(tmp_path, capsys):
+    one_point = SPEC.replace('values = [0.0, 1e-4]', 'values = [0.0]').replace(
+        'values = [1.0, 2.0]', 'values = [1.0]').replace('["A1", "A5"]', '["A5"]')
+    out = str(tmp_path / "out")
+    assert main(["sweep", str(write_spec(tmp_path, one_point)), "--out", out]) == 0
+    longer = one_point.replace("duration = 1.6", "duration = 1.8")
+    assert main(["sweep", str(write_spec(tmp_path, longer)), "--out", out]) == 0
+    assert "1 points, 0 already done, 1 to run" in capsys.readouterr().out
