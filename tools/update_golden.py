@@ -6,8 +6,9 @@ other change:
 
     .venv/bin/python tools/update_golden.py
 
-It records the Drake version and machine it ran on: the golden test is strict only there.
-After moving to a new Drake version, also set the pin in .ci/constraints.txt to it.
+It records the Drake version and machine it ran on. Then run tools/golden_noise.py (the
+floors the test allows); after moving to a new Drake version, also set the pin in
+.ci/constraints.txt to it.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "paper_me
 def main():
     table = {"_environment": {
         "drake": version("drake"), "machine": platform.machine(),
-        "note": "recorded by tools/update_golden.py; tests/sim/test_golden.py is strict "
-                "(rtol 1e-6) only on this Drake version and machine"}}
+        "note": "recorded by tools/update_golden.py; tests/sim/test_golden.py allows each "
+                "metric three times its noise floor (noise_floor.json), at least 1e-6"}}
     for case in PAPER_CASES:
         for method in PAPER_METHODS:
             m = metrics.compute(simulate(PAPER_CASES[case], method))
