@@ -84,6 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("spec", help="the calibration spec, see fara_drake/optimize/calibrate/run.py")
     add_study_options(cal, "calibrate", "counted trials")
     add_yes_option(cal)
+    from .arm import add_arm_parser
+    add_arm_parser(sub)
     return parser
 
 
@@ -98,7 +100,12 @@ PERTURBATION_OPTIONS = (  # flag, scenario field, type, help
     ("--tde-delay", "perturbations.tde_delay", float, "A5's TDE delay j (s)"),
     ("--disturbance-scale", "disturbance.scale", float, "scale factor on d(t)"),
     ("--uncertainty", "model_uncertainty", float, "model factor of A1-A4 and CTC (paper: 0.9)"),
-    ("--urdf", "arm.urdf", str, "another arm's URDF (fully actuated, base link base_link)"),
+    ("--urdf", "arm.urdf", str, "another arm's URDF, SDFormat or MJCF file (fully actuated; "
+                                "see fara-drake arm)"),
+    ("--base-link", "arm.base_link", "link", "the link welded to the world (default: the "
+                                             "model's own weld, or its one root link)"),
+    ("--package-path", "arm.packages", "packages", "NAME=DIR of package:// URLs (repeatable)"),
+    ("--hold", "arm.hold", "holds", "JOINT=ANGLE: a URDF joint held fixed (rad; repeatable)"),
     ("--joints", "arm.joints", "names", "the URDF's actuated joints, in order (comma list)"),
     ("--slew-rate", "actuators.slew_rate", "list", "actuator torque slew-rate limits, N m/s"),
     ("--actuator-lag", "actuators.lag", "list", "actuator first-order lag time constants (s)"),
@@ -129,8 +136,10 @@ def add_yes_option(parser) -> None:
 def add_perturbation_options(parser) -> None:
     for flag, field, kind, text in PERTURBATION_OPTIONS:
         parser.add_argument(flag, dest=field,
-                            type=str if kind in ("list", "names", "preset") else kind,
-                            help=text, default=None)
+                            type=str if kind in ("list", "names", "preset", "link",
+                                                 "packages", "holds") else kind,
+                            help=text, default=None,
+                            action="append" if kind in ("packages", "holds") else "store")
 
 
 def option_overrides(args) -> dict:
@@ -144,9 +153,14 @@ def option_overrides(args) -> dict:
             from ..config.presets import preset_overrides
             overrides = {**preset_overrides(value), **overrides}
             continue
-        if kind in ("list", "names"):
+        if kind == "holds":
+            value = list(value)
+        elif kind == "packages":
+            from .arm import _package_arg
+            value = [_package_arg(v) for v in value]
+        elif kind in ("list", "names"):
             value = _split(flag, value)
-        elif kind is str and "://" not in value:
+        elif kind is str and "://" not in value and flag != "--base-link":
             value = str(Path(value).resolve())
         overrides[field] = value
     for text in getattr(args, "set", []):
@@ -244,13 +258,22 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
         if get_method(controller).params is None:
             raise UsageError(f"--param {text!r}: controller {controller!r} takes no parameters")
         overrides[f'params."{controller}".{name}'] = value
+    if "arm.packages" in overrides:  # --package-path adds to the scenario's [arm] packages
+        overrides["arm.packages"] = list(scenario.arm.packages) + overrides["arm.packages"]
+    if getattr(args, "preset", None):
+        from ..config.presets import check_preset_size
+        check_preset_size(args.preset, overrides, scenario.num_joints)
     scenario = apply_overrides(scenario, overrides)
     return scenario, resolve_params(scenario, controller)
 
 
 def cmd_run(args) -> int:
+    from .arm import bound_applies, tde_gate
     with drake_warnings_held():
         scenario, params, out = check_run(args)
+        tde_lines = tde_gate(scenario, args.controller, params)
+    for line in tde_lines:
+        print(line, flush=True)
     print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
           flush=True)
     start = time.perf_counter()
@@ -259,12 +282,18 @@ def cmd_run(args) -> int:
     metrics = metrics_lib.compute(trajectory)
     extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
     bounds = settling_bounds(args.controller, params, scenario.num_joints)
+    limits = effort_check(scenario, metrics)
+    why_not = bound_applies(scenario, args.controller, params, metrics, limits) \
+        if bounds is not None else ""
+    if why_not:
+        bounds, extra["settling_time_bound_withheld"] = None, why_not
     if bounds is not None:
         extra["settling_time_bound"] = bounds
-    limits = effort_check(scenario, metrics)
     extra.update(limits)
     write_run(out, trajectory, metrics, extra)
     print(format_table(metrics, bounds, limits))
+    if why_not:
+        print(f"T_max (eq 44) not shown: its assumptions do not hold here ({why_not})")
     print(f"wall time {wall:.2f} s; wrote {out}/metrics.json and {out}/timeseries.csv")
     return 0
 
@@ -519,5 +548,10 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_arm(args) -> int:
+    from .arm import cmd_arm as command
+    return command(args)
+
+
 COMMANDS = {"run": cmd_run, "reproduce": cmd_reproduce, "sweep": cmd_sweep, "study": cmd_study,
-            "tune": cmd_tune, "calibrate": cmd_calibrate}
+            "tune": cmd_tune, "calibrate": cmd_calibrate, "arm": cmd_arm}

@@ -92,3 +92,13 @@ def arm_loads(scenarios, grid_step: float = np.deg2rad(1.0)) -> ArmLoads:
                    + scenario.friction.value(v) - scenario.disturbance.value(t))
             dynamic = np.maximum(dynamic, np.abs(tau))
     return ArmLoads(gravity, where, dynamic)
+
+
+def check_preset_size(name: str, overrides: dict, n: int) -> None:
+    """A preset's per-joint lists are the three-joint FARA AT2's: on an arm of another joint
+    count, a list the command line did not replace is refused naming its field."""
+    for path, value in preset_overrides(name).items():
+        if isinstance(value, list) and len(value) not in (1, n) and overrides.get(path) == value:
+            raise PresetError(f"--preset {name}: {path} = {value} is the three-joint FARA "
+                              f"AT2's; this arm has {n} joints: give its own (--set "
+                              f"{path}=[...] or its flag), or leave the preset out")

@@ -120,6 +120,9 @@ class PerturbationSpec:
         return self.noise_q > 0 or self.noise_v > 0
 
 
+TDE_CHECKS = ("refuse", "warn")
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """One closed-loop experiment. Angles in rad, times in s.
@@ -128,7 +131,10 @@ class Scenario:
     use_error_control, ...); `min_step_size` bounds an error-controlled step from below
     (Drake's config has no such field; it keeps the Coulomb sign from stalling the step).
     `params` maps a method name to its full parameter set; a method not named runs on its
-    defaults (Table 1). Treat a Scenario as immutable: change it with `apply_overrides`."""
+    defaults (Table 1). `tde_check` is what `fara-drake run` does when A5's or A5R's Hbar
+    misses the margin of Remark 5's condition (fara_drake/plant/tde_design.py): "refuse" (exit 2)
+    or "warn" (a warning line, then the run). Treat a Scenario as immutable: change it
+    with `apply_overrides`."""
 
     name: str
     reference: ReferenceSpec
@@ -146,9 +152,13 @@ class Scenario:
     actuators: ActuatorSpec = ActuatorSpec()
     sensors: SensorSpec = SensorSpec()
     params: Mapping[str, ControllerParams] = field(default_factory=dict)
+    tde_check: str = "refuse"
 
     def __post_init__(self):
         n = self.reference.num_joints
+        if self.tde_check not in TDE_CHECKS:
+            raise ScenarioError(f"tde_check = {self.tde_check!r}: must be one of "
+                                f"{', '.join(repr(x) for x in TDE_CHECKS)}")
         if not isinstance(self.name, str) or not self.name:
             raise ScenarioError(f"name = {self.name!r}: expected a non-empty string")
         if len(self.q0) != n:
@@ -259,7 +269,18 @@ def load_scenario(text_or_path: str | Path) -> Scenario:
     if isinstance(arm, dict) and isinstance(arm.get("urdf"), str) and "://" not in arm["urdf"]:
         # A relative URDF path is relative to the scenario file, not to the working folder.
         data["arm"] = {**arm, "urdf": str((path.parent / arm["urdf"]).resolve())}
+    if isinstance(arm, dict) and isinstance(arm.get("packages"), list):
+        # So is a package folder: NAME=DIR or DIR.
+        data["arm"] = {**data["arm"], "packages": [_relative_package(p, path.parent)
+                                                   for p in arm["packages"]]}
     return from_dict(data, source=str(path))
+
+
+def _relative_package(entry, folder: Path):
+    if not isinstance(entry, str):
+        return entry
+    name, sep, where = entry.rpartition("=")
+    return f"{name}{sep}{(folder / where).resolve()}" if where else entry
 
 
 def shipped_scenarios() -> list[str]:
@@ -306,6 +327,7 @@ def from_dict(data: Mapping, source: str = "scenario") -> Scenario:
             return _build(Scenario, data, "")
         if base not in PAPER_CASES:
             raise ScenarioError(f"base = {base!r} must be one of {', '.join(PAPER_CASES)}")
+        data.setdefault("v0", [])  # at rest, on the file's own joints
         return apply_overrides(PAPER_CASES[base], dict(_flatten(data, Scenario)))
     except InputError as err:
         raise ScenarioError(f"{source}: {err}") from None

@@ -22,6 +22,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from ..plant.loading import weld_base
 from ..plant.model import parse_arm, tip_body
 from .results import atomic_write_text
 
@@ -173,7 +174,7 @@ def _add_copy(plant, arm, name: str):
     """Parses the arm as model scope `name` (so two copies coexist) and welds its base."""
     parser = Parser(plant, name)
     (instance,) = parse_arm(parser, arm)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.base_link, instance))
+    weld_base(plant, arm, [instance])
     return instance
 
 
@@ -212,7 +213,7 @@ def _tip_path(scene: _Scene, qs: np.ndarray) -> np.ndarray:
     Kinematics only: it poses the ghost copy, whichever arm the poses belong to."""
     plant, ctx = scene.plant, _plant_context(scene)
     frame = tip_body(plant, scene.spec, scene.ghost).body_frame()
-    tip = np.asarray(scene.spec.tip_offset, float).reshape(3, 1)
+    tip = np.asarray(scene.spec.drawn_tip, float).reshape(3, 1)
     rows = []
     for q in qs:
         plant.SetPositions(ctx, scene.ghost, q)

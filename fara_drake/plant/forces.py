@@ -2,8 +2,14 @@
 
 d and the Coulomb part of f enter eq (1) on the plant's applied-generalized-force port;
 the viscous part of f is the plant's own joint damping (Drake's URDF joint friction is
-not supported, and the damping is set here from the scenario, not in the URDF, so the
-nominal model of A1-A4 does not know it).
+not supported).
+
+The damping rule (docs/paper-notes.md, "URDF damping"): a URDF's `<dynamics damping>` is
+the arm's own, part of the model like its inertias, so the simulated plant and the nominal
+model of A1-A4 and CTC both have it (unscaled by the model-error factor, which is the
+paper's on H, V and g). The scenario's f(qdot) is the paper's extra, unmodelled friction:
+the plant's damping is the URDF's plus `friction.viscous`, and no model knows that part.
+The shipped arms give no damping, so the paper's cases are unchanged.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ class DisturbanceSpec:
 @dataclass(frozen=True)
 class FrictionSpec:
     """f(qdot) = viscous qdot + coulomb sign(qdot); paper: 2 qdot + 0.01 sign(qdot).
+    `viscous` and `coulomb` are one number for every joint or one per joint.
 
     sign is computed as sat(qdot / coulomb_width) by native Drake systems (a Python sign
     would run at every integrator stage). At the default 1e-7 rad/s every metric equals the
@@ -51,15 +58,33 @@ class FrictionSpec:
     exact sign in a Python system (slower)."""
 
     enabled: bool = True
-    viscous: float = 2.0
-    coulomb: float = 0.01
+    viscous: float | tuple = 2.0
+    coulomb: float | tuple = 0.01
     coulomb_width: float = 1e-7
 
     def __post_init__(self):
         for name in ("viscous", "coulomb", "coulomb_width"):
             value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"friction.{name} = {value}: must be >= 0")
+            if isinstance(value, (list, tuple)) and name != "coulomb_width":
+                value = tuple(value)
+                object.__setattr__(self, name, value)
+                if not value:
+                    raise ValueError(f"friction.{name} = []: give one number or one per joint")
+            for x in (value if isinstance(value, tuple) else (value,)):
+                if isinstance(x, bool) or not isinstance(x, (int, float, np.integer,
+                                                             np.floating)):
+                    raise ValueError(f"friction.{name} = {value!r}: expected a number (or one "
+                                     f"per joint)")
+                if not (np.isfinite(x) and x >= 0):
+                    raise ValueError(f"friction.{name} = {value}: must be >= 0")
+
+    def per_joint(self, name: str, n: int) -> np.ndarray:
+        """`viscous` or `coulomb` as n values; a list of another length is refused."""
+        value = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+        if value.size not in (1, n):
+            raise ValueError(f"friction.{name} has {value.size} values; the arm has {n} joints "
+                             f"(give 1 or {n})")
+        return np.broadcast_to(value, (n,)).copy()
 
     def value(self, qdot: np.ndarray) -> np.ndarray:
         """The friction torque f(qdot) as simulated."""
@@ -67,16 +92,20 @@ class FrictionSpec:
             sign = np.clip(qdot / self.coulomb_width, -1.0, 1.0)
         else:
             sign = np.sign(qdot)
-        return self.enabled * (self.viscous * qdot + self.coulomb * sign)
+        viscous, coulomb = np.asarray(self.viscous), np.asarray(self.coulomb)
+        return self.enabled * (viscous * qdot + coulomb * sign)
 
 
 def set_viscous_friction(plant, spec: FrictionSpec) -> None:
-    """The viscous part of f(qdot) as joint damping inside the plant (native, and exact).
-    Call before plant.Finalize()."""
-    for i in plant.GetJointIndices():
-        joint = plant.get_joint(i)
+    """The viscous part of f(qdot) as joint damping inside the plant (native, and exact),
+    added to the URDF's own damping (the module's rule). Call before plant.Finalize()."""
+    from pydrake.multibody.tree import JointActuatorIndex
+    joints = [plant.get_joint_actuator(JointActuatorIndex(k)).joint()
+              for k in range(plant.num_actuators())]
+    viscous = spec.per_joint("viscous", len(joints)) if spec.enabled else np.zeros(len(joints))
+    for joint, b in zip(joints, viscous):
         if joint.num_velocities() == 1:
-            joint.set_default_damping(spec.viscous if spec.enabled else 0.0)
+            joint.set_default_damping(joint.default_damping() + float(b))
 
 
 def add_applied_forces(builder: DiagramBuilder, plant, disturbance: DisturbanceSpec,
@@ -96,8 +125,8 @@ def add_applied_forces(builder: DiagramBuilder, plant, disturbance: DisturbanceS
             np.ones(k), np.asarray(disturbance.frequencies, dtype=float), np.zeros(k)))
         blocks.append(A)
         ports.append(sines.get_output_port(0))
-    if friction.enabled and friction.coulomb > 0:
-        blocks.append(-friction.coulomb * np.eye(n))
+    if friction.enabled and np.any(np.asarray(friction.coulomb) > 0):
+        blocks.append(-np.diag(friction.per_joint("coulomb", n)))
         ports.append(_add_sign(builder, plant.get_state_output_port(), friction, n))
     if not ports:
         return

@@ -12,18 +12,25 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
 
 from ..errors import ScenarioError
-from ..resources import FARA_AT2_URDF, models_dir, package_map, resolve_path
+from ..resources import FARA_AT2_URDF, resolve_path
+from .loading import add_models, check_joints, hold_entries, package_entries, weld_base
 
 
 @dataclass(frozen=True)
 class ArmSpec:
-    """Which URDF to load and how to fix it to the world.
+    """Which arm to load and how to fix it to the world (fara_drake/plant/loading.py).
 
     `urdf` is a file path or a `package://` URL (`package://fara_drake/...` is the arm
-    models shipped with the package). `joints` lists the actuated joints in control order; empty means every
-    actuated joint in the file, in actuator order. The tip (where a payload sits) is the
-    point `tip_offset` (m) in the frame of `tip_link`; an empty `tip_link` means the child
-    link of the last actuated joint. The default is the FARA AT2's flange.
+    models shipped with the package) of a URDF, SDFormat or MJCF file; `packages` adds
+    package folders (`NAME=DIR`, or a folder searched for package.xml files). `base_link`
+    is the link welded to the world; empty means the model's own weld to the world if it
+    has one, else its one root link. `joints` lists the actuated joints in control order;
+    empty means every actuated joint in the file, in actuator order. The tip (where a
+    payload sits) is the point `tip_offset` (m) in the frame of `tip_link`; an empty
+    `tip_link` means the child link of the last actuated joint. `hold` lists URDF joints
+    held fixed (`NAME=ANGLE` in rad, or `NAME` at 0), so the methods control the others. An empty `tip_offset` is
+    the FARA AT2's flange (0.38, 0, 0) on the shipped three-joint arm, and refused for a
+    payload on any other arm (`tip_point`).
 
     The plant's inertial unknowns (models/README.md, "Changing the model"). Link k is the
     child link of the k-th actuated joint (control order); each field holds one value per
@@ -43,10 +50,12 @@ class ArmSpec:
     them (the simulated plant, and the nominal model before its model-error factor)."""
 
     urdf: str = FARA_AT2_URDF
-    base_link: str = "base_link"
+    base_link: str = ""
     joints: tuple[str, ...] = ()
     tip_link: str = ""
-    tip_offset: tuple[float, ...] = (0.38, 0.0, 0.0)
+    tip_offset: tuple[float, ...] = ()
+    packages: tuple[str, ...] = ()
+    hold: tuple[str, ...] = ()
     mass_scale: tuple[float, ...] = ()
     inertia_scale: tuple[float, ...] = ()
     reflected_inertia: tuple[float, ...] = ()
@@ -58,8 +67,10 @@ class ArmSpec:
             raise ScenarioError(f"arm.urdf = {err}") from None
         if not path.is_file():
             raise ScenarioError(f"arm.urdf = {self.urdf!r}: no such file")
-        if len(self.tip_offset) != 3:
+        if len(self.tip_offset) not in (0, 3):
             raise ScenarioError(f"arm.tip_offset = {self.tip_offset}: expected 3 numbers (m)")
+        package_entries(self.packages)
+        hold_entries(self.hold)
         for name, zero_ok in INERTIAL_FIELDS.items():
             object.__setattr__(self, name, _checked_values(name, getattr(self, name), zero_ok))
         if self.changes_inertia:  # lengths and physical validity need the URDF's links
@@ -89,11 +100,32 @@ class ArmSpec:
         return (1.0,) * n
 
     @property
+    def tip_point(self) -> tuple[float, ...]:
+        """The tip in `tip_link`'s frame (m): `tip_offset`, or the FARA AT2's flange on the
+        shipped three-joint arm; any other arm must give it."""
+        if self.tip_offset:
+            return tuple(self.tip_offset)
+        if resolve_path(self.urdf) == resolve_path(FARA_AT2_URDF):
+            return FARA_TIP_OFFSET
+        raise ScenarioError(f"arm.tip_offset = []: {self.urdf!r} is not the shipped FARA AT2, "
+                            f"so its tip must be given (3 numbers, m, in the frame of "
+                            f"arm.tip_link)")
+
+    @property
+    def drawn_tip(self) -> tuple[float, ...]:
+        """`tip_point`, or the tip link's origin where an arm gives none (for drawing)."""
+        try:
+            return self.tip_point
+        except ScenarioError:
+            return (0.0, 0.0, 0.0)
+
+    @property
     def path(self) -> str:
         """The URDF as a file path."""
         return str(resolve_path(self.urdf))
 
 
+FARA_TIP_OFFSET = (0.38, 0.0, 0.0)  # the flange, 0.38 m from the elbow (models/README.md)
 # The inertial fields of ArmSpec, and whether 0 is admissible.
 INERTIAL_FIELDS = {"mass_scale": False, "inertia_scale": False, "reflected_inertia": True}
 
@@ -168,31 +200,15 @@ def _scaled_inertia(M: SpatialInertia, mass_scale: float, inertia_scale: float,
 def add_arm(plant: MultibodyPlant, arm: ArmSpec) -> None:
     """Parses the arm into `plant` and welds its base to the world. A file Drake cannot
     parse, or a missing base link, is a ScenarioError naming the field."""
-    parse_arm(Parser(plant), arm)
-    if not plant.HasBodyNamed(arm.base_link):
-        raise ScenarioError(f"arm.base_link = {arm.base_link!r}: the URDF has no such link "
-                            f"(links: {', '.join(_body_names(plant))})")
+    instances = parse_arm(Parser(plant), arm)
     if arm.tip_link:  # checked even without a payload: a wrong name is never ignored
         tip_body(plant, arm)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.base_link))
+    weld_base(plant, arm, instances)
 
 
 def parse_arm(parser: Parser, arm: ArmSpec) -> list:
-    """The arm's URDF into `parser`'s plant (package:// URLs resolved); its model instances."""
-    parser.package_map().AddMap(package_map())
-    path = arm.path
-    folder = resolve_path(path).parent
-    if folder != models_dir():  # a user's arm: the packages beside its URDF
-        parser.package_map().PopulateFromFolder(str(folder))
-    try:
-        return parser.AddModels(path)
-    except RuntimeError as err:
-        raise ScenarioError(f"arm.urdf = {arm.urdf!r}: Drake cannot load it "
-                            f"({_first_line(err)})") from None
-
-
-def _first_line(err) -> str:
-    return str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    """The arm into `parser`'s plant (fara_drake/plant/loading.py); its model instances."""
+    return add_models(parser, arm)
 
 
 def _body_names(plant) -> list[str]:
@@ -208,7 +224,7 @@ def add_payload(plant: MultibodyPlant, arm: ArmSpec, mass: float) -> None:
     payload = plant.AddRigidBody("payload", tip.model_instance(),
                                  SpatialInertia.SolidSphereWithMass(mass, 0.01))
     plant.WeldFrames(tip.body_frame(), payload.body_frame(),
-                     RigidTransform(np.asarray(arm.tip_offset, dtype=float)))
+                     RigidTransform(np.asarray(arm.tip_point, dtype=float)))
 
 
 def tip_body(plant, arm: ArmSpec, model_instance=None):
@@ -230,6 +246,7 @@ def make_plant(arm: ArmSpec = ArmSpec(), time_step: float = 0.0) -> MultibodyPla
     plant = MultibodyPlant(time_step)
     add_arm(plant, arm)
     plant.Finalize()
+    check_joints(plant, arm)
     check_fully_actuated(plant, arm)
     return plant
 
@@ -237,6 +254,18 @@ def make_plant(arm: ArmSpec = ArmSpec(), time_step: float = 0.0) -> MultibodyPla
 def check_fully_actuated(plant: MultibodyPlant, arm: ArmSpec) -> None:
     """The controllers need one actuator per degree of freedom, in joint order."""
     n = plant.num_positions()
+    if n == 0:
+        raise ScenarioError(f"arm.urdf = {arm.urdf!r}: the model has no moving joint (links: "
+                            f"{', '.join(_body_names(plant))})")
+    actuated = {plant.get_joint_actuator(JointActuatorIndex(i)).joint().index()
+                for i in range(plant.num_actuators())}
+    free = [plant.get_joint(j).name() for j in plant.GetJointIndices()
+            if plant.get_joint(j).num_velocities() and j not in actuated]
+    if free:
+        raise ScenarioError(
+            f"arm.urdf = {arm.urdf!r}: joint {free[0]!r} has no actuator (the arm is "
+            f"underactuated: {plant.num_actuators()} actuators for {plant.num_velocities()} "
+            f"joints); the methods need every moving joint actuated")
     if plant.num_velocities() != n or plant.num_actuators() != n:
         raise ScenarioError(
             f"arm.urdf = {arm.urdf!r}: the controllers need a fully actuated arm of revolute "

@@ -5,7 +5,9 @@ are linear in the inertial parameters, so a copy of the plant whose every mass,
 link inertia and rotor inertia is scaled by the factor has exactly those terms;
 it is also a plant context Drake's own controllers accept. H, V and g are those of
 the arm as the scenario specifies it (its ArmSpec inertial parameters applied first):
-the model-based methods know the arm, off by the factor.
+the model-based methods know the arm, off by the factor. A URDF's joint damping is the
+arm's and stays in the copy, unscaled; the scenario's friction f(qdot) is unknown to it
+(fara_drake/plant/forces.py, the damping rule).
 """
 
 from __future__ import annotations
@@ -47,8 +49,8 @@ class NominalModel:
 
     def inverse_dynamics(self, q, qdot, qddot) -> np.ndarray:
         """Hhat(q) qddot + Vhat(q, qdot) qdot + ghat(q) in one recursive Newton-Euler pass
-        (cheaper than forming Hhat; the nominal plant has no damping, so its force
-        elements are gravity alone)."""
+        (cheaper than forming Hhat); its force elements are gravity and the URDF's joint
+        damping, if any (the damping rule of fara_drake/plant/forces.py)."""
         self.plant.SetPositionsAndVelocities(self.context, list(q) + list(qdot))
         self.plant.CalcForceElementsContribution(self.context, self._forces)
         return self.plant.CalcInverseDynamics(self.context, qddot, self._forces).tolist()

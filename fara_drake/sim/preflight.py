@@ -53,8 +53,8 @@ def check_inputs(scenario, params=None) -> None:
                  "the nominal model is the arm with every inertia scaled by it (paper: 0.9)")
     _check_disturbance(scenario)
     f = scenario.friction
-    _check_bound("friction.viscous", f.viscous, MAX_VISCOUS, "N m s/rad")
-    _check_bound("friction.coulomb", f.coulomb, MAX_TORQUE, "N m")
+    _check_bound("friction.viscous", float(np.max(f.viscous)), MAX_VISCOUS, "N m s/rad")
+    _check_bound("friction.coulomb", float(np.max(f.coulomb)), MAX_TORQUE, "N m")
     if 0 < f.coulomb_width < MIN_COULOMB_WIDTH:
         _fail("friction.coulomb_width", f.coulomb_width,
               f"must be 0 (the exact sign) or >= {MIN_COULOMB_WIDTH:g} rad/s (its inverse is "

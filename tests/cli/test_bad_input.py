@@ -174,7 +174,7 @@ CASES = [
     case("toml", "reference-rate", ["run", "--case", "c.toml", "--controller", "A5"], "reference",
          {"c.toml": 'base = "exponential"\nduration = 2.0\n[reference]\nrate = -1e3\n'}),
     # ---------------------------------------------------------------------- URDFs
-    case("urdf", "no-base-link", ["run", "--case", "c.toml", "--controller", "A5"], "arm.base_link",
+    case("urdf", "no-base-link", ["run", "--case", "c.toml", "--controller", "A5"], "no moving joint",
          {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": NO_BASE_URDF}),
     case("urdf", "not-xml", ["run", "--case", "c.toml", "--controller", "A5"], "arm.urdf",
          {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": "<robot"}),
@@ -191,7 +191,7 @@ CASES = [
          {"u.urdf": UNACTUATED_URDF}),
     case("urdf", "floating-joint", RUN + ["--urdf", "f.urdf"], "arm.urdf",
          {"f.urdf": PRISMATIC_URDF}),
-    case("urdf", "weak-in-a-sweep", ["sweep", "s.toml"], "arm.base_link",
+    case("urdf", "weak-in-a-sweep", ["sweep", "s.toml"], "no moving joint",
          {"s.toml": SWEEP.replace('"sinusoidal"', '"c.toml"'), "a.urdf": NO_BASE_URDF,
           "c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n'}),
     # ---------------------------------------------------------------- sweep specs

@@ -1,0 +1,144 @@
+"""`fara-drake arm MODEL`: a first look at an arm, and `--write-scenario FILE`; and the TDE
+check that `run` makes before A5 or A5R (fara_drake/plant/tde_design.py). Prints what the
+library computes."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ScenarioError
+
+TDE_METHODS = ("A5", "A5R")
+
+
+def add_arm_parser(sub) -> None:
+    arm = sub.add_parser("arm", help="a first look at an arm (URDF, SDFormat, MJCF), and a "
+                                     "scenario on which every method runs")
+    arm.add_argument("model", help="the arm's file (or a package:// URL)")
+    arm.add_argument("--write-scenario", metavar="FILE",
+                     help="write a scenario sized to the arm (TOML, every choice commented)")
+    arm.add_argument("--package-path", action="append", default=[], metavar="NAME=DIR",
+                     help="a package of package:// URLs (repeatable); also [arm] packages, "
+                          "ROS_PACKAGE_PATH")
+    arm.add_argument("--hold", action="append", default=[], metavar="JOINT=ANGLE",
+                     help="hold a URDF joint fixed at ANGLE rad (repeatable); the methods "
+                          "control the others")
+    arm.add_argument("--base-link", default="", metavar="LINK",
+                     help="the link to weld to the world (default: the model's own weld, "
+                          "or its one root link)")
+
+
+def cmd_arm(args) -> int:
+    from ..config.arm_scenario import ArmScenario
+    from ..plant.model import ArmSpec
+    from ..output.results import atomic_write_text, check_output_dir
+    from ..plant.arm_inspect import inspect_arm
+    packages = tuple(_package_arg(p) for p in args.package_path)
+    model = args.model if "://" in args.model else str(Path(args.model).resolve())
+    arm = ArmSpec(urdf=model, base_link=args.base_link, packages=packages,
+                  hold=tuple(args.hold))
+    if args.write_scenario:
+        check_output_dir(Path(args.write_scenario).resolve().parent, "--write-scenario")
+    report = inspect_arm(arm)
+    for line in report_lines(report):
+        print(line)
+    if not report.fully_actuated and not args.write_scenario:
+        return 0
+    built = ArmScenario(arm)  # refuses an underactuated arm, naming the joint
+    for line in design_lines(built):
+        print(line)
+    if args.write_scenario:
+        text = built.toml()
+        from ..config.scenario import from_dict
+        import tomllib
+        from_dict(tomllib.loads(text), source="the written scenario")  # it loads back
+        atomic_write_text(args.write_scenario, text)
+        print(f"wrote {args.write_scenario}")
+    return 0
+
+
+def _package_arg(text: str) -> str:
+    name, sep, folder = text.partition("=")
+    if not sep or not name.strip() or not folder.strip():
+        raise ScenarioError(f"--package-path {text!r}: expected NAME=DIR")
+    return f"{name.strip()}={Path(folder.strip()).resolve()}"
+
+
+def report_lines(report) -> list[str]:
+    rows = [f"arm {report.source}: {len(report.joints)} moving joints"
+            + (f", welds {', '.join(report.fixed)}" if report.fixed else ""),
+            f"{'joint':<24} {'type':<9} {'lower':>8} {'upper':>8} {'vel':>7} {'effort':>8} "
+            f"{'rotor':>9} {'gear':>6} {'damping':>8} {'|g| max':>9}"]
+    for j, g in zip(report.joints, report.gravity_peak):
+        rows.append(f"{j.name[:24]:<24} {j.kind:<9} {_n(j.lower):>8} {_n(j.upper):>8} "
+                    f"{_n(j.velocity):>7} {_n(j.effort) if j.actuated else 'none':>8} "
+                    f"{j.rotor_inertia:>9.3g} {j.gear_ratio:>6.3g} {j.damping:>8.3g} "
+                    f"{g:>9.3g}" + ("  > effort!" if j.actuated and g > j.effort else ""))
+    low, high = report.eigenvalues
+    rows.append(f"H(q) eigenvalues over the joint-limit box: {low:.3g} to {high:.3g} kg m^2 "
+                f"(ratio {high / low:.3g})")
+    if report.fully_actuated:
+        rows.append("fully actuated: yes")
+    else:
+        rows.append(f"fully actuated: no ({', '.join(report.unactuated)} without an actuator): "
+                    f"the methods cannot drive this arm")
+    return rows
+
+
+def design_lines(built) -> list[str]:
+    from ..plant.tde_design import TDE_MARGIN
+    d = built.design
+    rows = [f"TDE design (Remark 5) on the written scenario's motion: Hbar = "
+            f"({', '.join(f'{x:.4g}' for x in d.hbar)})",
+            f"  worst ||I - H(q)^-1 Hbar||_2 = {d.check.worst:.4f} at {d.check.where()}; "
+            f"margin <= {TDE_MARGIN}: {'met' if d.check.meets_margin else 'NOT met'}"]
+    if built.shortfall is not None:
+        rows.append(f"  why: {built.shortfall.text()}")
+    return rows
+
+
+def tde_gate(scenario, controller: str, params) -> list[str]:
+    """The TDE condition along the reference for A5 and A5R: the lines to print, or an
+    InputError (exit 2) short of the margin unless the scenario says tde_check = "warn"."""
+    if controller not in TDE_METHODS or params is None:
+        return []
+    from ..plant.tde_design import TDE_MARGIN, check_hbar, visited_dynamics
+    check = check_hbar(visited_dynamics(scenario),
+                       params.per_joint("Hbar", scenario.num_joints))
+    line = (f"TDE condition (Remark 5): worst ||I - H(q)^-1 Hbar||_2 = {check.worst:.4f} at "
+            f"{check.where()} (margin: <= {TDE_MARGIN})")
+    if check.meets_margin:
+        return [line]
+    fix = (f"{controller}: the TDE condition of Remark 5 misses its margin: max ||I - "
+           f"H(q)^-1 Hbar||_2 = {check.worst:.4f} > {TDE_MARGIN} at {check.where()}; fix: "
+           f"Hbar from `fara-drake arm {scenario.arm.urdf}`, or the gearboxes' reflected "
+           f"inertia as [arm] reflected_inertia (tde_check = \"warn\" runs anyway)")
+    if scenario.tde_check == "warn":
+        return [line, f"warning: {fix}"]
+    raise ScenarioError(fix)
+
+
+def bound_applies(scenario, controller: str, params, metrics, limits) -> str:
+    """Why T_max (eq 44) does not apply to this run, or "" if its assumptions hold: the TDE
+    condition with its margin, no torque clipped (effort or actuator limits) and no
+    perturbation the proof leaves out (measurement noise, actuator or sensor dynamics)."""
+    from ..plant.tde_design import check_hbar, visited_dynamics
+    check = check_hbar(visited_dynamics(scenario), params.per_joint("Hbar", scenario.num_joints))
+    if not check.meets_margin:
+        return f"the TDE condition misses its margin ({check.worst:.4f})"
+    if limits and any(limits["effort_limit_exceeded"]):
+        return "the commanded torque exceeded the effort limit"
+    caps = np.asarray(scenario.perturbations.torque_limit, dtype=float)
+    if caps.size and np.any(np.asarray(metrics.max_abs_torque) > caps):
+        return "the actuators clipped the commanded torque"
+    if scenario.perturbations.noisy or scenario.actuators != type(scenario.actuators)() \
+            or scenario.sensors != type(scenario.sensors)():
+        return "measurement noise or actuator/sensor dynamics are on"
+    return ""
+
+
+def _n(x: float) -> str:
+    return f"{x:.3g}" if math.isfinite(x) else "inf"
