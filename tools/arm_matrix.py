@@ -37,9 +37,9 @@ def fara(*args, cwd) -> subprocess.CompletedProcess:
 
 def judge(out: Path, arm_toml: Path) -> dict:
     """RMSE, position and torque checks of one run's files."""
-    from fara_drake.plant.arm_inspect import build_plant, joint_infos
-    from fara_drake.output.results import read_timeseries
     from fara_drake.config.scenario import load_scenario
+    from fara_drake.output.results import read_timeseries
+    from fara_drake.plant.arm_inspect import build_plant, joint_infos
     metrics = json.loads((out / "metrics.json").read_text())
     data = read_timeseries(out / "timeseries.csv")
     joints = joint_infos(build_plant(load_scenario(str(arm_toml)).arm))

@@ -33,9 +33,9 @@ def add_arm_parser(sub) -> None:
 
 def cmd_arm(args) -> int:
     from ..config.arm_scenario import ArmScenario
-    from ..plant.model import ArmSpec
     from ..output.results import atomic_write_text, check_output_dir
     from ..plant.arm_inspect import inspect_arm
+    from ..plant.model import ArmSpec
     packages = tuple(_package_arg(p) for p in args.package_path)
     model = args.model if "://" in args.model else str(Path(args.model).resolve())
     arm = ArmSpec(urdf=model, base_link=args.base_link, packages=packages,
@@ -52,8 +52,9 @@ def cmd_arm(args) -> int:
         print(line)
     if args.write_scenario:
         text = built.toml()
-        from ..config.scenario import from_dict
         import tomllib
+
+        from ..config.scenario import from_dict
         from_dict(tomllib.loads(text), source="the written scenario")  # it loads back
         atomic_write_text(args.write_scenario, text)
         print(f"wrote {args.write_scenario}")
@@ -72,7 +73,7 @@ def report_lines(report) -> list[str]:
             + (f", welds {', '.join(report.fixed)}" if report.fixed else ""),
             f"{'joint':<24} {'type':<9} {'lower':>8} {'upper':>8} {'vel':>7} {'effort':>8} "
             f"{'rotor':>9} {'gear':>6} {'damping':>8} {'|g| max':>9}"]
-    for j, g in zip(report.joints, report.gravity_peak):
+    for j, g in zip(report.joints, report.gravity_peak, strict=True):
         rows.append(f"{j.name[:24]:<24} {j.kind:<9} {_n(j.lower):>8} {_n(j.upper):>8} "
                     f"{_n(j.velocity):>7} {_n(j.effort) if j.actuated else 'none':>8} "
                     f"{j.rotor_inertia:>9.3g} {j.gear_ratio:>6.3g} {j.damping:>8.3g} "

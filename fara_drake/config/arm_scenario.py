@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from ..plant.arm_inspect import box, inspect_arm
 from ..errors import ScenarioError
+from ..plant.arm_inspect import box, inspect_arm
 
 INITIAL_ERROR = 0.05
 MAX_AMPLITUDE = 0.2
@@ -153,7 +153,8 @@ def _toml_lines(s: ArmScenario) -> list[str]:
     from ..plant.tde_design import TDE_MARGIN
     sc, joints, d = s.scenario, s.report.joints, s.design
     effort = [j.effort for j in joints]
-    lines = [f"# Written by `fara-drake arm {s.report.source}` (fara_drake/config/arm_scenario.py).",
+    lines = [f"# Written by `fara-drake arm {s.report.source}`",
+             "# (fara_drake/config/arm_scenario.py).",
              f'name = "{_name(s.report.source)}"',
              f"duration = {DURATION}",
              f"# q0 = q_d(0) - {INITIAL_ERROR} rad on every joint: the initial error.",
@@ -181,8 +182,8 @@ def _toml_lines(s: ArmScenario) -> list[str]:
                   f"torque_limit = {_fmt(effort)}", ""]
     else:
         lines += ["# The model gives no effort limit on some joint: no actuator limits.", ""]
-    lines += [f"# Hbar: the diagonal that minimises max ||I - H(q)^-1 Hbar||_2 over the visited "
-              f"q (Remark 5):", f"# worst {d.check.worst:.4f} at {d.check.where()}; the margin "
+    lines += ["# Hbar: the diagonal that minimises max ||I - H(q)^-1 Hbar||_2 over the visited "
+              "q (Remark 5):", f"# worst {d.check.worst:.4f} at {d.check.where()}; the margin "
               f"asks <= {TDE_MARGIN} ({'met' if d.check.meets_margin else 'NOT met'})."]
     if s.shortfall is not None:
         lines += [f"# Why: {s.shortfall.text()}.",

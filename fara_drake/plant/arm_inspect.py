@@ -57,6 +57,7 @@ def build_plant(arm):
     """The arm's plant (finalized), refusing joints it cannot drive, but not requiring
     full actuation (the report says whether it is)."""
     from pydrake.multibody.plant import MultibodyPlant
+
     from .loading import check_joints
     from .model import add_arm
     plant = MultibodyPlant(0.0)

@@ -70,7 +70,7 @@ class VisitedDynamics:
     H: np.ndarray       # (m, n, n)
     H_inv: np.ndarray   # (m, n, n)
 
-    def with_added_inertia(self, J) -> "VisitedDynamics":
+    def with_added_inertia(self, J) -> VisitedDynamics:
         """The same configurations with diag(J) added to every H (a rotor's k^2 J_rotor)."""
         H = self.H + np.diag(np.asarray(J, dtype=float))
         return VisitedDynamics(self.q, self.t, H, np.linalg.inv(H))
@@ -96,6 +96,7 @@ def tde_configurations(scenario) -> tuple[np.ndarray, np.ndarray]:
 def visited_dynamics(scenario) -> VisitedDynamics:
     """H(q) of the simulated plant (arm parameters and payload) at the visited q."""
     from pydrake.multibody.plant import MultibodyPlant
+
     from .model import add_arm, add_payload, apply_arm_parameters
     plant = MultibodyPlant(0.0)
     add_arm(plant, scenario.arm)

@@ -16,13 +16,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from published_arms import SKIP_REASON, published_arms
 
+from fara_drake.config.scenario import from_dict, load_scenario
 from fara_drake.errors import ParameterError, ScenarioError
 from fara_drake.plant.model import ArmSpec, make_plant
-from fara_drake.config.scenario import from_dict, load_scenario
-from fara_drake.plant.tde_design import (TDE_MARGIN, VisitedDynamics, check_hbar, design_hbar,
-                                   tde_norms, visited_dynamics)
-from published_arms import SKIP_REASON, published_arms
+from fara_drake.plant.tde_design import (
+    TDE_MARGIN,
+    VisitedDynamics,
+    check_hbar,
+    design_hbar,
+    tde_norms,
+    visited_dynamics,
+)
 
 ARMS = published_arms()
 FARA = [str(Path(sys.executable).parent / "fara-drake")]
@@ -107,6 +113,7 @@ def _visuals(arm: ArmSpec) -> int:
     from pydrake.geometry import Role
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
+
     from fara_drake.plant.model import add_arm
     plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), 0.0)
     add_arm(plant, arm)
@@ -169,8 +176,8 @@ def test_base_link_names_the_weld(tmp_path):
 def test_urdf_damping_is_the_arms_in_plant_and_nominal_model_alike():
     """Pendulum.urdf: damping 0.1. The plant has 0.1 + friction.viscous; the nominal model
     the URDF's 0.1, unscaled by the model factor (the damping rule, forces.py)."""
-    from fara_drake.sim.diagram import build_diagram
     from fara_drake.plant.nominal import NominalModel
+    from fara_drake.sim.diagram import build_diagram
     arm = ArmSpec(urdf=ARMS["pendulum"])
     scenario = _pendulum_scenario(viscous=0.4)
     plant = build_diagram(scenario, "A4").plant
@@ -282,8 +289,8 @@ def _written(tmp_path, arm: str) -> dict:
 def _tracks(out: Path, data: dict) -> np.ndarray:
     """The run's RMSE, after checking every joint stayed in its limits and the delivered
     torque within the effort limits."""
-    from fara_drake.plant.arm_inspect import build_plant, joint_infos
     from fara_drake.output.results import read_timeseries
+    from fara_drake.plant.arm_inspect import build_plant, joint_infos
     joints = joint_infos(build_plant(ArmSpec(urdf=data["arm"]["urdf"])))
     series = read_timeseries(out / "timeseries.csv")
     for i, j in enumerate(joints):
