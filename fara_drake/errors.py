@@ -61,3 +61,19 @@ class ControllerFailure(FaraDrakeError, RuntimeError):
 
     def __reduce__(self):
         return type(self), (self.controller, self.time, self.detail)
+
+
+class JointLeftRange(SimulationDiverged):
+    """A joint left its position range by more than the scenario's margin (a
+    SimulationDiverged, exit 1): `joint 1 left its range [-2.90, 2.90] at t = 0.83 s
+    (q = -3.4)`."""
+
+    def __init__(self, time: float, joint: int, lower: float, upper: float, q: float):
+        self.lower, self.upper, self.q = lower, upper, q
+        reason = f"left its range [{lower:.2f}, {upper:.2f}] (q = {q:.3g})"
+        super().__init__(time, joint, reason)
+        self.args = (f"joint {joint} left its range [{lower:.2f}, {upper:.2f}] at "
+                     f"t = {time:.3g} s (q = {q:.3g})",)
+
+    def __reduce__(self):
+        return type(self), (self.time, self.joint, self.lower, self.upper, self.q)

@@ -22,6 +22,8 @@ from ..runtime.progress import MessageProgress
 from ..output.results import RUN_FILES, check_output_dir, output_path, write_run
 from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
 from ..sim.simulation import resolve_params, simulate
+from .run import (add_visual_options, limit_cells, limit_header, limit_warning, serve,
+                  start_meshcat, visual_files)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override any scenario field, e.g. --set simulator.max_step_size=1e-4 "
                           "or --set 'q0[1]=0.2' (a TOML value; repeatable)")
     add_perturbation_options(run)
+    add_visual_options(run)
     add_yes_option(run)
     rep = sub.add_parser("reproduce", help="every table and figure of the paper, into DIR")
     rep.add_argument("--out", help="output folder (default results/paper/, with --model "
@@ -66,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--jobs", type=_jobs, help="local processes (default: all cores)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
                        help="run on a Dask cluster, e.g. tcp://host:8786")
+    sweep.add_argument("--case", help="the base scenario (a paper case or PATH.toml), in "
+                       "place of the spec's base")
     add_yes_option(sweep)
     study = sub.add_parser("study", help="a robustness study shipped in scenarios/studies/")
     study.add_argument("name", help="initial-conditions | initial-conditions-6dof | noise | "
@@ -75,6 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--jobs", type=_jobs)
     study.add_argument("--scheduler", metavar="ADDRESS")
     study.add_argument("--samples", type=_positive_int, help="override the number of random samples")
+    study.add_argument("--case", help="run the study on this scenario (a paper case or "
+                       "PATH.toml, any arm) instead of its own base")
     tune = sub.add_parser("tune", help="tune every method's gains with an equal budget (Optuna)")
     tune.add_argument("spec", help="the tuning spec, see fara_drake/optimize/tune/run.py")
     add_study_options(tune, "tune", "trials per method")
@@ -274,10 +281,11 @@ def cmd_run(args) -> int:
         tde_lines = tde_gate(scenario, args.controller, params)
     for line in tde_lines:
         print(line, flush=True)
+    meshcat = start_meshcat(args)
     print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
           flush=True)
     start = time.perf_counter()
-    trajectory = simulate(scenario, args.controller, params)
+    trajectory = simulate(scenario, args.controller, params, meshcat=meshcat)
     wall = time.perf_counter() - start
     metrics = metrics_lib.compute(trajectory)
     extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
@@ -290,12 +298,15 @@ def cmd_run(args) -> int:
     if bounds is not None:
         extra["settling_time_bound"] = bounds
     extra.update(limits)
-    write_run(out, trajectory, metrics, extra)
-    print(format_table(metrics, bounds, limits))
+    extra["joint_limits"] = joint_limits(trajectory)
+    files = visual_files(args, trajectory, limits["effort_limit"], meshcat)
+    write_run(out, trajectory, metrics, extra, files)
+    print(format_table(metrics, bounds, limits, extra["joint_limits"]))
     if why_not:
         print(f"T_max (eq 44) not shown: its assumptions do not hold here ({why_not})")
-    print(f"wall time {wall:.2f} s; wrote {out}/metrics.json and {out}/timeseries.csv")
-    return 0
+    written = ", ".join(f"{out}/{name}" for name in ("metrics.json", "timeseries.csv", *files))
+    print(f"wall time {wall:.2f} s; wrote {written}")
+    return serve(meshcat) if meshcat is not None else 0
 
 
 def check_run(args):
@@ -359,6 +370,15 @@ def effort_check(scenario, m) -> dict:
     return {"effort_limit": [float(x) for x in limits], "effort_limit_exceeded": exceeded}
 
 
+def joint_limits(trajectory) -> dict:
+    """metrics.json's `joint_limits`: the arm's limits and the run's excursions beyond them."""
+    from ..plant.limits import JointLimits, limits_record
+    from ..plant.model import make_plant
+    scenario = trajectory.scenario
+    return limits_record(trajectory, JointLimits.of_plant(make_plant(scenario.arm)),
+                         scenario.limits)
+
+
 def settling_bounds(controller: str, params, n: int):
     """A5's guaranteed convergence time per joint (eqs 25, 43) and T_max (eq 44)."""
     if controller != "A5":
@@ -369,11 +389,13 @@ def settling_bounds(controller: str, params, n: int):
             "total": list(map(float, b.total)), "t_max": float(b.t_max)}
 
 
-def format_table(m, bounds=None, limits=None) -> str:
+def format_table(m, bounds=None, limits=None, ranges=None) -> str:
     head = f"{'joint':>5} {'RMSE rad':>11} {'IAE rad s':>11} {'conv s':>8} " \
            f"{'chatter Nm':>11} {'peak Nm':>9} {'at s':>7}"
     if limits:
         head += f" {'limit Nm':>9}"
+    if ranges:
+        head += limit_header()
     if bounds:
         head += f" {'bound s':>8}"
     rows = [head]
@@ -384,6 +406,8 @@ def format_table(m, bounds=None, limits=None) -> str:
         if limits:
             over = limits["effort_limit_exceeded"][i]
             row += f" {limits['effort_limit'][i]:>8.0f}{'!' if over else ' '}"
+        if ranges:
+            row += limit_cells(ranges, i)
         if bounds:
             row += f" {bounds['total'][i]:>8.3f}"
         rows.append(row)
@@ -397,6 +421,8 @@ def format_table(m, bounds=None, limits=None) -> str:
         rows.append(f"warning: the commanded torque exceeds the arm's effort limit on joint(s) "
                     f"{', '.join(joints)} (marked !); Drake clamps the actuation to the limit, so "
                     f"the arm received less torque than the controller commanded")
+    if ranges:
+        rows += limit_warning(ranges)
     return "\n".join(rows)
 
 
@@ -459,7 +485,7 @@ def cmd_sweep(args) -> int:
     from ..studies.sweep import count_points, estimated_cost, load_spec, run_sweep
     from ..studies.plots import write_plots
     with drake_warnings_held():
-        spec = load_spec(args.spec)
+        spec = load_spec(args.spec, base=args.case)
         out = Path(args.out) if args.out else output_path("results/sweeps", spec.name)
         check_output_dir(out, "--out")
         check_cost(estimated_cost(spec), f"sweep {spec.name!r}: {count_points(spec)} points "
@@ -475,29 +501,51 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_study(args) -> int:
-    import dataclasses
-
-    from ..studies.shipped import STUDIES, STUDIES_DIR, run_study
-    from ..studies.sweep import check_size, count_points, estimated_cost, load_spec
+    from ..studies.on_case import case_label, study_specs
+    from ..studies.shipped import STUDIES, run_study
     if args.name not in STUDIES:
         raise UsageError(f"study = {args.name!r}: must be one of {', '.join(STUDIES)}")
-    spec = load_spec(STUDIES_DIR / f"{args.name}.toml")
-    if args.samples:
-        if not any(a.random for a in spec.axes):
-            raise UsageError(f"--samples {args.samples}: study {args.name!r} has no random "
-                             f"axes, so it takes no samples")
-        spec = dataclasses.replace(spec, samples=args.samples)
-        check_size(spec, f"study {args.name!r}")
-    out = Path(args.out) if args.out else output_path("results/studies", args.name)
+    with drake_warnings_held():
+        specs = [_study_samples(spec, args) for spec in study_specs(args.name, args.case)]
+    name = f"{args.name}-{case_label(args.case)}" if args.case else args.name
+    out = Path(args.out) if args.out else output_path("results/studies", name)
     check_output_dir(out, "--out")
-    check_cost(estimated_cost(spec), f"study {args.name!r}: {count_points(spec)} points "
-               f"(base: {describe(spec.base)})", args.yes)
+    check_cost(_total_cost(specs), f"study {args.name!r}: {sum(map(_points, specs))} points "
+               f"(base: {describe(specs[0].base)})", args.yes)
     start = time.perf_counter()
     summary = run_study(args.name, out=out, jobs=args.jobs or os.cpu_count(),
                         scheduler=args.scheduler, samples=args.samples,
-                        progress=MessageProgress())
+                        progress=MessageProgress(), case=args.case)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
+
+
+def _study_samples(spec, args):
+    """`spec` with --samples applied (refused for a study without random axes)."""
+    import dataclasses
+
+    from ..studies.sweep import check_size
+    if not args.samples:
+        return spec
+    if not any(a.random for a in spec.axes):
+        raise UsageError(f"--samples {args.samples}: study {args.name!r} has no random "
+                         f"axes, so it takes no samples")
+    spec = dataclasses.replace(spec, samples=args.samples)
+    check_size(spec, f"study {args.name!r}")
+    return spec
+
+
+def _points(spec) -> int:
+    from ..studies.sweep import count_points
+    return count_points(spec)
+
+
+def _total_cost(specs):
+    from ..sim.preflight import Cost
+    from ..studies.sweep import estimated_cost
+    costs = [estimated_cost(spec) for spec in specs]
+    return Cost(sum(c.steps for c in costs), sum(c.seconds for c in costs),
+                max(c.bytes for c in costs))
 
 
 def cmd_tune(args) -> int:

@@ -30,6 +30,7 @@ from ..controllers.params import ControllerParams
 from ..errors import InputError, ScenarioError
 from ..plant.actuators import ActuatorSpec
 from ..plant.forces import DisturbanceSpec, FrictionSpec
+from ..plant.limits import LimitSpec
 from ..plant.model import ArmSpec
 from ..resources import scenarios_dir
 from ..plant.references import EXPONENTIAL_CASE, SINUSOIDAL_CASE, ReferenceSpec
@@ -151,6 +152,7 @@ class Scenario:
     perturbations: PerturbationSpec = PerturbationSpec()
     actuators: ActuatorSpec = ActuatorSpec()
     sensors: SensorSpec = SensorSpec()
+    limits: LimitSpec = LimitSpec()  # when a joint beyond its limits stops a run
     params: Mapping[str, ControllerParams] = field(default_factory=dict)
     tde_check: str = "refuse"
 
@@ -193,7 +195,12 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def params_for(self, method: str) -> ControllerParams | None:
-        """The parameters `method` runs with here: this scenario's, or its defaults."""
+        """The parameters `method` runs with here: this scenario's, or its defaults. A
+        method built on another (A5R: `inherits = "A5"`) takes that method's table where
+        its own does not set a parameter (ControllerParams.inheriting)."""
+        cls = get_method(method).params
+        if cls is not None and cls.inherits:
+            return cls.inheriting(self.params.get(cls.inherits), self.params.get(method))
         if method in self.params:
             return self.params[method]
         cls = get_method(method).params
@@ -544,7 +551,9 @@ def _update(current, hint, items, where: str, n: int):
             start = _typed_params({method: tables[-1] if tables else {}}, where)[method]
             deeper = [item for item in rest if item[0]]
             base = start if tables else current.get(method, start)
-            out[method] = _update_params(base, deeper, f"{where}.{method}", n) if deeper else base
+            runs = _inherited(current, method, base)  # an element starts from what it runs with
+            out[method] = (_update_params(base, deeper, f"{where}.{method}", n, runs)
+                           if deeper else base)
         return out
     raise ScenarioError(f"override {items[0][2]!r}: {where} has no fields or elements")
 
@@ -582,7 +591,16 @@ def _update_tuple(current, hint, items, where: str, n: int):
     return tuple(out)
 
 
-def _update_params(params: ControllerParams, items, where: str, n: int):
+def _inherited(current: Mapping, method: str, base: ControllerParams) -> ControllerParams:
+    """`base` (the method's table) as the method runs it: with what it inherits."""
+    parent = type(base).inherits
+    return type(base).inheriting(current.get(parent), base) if parent else base
+
+
+def _update_params(params: ControllerParams, items, where: str, n: int,
+                   runs: ControllerParams | None = None):
+    """`params` with the items applied; an element `NAME[i]` changes one value of what
+    the method runs with (`runs`, default `params`)."""
     changes = {}
     for key, rest in _groups(items).items():
         if not isinstance(key, str):
@@ -590,7 +608,7 @@ def _update_params(params: ControllerParams, items, where: str, n: int):
         name = params.aliases.get(key, key)
         if name not in {f.name for f in dataclasses.fields(params)}:
             params.with_overrides({key: None})  # raises the unknown-parameter error
-        value = changes.get(key, getattr(params, name))
+        value = changes.get(key, getattr(runs if runs is not None else params, name))
         for keys, new, path in rest:
             if not keys:
                 value = _plain_value(new)
@@ -625,7 +643,7 @@ def to_dict(scenario: Scenario) -> dict:
     for f in dataclasses.fields(scenario):
         value = getattr(scenario, f.name)
         if f.name == "params":
-            out["params"] = {m: {k: _plain(v) for k, (v, _) in p.changed().items()}
+            out["params"] = {m: {k: _plain(v) for k, v in p.set_values().items()}
                              for m, p in value.items()}
         elif isinstance(value, SimulatorConfig):
             out[f.name] = _config_fields(value)

@@ -52,6 +52,10 @@ class A5RParams(A5Params):
     bumpless_start = 1, delay_compensation = 1."""
 
     method = "A5R"
+    # A scenario's [params.A5] serves A5R too, unless [params.A5R] sets the parameter;
+    # tde_torque is A5's own (A5R feeds the TDE its clamped command, anti_windup).
+    inherits = "A5"
+    not_inherited = ("tde_torque",)
     torque_limit: float | tuple = param(0.0, NON_NEGATIVE)
     anti_windup: int = field(default=1)
     tde_filter: float = param(MEASUREMENT_FILTER, NON_NEGATIVE)

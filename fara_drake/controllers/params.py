@@ -70,6 +70,10 @@ class ControllerParams:
     method: ClassVar[str] = "?"
     # Paper symbols that are Python keywords are spelled with a trailing underscore.
     aliases: ClassVar[dict[str, str]] = {}
+    # A method built on another (A5R on A5) names it here: in a scenario it takes that
+    # method's table for the parameters they share, except `not_inherited` (`inheriting`).
+    inherits: ClassVar[str | None] = None
+    not_inherited: ClassVar[tuple[str, ...]] = ()
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -115,7 +119,36 @@ class ControllerParams:
                 known = ", ".join(sorted(self.symbol(n) for n in names))
                 raise ParameterError(f"{self.method}: unknown parameter {key!r} (known: {known})")
             changes[name] = value
-        return dataclasses.replace(self, **changes)
+        new = dataclasses.replace(self, **changes)
+        # Which parameters a table set (even to their default): `inheriting` keeps them.
+        object.__setattr__(new, "_given", self.given() | {self.symbol(n) for n in changes})
+        return new
+
+    def given(self) -> frozenset:
+        """The symbols of the parameters set by overrides (a scenario's table, --param),
+        whether or not they differ from the defaults."""
+        return getattr(self, "_given", frozenset())
+
+    def set_values(self) -> dict[str, object]:
+        """{symbol: value} of the parameters that were set or differ from the defaults:
+        what a scenario file writes for this method."""
+        values = self.as_dict()
+        return {k: values[k] for k in values if k in self.given() or k in self.changed()}
+
+    @classmethod
+    def inheriting(cls, parent: "ControllerParams | None",
+                   own: "ControllerParams | None" = None) -> "ControllerParams":
+        """This method's parameters in a scenario whose table for `cls.inherits` is
+        `parent` (None: none) and whose own table is `own` (None: none): the parent's set
+        values for the parameters both have (but `not_inherited`), then `own`'s set values
+        over them. Without a parent table, `own` or the defaults, unchanged."""
+        if parent is None:
+            return own if own is not None else cls()
+        names = {cls.symbol(f.name) for f in dataclasses.fields(cls)}
+        taken = {k: v for k, v in parent.set_values().items()
+                 if k in names and k not in cls.not_inherited}
+        mine = own.set_values() if own is not None else {}
+        return cls().with_overrides({**taken, **mine})
 
     def as_dict(self) -> dict[str, object]:
         return {self.symbol(f.name): getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -46,7 +46,12 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize, **kwargs):
 
 def save(fig: Figure, path):
     """Writes `fig` as a PNG to `path` atomically (a reader never sees half a file)."""
+    return atomic_write_bytes(path, png_bytes(fig))
+
+
+def png_bytes(fig: Figure) -> bytes:
+    """`fig` as PNG data, rendered in STYLE (for a file written with others at once)."""
     buffer = io.BytesIO()
     with matplotlib.rc_context(STYLE):
         fig.savefig(buffer, format="png", dpi=SAVE_DPI)
-    return atomic_write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()

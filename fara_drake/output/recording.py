@@ -24,6 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ..plant.loading import weld_base
 from ..plant.model import parse_arm, tip_body
+from .capsules import add_link_capsules
 from .results import atomic_write_text
 
 GHOST_COLOR = Rgba(1.0, 0.55, 0.1, 0.35)  # the reference q_d: translucent orange
@@ -171,9 +172,11 @@ def _build_scene(arm, meshcat: Meshcat | None) -> _Scene:
 
 
 def _add_copy(plant, arm, name: str):
-    """Parses the arm as model scope `name` (so two copies coexist) and welds its base."""
+    """Parses the arm as model scope `name` (so two copies coexist) and welds its base; a
+    link without visual geometry is drawn as a capsule (output/capsules.py)."""
     parser = Parser(plant, name)
     (instance,) = parse_arm(parser, arm)
+    add_link_capsules(plant, instance)
     weld_base(plant, arm, [instance])
     return instance
 

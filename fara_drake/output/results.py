@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 
-RUN_FILES = ("metrics.json", "timeseries.csv")
+RUN_FILES = ("metrics.json", "timeseries.csv", "tracking.png", "recording.html")
 # Leftovers are named `.<target>.<kind>-<pid>-<random>` so a later writer can tell a dead
 # writer's (removed) from a live one's (left alone).
 _LEFTOVER = re.compile(r"^\.(?P<target>.+)\.(?P<kind>tmp|staging|old)-(?P<pid>\d+)-[^.]+$")
@@ -364,12 +364,15 @@ def timeseries_csv(trajectory) -> str:
     return buffer.getvalue()
 
 
-def write_run(out_dir: str | Path, trajectory, metrics, extra: dict | None = None) -> dict:
-    """Makes DIR hold metrics.json and timeseries.csv of one run, replacing an older run
-    there as a unit; returns the metrics record."""
+def write_run(out_dir: str | Path, trajectory, metrics, extra: dict | None = None,
+              files: dict[str, bytes] | None = None) -> dict:
+    """Makes DIR hold metrics.json and timeseries.csv of one run, and `files` ({name:
+    bytes}: a figure, a recording), replacing an older run there as a unit; returns the
+    metrics record."""
     record = metrics_record(trajectory, metrics, extra)
     replace_folder(out_dir, {"timeseries.csv": timeseries_csv(trajectory).encode(),
-                             "metrics.json": (json.dumps(record, indent=2) + "\n").encode()})
+                             "metrics.json": (json.dumps(record, indent=2) + "\n").encode(),
+                             **(files or {})})
     return record
 
 

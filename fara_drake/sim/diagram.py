@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
@@ -43,6 +44,10 @@ def build_diagram(scenario: Scenario, controller: str | System,
     add_arm(plant, scenario.arm)
     add_payload(plant, scenario.arm, scenario.perturbations.payload)
     set_viscous_friction(plant, scenario.friction)
+    if meshcat is not None:  # drawn live: a link without visuals is drawn as a capsule
+        from ..output.capsules import add_link_capsules
+        for instance in range(1, plant.num_model_instances()):
+            add_link_capsules(plant, ModelInstanceIndex(instance))
     plant.Finalize()
     check_fully_actuated(plant, scenario.arm)
     n = plant.num_positions()

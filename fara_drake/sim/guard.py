@@ -1,12 +1,14 @@
 """Stops a run that diverges, saying when and which joint: a Simulator monitor that checks
-the plant state after every integration step, whatever the control period."""
+the plant state after every integration step, whatever the control period. Where the arm
+has joint limits, they set the bounds (plant/limits.py): a joint beyond its range by
+more than the scenario's margin stops the run as `JointLeftRange`."""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import EventStatus
 
-from ..errors import SimulationDiverged
+from ..errors import JointLeftRange, SimulationDiverged
 
 # Beyond these (rad, rad/s) a run is declared diverged; the paper's motions stay far below.
 POSITION_LIMIT = 100.0
@@ -19,10 +21,18 @@ class DivergenceGuard:
     beyond the limits stops the run. `diverged` then holds the SimulationDiverged to raise
     (the Simulator itself reports a monitor's failure as a RuntimeError)."""
 
-    def __init__(self, plant, num_joints: int, period: float = 0.0):
+    def __init__(self, plant, num_joints: int, period: float = 0.0, limits=None, spec=None):
+        """`limits` (limits.JointLimits) and `spec` (limits.LimitSpec): the arm's own
+        bounds; without them, +-POSITION_LIMIT and VELOCITY_LIMIT on every joint."""
+        from ..plant.limits import JointLimits, LimitSpec, guard_bounds
         self._plant = plant
         n = num_joints
-        self._limits = np.r_[np.full(n, POSITION_LIMIT), np.full(n, VELOCITY_LIMIT)]
+        infinite = np.full(n, np.inf)
+        self._arm = limits or JointLimits(-infinite, infinite, infinite)
+        self._spec = spec or LimitSpec()
+        lower, upper, speed = guard_bounds(self._arm, self._spec, POSITION_LIMIT, VELOCITY_LIMIT)
+        self._low, self._high = np.r_[lower, -speed], np.r_[upper, speed]
+        self._limits = np.maximum(np.abs(self._low), self._high)
         self._period = period
         self._next = -np.inf
         self._ok = EventStatus.Succeeded()
@@ -35,16 +45,28 @@ class DivergenceGuard:
             return self._ok
         self._next = t + self._period * (1.0 - 1e-9)
         x = self._state(root_context)
-        bad = ~(np.abs(x) <= self._limits)  # also catches NaN
+        bad = ~((x >= self._low) & (x <= self._high))  # also catches NaN
         if not bad.any():
             return self._ok
-        i = int(np.flatnonzero(bad)[0])
-        n = len(x) // 2
-        what = "position" if i < n else "velocity"
-        self.diverged = SimulationDiverged(root_context.get_time(), i % n + 1,
-                                           f"{what} {x[i]:.4g} beyond the limit "
-                                           f"{self._limits[i]:g}")
+        self.diverged = self._failure(t, x, int(np.flatnonzero(bad)[0]))
         return EventStatus.Failed(self._plant, str(self.diverged))
+
+    def _failure(self, t: float, x: np.ndarray, i: int) -> SimulationDiverged:
+        """What state x[i] beyond its bound is: a joint that left the arm's range, a speed
+        beyond the arm's velocity limits, or a divergence beyond the fixed bounds."""
+        n, arm = len(x) // 2, self._arm
+        j = i % n
+        if i < n and np.isfinite(x[i]) and self._spec.stop and \
+                np.isfinite(arm.lower[j]) and np.isfinite(arm.upper[j]):
+            return JointLeftRange(t, j + 1, float(arm.lower[j]), float(arm.upper[j]), float(x[i]))
+        what = "position" if i < n else "velocity"
+        bound = self._limits[i]
+        if i >= n and np.isfinite(arm.velocity[j]) and bound < VELOCITY_LIMIT:
+            text = (f"{bound:g} rad/s, {self._spec.velocity_factor:g} x the joint's velocity "
+                    f"limit {arm.velocity[j]:g}")
+        else:
+            text = f"{bound:g}"
+        return SimulationDiverged(t, j + 1, f"{what} {x[i]:.4g} beyond the limit {text}")
 
     def _state(self, root_context) -> np.ndarray:
         if self._cached[0] is not root_context:

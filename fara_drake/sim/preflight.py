@@ -88,6 +88,8 @@ def check_buildable(scenario, controller: str, params=None) -> None:
         raise
     except ValueError as err:  # a part's own check while the diagram is composed
         raise ScenarioError(str(err)) from None
+    from ..plant.limits import JointLimits, check_start
+    check_start(scenario, JointLimits.of_plant(parts.plant))
     _check_first_sample(scenario, parts, params)
 
 

@@ -10,6 +10,7 @@ from ..controllers.params import ControllerParams
 from .diagram import build_diagram
 from ..errors import ControllerFailure, InputError, ScenarioError, SimulationDiverged
 from .guard import DivergenceGuard
+from ..plant.limits import JointLimits
 from .preflight import check_inputs
 from .simulator import initial_simulator
 from ..config.scenario import Scenario, apply_overrides
@@ -64,7 +65,8 @@ def simulate_stages(scenario: Scenario, controller, params: ControllerParams | N
         raise ScenarioError(str(err)) from None
     simulator = initial_simulator(scenario, parts)
     context = simulator.get_mutable_context()
-    guard = DivergenceGuard(parts.plant, scenario.num_joints, scenario.control_period)
+    guard = DivergenceGuard(parts.plant, scenario.num_joints, scenario.control_period,
+                            JointLimits.of_plant(parts.plant), scenario.limits)
     simulator.set_monitor(guard)
     period = scenario.control_period
     steps = int(round(scenario.duration / period))

@@ -55,14 +55,17 @@ def _thin(values, k):
 def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, duration=None,
                         values_per_axis=None, cases=CASES, parts=PARTS) -> Path:
     """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md."""
+    from .on_case import case_label, case_source
     out = Path(out or "results/studies/realworld")
     results = {}
     for part in parts:
-        for case in cases:
-            spec = part_spec(part, case, duration, values_per_axis)
+        for case in cases:  # a paper case, or a scenario file (study --case)
+            label = case_label(case)
+            spec = part_spec(part, case_source(case), duration, values_per_axis)
             if progress:
-                progress(f"realworld {part}, {case}:")
-            results[part, case] = spec, run_sweep(spec, out / part / case, jobs, scheduler, progress)
+                progress(f"realworld {part}, {label}:")
+            results[part, label] = spec, run_sweep(spec, out / part / label, jobs, scheduler,
+                                                   progress)
     lines = summarize(results, out)
     return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
 
@@ -92,7 +95,8 @@ def _worst(row, key) -> float:
 
 
 def summarize(results, out: Path) -> list[str]:
-    cases = sorted({c for _, c in results}, key=CASES.index)
+    cases = sorted({c for _, c in results}, key=lambda c: (c not in CASES, CASES.index(c)
+                                                           if c in CASES else c))
     n_runs = sum(len(rows) for _, rows in results.values())
     n_ok = sum(r["status"] == "ok" for _, rows in results.values() for r in rows)
     lines = ["# Study: realworld", "",
@@ -100,7 +104,7 @@ def summarize(results, out: Path) -> list[str]:
              f"A1-A5 (Table 1's gains) and A5R (its documented defaults) on "
              f"{' and '.join(cases)}; specs `scenarios/studies/realworld-*.toml`, tables "
              "`<part>/<case>/results.csv`. \"Tracks\": RMSE (1.5 s to the end) below "
-             f"{TRACKS:g} rad on every joint. Values per joint are joint 1 / 2 / 3; figures "
+             f"{TRACKS:g} rad on every joint. Values per joint are joint 1 / 2 / ...; figures "
              "show the worst joint (x: diverged or failed). Torques are the controllers' "
              "commands (a limited actuator delivers at most its limit).", ""]
     for part, writer in (("torque-limit", _torque_limit), ("noise", _noise),

@@ -14,29 +14,34 @@ from ..output.plotting import COLORS, save, styled, subplots
 from ..output.results import atomic_write_text
 from ..sim.simulation import resolve_params
 from .sweep import load_spec, run_sweep
+from .on_case import study_spec
 from .plots import scalar, worst, write_plots
 
 STUDIES_DIR = scenarios_dir() / "studies"
 STUDIES = ("initial-conditions", "initial-conditions-6dof", "noise", "saturation", "payload", "realworld")
 
 
-def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progress=None) -> Path:
+def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progress=None,
+              case=None) -> Path:
     """Runs a study's sweep and writes DIR/SUMMARY.md; returns its path. The
-    initial-conditions studies (any arm) get the convergence-time summary."""
+    initial-conditions studies (any arm) get the convergence-time summary. With `case`
+    (a paper case or a scenario file) the study runs on it (studies/on_case.py)."""
     if name not in STUDIES:
         raise ValueError(f"study = {name!r}: must be one of {', '.join(STUDIES)}")
     if name == "realworld":  # four sweeps on both cases: fara_drake/studies/realworld.py
-        from .realworld import run_realworld_study
-        return run_realworld_study(out, jobs, scheduler, progress)
-    spec = load_spec(STUDIES_DIR / f"{name}.toml")
+        from .realworld import CASES, run_realworld_study
+        return run_realworld_study(out, jobs, scheduler, progress,
+                                   cases=(case,) if case else CASES)
+    spec = study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")
     if samples:
         spec = dataclasses.replace(spec, samples=samples)
     out = Path(out or f"results/studies/{name}")
     rows = run_sweep(spec, out, jobs, scheduler, progress)
     plots = write_plots(spec, rows, out)
+    on = f" on `{case}`" if case else ""
     lines = [f"# Study: {name}", "", f"{len(rows)} closed-loop runs, "
              f"{sum(r['status'] == 'ok' for r in rows)} completed; spec "
-             f"`scenarios/studies/{name}.toml`, table `results.csv`.", ""]
+             f"`scenarios/studies/{name}.toml`{on}, table `results.csv`.", ""]
     if name.startswith("initial-conditions"):
         lines += _initial_conditions(spec, rows, out)
     else:

@@ -90,11 +90,15 @@ def _digest(base: Scenario) -> str:
     return hashlib.sha1(json.dumps(to_dict(base), sort_keys=True).encode()).hexdigest()[:12]
 
 
-def load_spec(path) -> SweepSpec:
+def load_spec(path, base: str | None = None) -> SweepSpec:
+    """The spec in file `path`; `base` (a paper case or a scenario file, relative to the
+    working folder) replaces its base scenario."""
     path = Path(path)
     if not path.exists():
         raise SweepError(f"sweep spec {str(path)!r}: no such file")
     data = read_table_file(path, SweepError)
+    if base is not None:
+        data["base"] = base if base in PAPER_CASES else str(Path(base).resolve())
     return spec_from_dict(data, path.parent, source=str(path))
 
 

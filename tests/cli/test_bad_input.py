@@ -441,7 +441,12 @@ def test_a_slow_control_period_cannot_hide_a_divergence(tmp_path, capsys):
     case_file.write_text('base = "sinusoidal"\nduration = 3.0\ncontrol_period = 0.2\n')
     out = tmp_path / "out"
     assert main(["run", "--case", str(case_file), "--controller", "A1", "--out", str(out)]) == 1
-    err = capsys.readouterr().err
+    err = capsys.readouterr().err  # first out of the arm's range (issue 19)
+    assert re.fullmatch(r"fara-drake: joint \d left its range \[\S+, \S+\] at t = \S+ s "
+                        r"\(q = \S+\)\n", err), err
+    assert main(["run", "--case", str(case_file), "--controller", "A1", "--out", str(out),
+                 "--set", "limits.stop=false"]) == 1
+    err = capsys.readouterr().err  # without the range: the guard's fixed bound
     assert "diverged at t = " in err and "beyond the limit 100" in err and err.count("\n") == 1
     assert not out.exists()
 
@@ -494,7 +499,7 @@ def test_the_paper_arm_is_inside_its_effort_limits(tmp_path, capsys):
     assert main(RUN + ["--out", str(tmp_path / "out")]) == 0
     record = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert record["effort_limit_exceeded"] == [False] * 3
-    assert "warning" not in capsys.readouterr().out
+    assert "effort limit" not in capsys.readouterr().out  # (its velocity limits: test_limits)
 
 
 def test_work_above_the_threshold_runs_with_yes(tmp_path, monkeypatch, capsys):
