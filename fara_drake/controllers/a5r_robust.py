@@ -22,6 +22,12 @@ gives the sources and the reasons for the defaults):
     the position is propagated to now with the measured velocity, q + d T qdot, and the
     measured acceleration is paired with the torque of its own time, tau(t - j - d T).
 
+(e) optional estimators of phi in place of (b1)'s fixed filter (`tde_estimator`,
+    estimators.py): "adaptive", the filter's time constant following an online noise
+    estimate, "levant", Levant's differentiator as an observer of q, or "kalman", a
+    Kalman filter on the same model (kalman.py). The default,
+    "lowpass", is (b1) as above.
+
 Every addition has a switch; with all of them off (anti_windup = 0, tde_filter = 0,
 velocity_filter = 0, bumpless_start = 0, delay_compensation = 0) A5R computes exactly
 A5's torques.
@@ -34,9 +40,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import estimators as est
 from .a5_mf_nfxtsmc import GAIN_NAMES, A5Params, a5_law, tde_estimate
 from .base import SampledController, per_joint
-from .params import Rule, param
+from .params import POSITIVE, Rule, param
 
 NON_NEGATIVE = Rule(low=0.0, low_closed=True)
 # Filter corners a decade above A5's fastest designed rate, 2a/vartheta = 2b/mu = 24 rad/s
@@ -49,7 +56,8 @@ class A5RParams(A5Params):
     """A5's Table 1 gains plus the additions' parameters (module docstring):
     torque_limit = 0 (N m; 0: the scenario's actuator limits), anti_windup = 1,
     tde_filter = 1/240 s with tde_filter_order = 3, velocity_filter = 1/240 s,
-    bumpless_start = 1, delay_compensation = 1."""
+    bumpless_start = 1, delay_compensation = 1; tde_estimator = "lowpass" (with its
+    settings tde_noise, noise_window, levant_L, kalman_jerk: estimators.py)."""
 
     method = "A5R"
     # A scenario's [params.A5] serves A5R too, unless [params.A5R] sets the parameter;
@@ -63,6 +71,12 @@ class A5RParams(A5Params):
     velocity_filter: float = param(MEASUREMENT_FILTER, NON_NEGATIVE)
     bumpless_start: int = field(default=1)
     delay_compensation: int = field(default=1)
+    tde_estimator: str = field(default="lowpass")
+    # rad/s^2, "adaptive": the noise its filter leaves in phi_hat / Hbar; 0: phi_bar's
+    tde_noise: float | tuple = param(0.0, NON_NEGATIVE, tune=False)
+    noise_window: float = param(0.1, POSITIVE, tune=False)  # s, "adaptive"
+    levant_L: float | tuple = param(100.0, POSITIVE, tune=False)  # rad/s^3, "levant"
+    kalman_jerk: float | tuple = param(1.0, POSITIVE, tune=False)  # rad/s^2.5, "kalman"
 
     def check_relations(self):
         super().check_relations()
@@ -82,7 +96,8 @@ class A5RParams(A5Params):
         if np.any(limits == 0) and np.any(limits > 0):
             self.fail("torque_limit", self.torque_limit,
                       "torque_limit > 0 on every joint, or 0 for the scenario's limits")
-        for name in ("tde_filter", "velocity_filter"):
+        est.check(self)
+        for name in ("tde_filter", "velocity_filter", "noise_window"):
             if isinstance(getattr(self, name), tuple):
                 self.fail(name, getattr(self, name), f"{name} is one number for all joints")
 
@@ -114,11 +129,15 @@ class A5RController(SampledController):
             raise ValueError(f"A5R: sensor_delay = {sensor_delay!r} must be a whole number of "
                              f"control periods >= 0")
         self.d = sensor_delay if params.delay_compensation else 0
-        extra = (n if self.beta_v else 0) + self.order * n
-        super().__init__(n, period, initial_memory=np.zeros((3 * k + self.d) * n + extra))
-        self.k = k
+        kind = params.tde_estimator
+        self.estimator = "lowpass" if kind == "adaptive" and not self.order else kind
         self.gains = list(zip(*per_joint(params, GAIN_NAMES, n)))
         self.hbar = [g[-1] for g in self.gains]
+        self.phi = est.PhiEstimator(self.estimator, params, n, period, self.hbar)
+        self.own = self.phi.size
+        extra = (n if self.beta_v else 0) + self.order * n + self.own
+        super().__init__(n, period, initial_memory=np.zeros((3 * k + self.d) * n + extra))
+        self.k = k
         self.j, self.P = params.j, params.P
         self.bumpless = bool(params.bumpless_start)
         self.limit = _limits(params, torque_limit, n) if params.anti_windup else None
@@ -128,6 +147,7 @@ class A5RController(SampledController):
         q_hist, tau_hist = memory[:2 * k * n], memory[2 * k * n:(3 * k + d) * n]
         rest = memory[(3 * k + d) * n:]
         first = t < 0.5 * self.period
+        own, rest = rest[len(rest) - self.own:], rest[:len(rest) - self.own]
         if self.bumpless and first:  # the arm moved at its measured qdot before t = 0
             q_hist = [x - (i // n + 1) * self.period * v
                       for i, (x, v) in enumerate(zip(q * (2 * k), qdot * (2 * k)))]
@@ -136,6 +156,9 @@ class A5RController(SampledController):
         phi_hat = tde_estimate(tau_hist[(k + d - 1) * n:(k + d) * n], self.hbar, q,
                                q_hist[(k - 1) * n:k * n], q_hist[(2 * k - 1) * n:], self.j,
                                started)
+        betas = [self.beta_f] * n
+        if self.own:  # (e) another phi_hat, or the filter's gains from the noise measured
+            phi_hat, betas, own = self._own_estimate(first, q, qdot, q_hist, own, phi_hat, betas)
         edot, extra = [a - b for a, b in zip(qdot_d, qdot)], []
         if self.beta_v:  # the velocity error, filtered: no lag bias while tracking
             previous = edot if first else rest[:n]
@@ -143,7 +166,7 @@ class A5RController(SampledController):
             rest, extra = rest[n:], edot
         for m in range(self.order):  # cascade of equal first-order stages, eq (33) filtered
             stage = rest[m * n:(m + 1) * n]
-            phi_hat = [a + self.beta_f * (x - a) for a, x in zip(stage, phi_hat)]
+            phi_hat = [a + beta * (x - a) for a, x, beta in zip(stage, phi_hat, betas)]
             extra = extra + phi_hat
         # (d) q now, from the d-period-old measurement and its velocity.
         now = q if not d else [a + d * self.period * v for a, v in zip(q, qdot)]
@@ -151,7 +174,19 @@ class A5RController(SampledController):
         tau, s, _ = a5_law(self.gains, e, edot, qddot_d, phi_hat)
         if self.limit is not None:
             tau = [min(max(x, -L), L) for x, L in zip(tau, self.limit)]
-        return tau, s, q + q_hist[:-n] + tau + tau_hist[:-n] + extra
+        if self.own:  # on to the next sample, under the torque held from the measurement on
+            own = self.phi.to_next(own, q, (tau + tau_hist)[d * n:(d + 1) * n])
+        return tau, s, q + q_hist[:-n] + tau + tau_hist[:-n] + extra + own
+
+    def _own_estimate(self, first, q, qdot, q_hist, own, phi_hat, betas):
+        """(phi_hat, filter gains, estimator state) of the chosen tde_estimator; at the
+        first sample its state and history are the arm's at its measured velocity."""
+        n = self.num_joints
+        if first:
+            own = self.phi.first(q, qdot)
+            q_hist = [a - m * self.period * v for m in (1, 2) for a, v in zip(q, qdot)]
+        phi_own, betas_own, own = self.phi.at_sample(own, q, q_hist[:n], q_hist[n:2 * n])
+        return phi_own or phi_hat, betas_own or betas, own
 
 
 def _limits(params: A5RParams, scenario_limits, n: int):

@@ -172,9 +172,16 @@ def test_per_joint_lengths_and_contradictions_are_named_at_build():
 
 # ---- A5R -------------------------------------------------------------------------------
 
-def test_a5r_with_every_addition_off_is_a5_exactly(run_paper):
+@pytest.mark.parametrize("estimator", [
+    {},
+    # the settings of estimators that are not chosen change nothing
+    {"tde_estimator": "lowpass", "tde_noise": 0.5, "noise_window": 0.3, "levant_L": 7.0,
+     "kalman_jerk": 9.0},
+    {"tde_estimator": "adaptive"},  # with tde_filter = 0 it has no filter to adapt
+], ids=["default", "lowpass-with-other-settings", "adaptive-without-filter"])
+def test_a5r_with_every_addition_off_is_a5_exactly(run_paper, estimator):
     a5 = run_paper("sinusoidal", "A5")
-    a5r = simulate(SINUSOIDAL, "A5R", A5RParams().with_overrides(A5R_ALL_OFF))
+    a5r = simulate(SINUSOIDAL, "A5R", A5RParams().with_overrides({**A5R_ALL_OFF, **estimator}))
     for name in ("q", "v", "tau", "s"):
         np.testing.assert_array_equal(getattr(a5r, name), getattr(a5, name), err_msg=name)
 
