@@ -123,9 +123,10 @@ def test_the_first_adaptive_sample_filters_nothing():
 def test_an_adaptive_sample_by_hand():
     """One joint; state [q_(k-3) = 0, variance = 1e-14], q = (3e-7, 0, 0) newest first:
     d3 = 3e-7, variance = 1e-14 + g (9e-14 / 20 - 1e-14), g = 1 - exp(-T / 0.1); tau by
-    the rule with m = 3 and target phi_bar = 0.01 (1.8 ms, under the 1/240 s ceiling);
+    the rule with m = 3 and target tde_noise = 0.01 (1.8 ms, under the 1/240 s ceiling);
     beta = 1 - exp(-T / tau)."""
-    phi = est.PhiEstimator("adaptive", A5RParams(), 1, T, [0.4])
+    phi = est.PhiEstimator("adaptive", A5RParams().with_overrides({"tde_noise": 0.01}), 1, T,
+                           [0.4])
     g = 1 - math.exp(-T / 0.1)
     variance = 1e-14 + g * (9e-14 / 20 - 1e-14)
     tau = (math.sqrt(variance) * math.sqrt(3 * T / 16) / 0.01) ** 0.4
@@ -182,19 +183,18 @@ def test_the_kalman_filter_is_consistent_with_its_model():
     ({"noise_window": 0.0}, r"noise_window = 0 is out of range .the paper requires "
                             r"noise_window > 0"),
     ({"levant_L": -1.0}, r"levant_L = -1 is out of range"),
-    ({"tde_noise": -0.01}, r"tde_noise = -0.01 is out of range .* tde_noise >= 0"),
+    ({"tde_noise": 0.0}, r"tde_noise = 0 is out of range .* tde_noise > 0"),
 ])
 def test_the_estimator_parameters_are_checked(overrides, message):
     with pytest.raises(ValueError, match=message):
         A5RParams().with_overrides(overrides)
 
 
-def test_tde_noise_zero_means_phi_bar_per_joint():
-    params = A5RParams().with_overrides({"tde_estimator": "adaptive",
-                                         "phi_bar": (0.01, 0.02, 0.03)})
-    assert A5RController(params, 3, T).phi.targets == [0.01, 0.02, 0.03]
-    own = params.with_overrides({"tde_noise": 0.5})
-    assert A5RController(own, 3, T).phi.targets == [0.5] * 3
+def test_the_default_estimator_and_its_per_joint_targets():
+    assert A5RParams().tde_estimator == "adaptive" and A5RParams().tde_noise == 0.0025
+    assert A5RController(A5RParams(), 3, T).phi.targets == [0.0025] * 3
+    own = A5RParams().with_overrides({"tde_noise": (0.01, 0.02, 0.03)})
+    assert A5RController(own, 3, T).phi.targets == [0.01, 0.02, 0.03]
 
 
 def short_run(estimator, noisy=False):

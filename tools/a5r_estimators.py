@@ -7,6 +7,7 @@ docs/a5r-estimators/{pareto.png, results.json, SUMMARY.md}; every number is from
 runs it makes. About 50 runs, 15-25 min on one core:
 
     .venv/bin/python tools/a5r_estimators.py --jobs 1 [--out docs/a5r-estimators]
+    .venv/bin/python tools/a5r_estimators.py --resume    # only the points not yet run
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ DESIGNS = {  # design -> [(label, A5R overrides)], each list in the order of its
         (f"L = {L:g}", {"tde_estimator": "levant", "levant_L": L, **OFF}) for L in (30, 100, 300)],
     "kalman (noise-following gain)": [
         (f"jerk = {j:g}", {"tde_estimator": "kalman", "kalman_jerk": j, **OFF})
-        for j in (0.3, 1, 3, 10)],
+        for j in (0.3, 0.5, 1, 3, 10)],
 }
 ESTIMATOR_FIELDS = ("tde_estimator", "tde_filter", "tde_filter_order", "velocity_filter",
                     "tde_noise", "noise_window", "levant_L", "kalman_jerk")
@@ -99,11 +100,11 @@ def pareto(points):
             if not any(a <= x and b <= y and (a, b) != (x, y) for a, b in points)]
 
 
-def figure(results, path):
+def figure(results, checks, path):
     fig, axes = plotting.subplots(1, 3, figsize=(15, 5))
     a4, a5 = results["A4"]["A4"], results["A5"]["A5"]
     for j, ax in enumerate(axes):
-        xy = []
+        xy, ringed = [], False
         for design, color in zip(DESIGNS, DESIGN_COLORS):
             pts = [(p["clean"]["rmse"][j], p["noisy"]["chattering"][j], label)
                    for label, p in results[design].items()
@@ -113,6 +114,10 @@ def figure(results, path):
             for x, y, label in pts:
                 ax.annotate(label.split("= ")[-1], (x, y), fontsize=6, color=color,
                             xytext=(3, 3), textcoords="offset points")
+                if all(checks[(design, label)].values()):
+                    ax.plot(x, y, "o", ms=13, mfc="none", mec="k", mew=1.5,
+                            label=None if ringed else "meets all three criteria")
+                    ringed = True
         front = sorted(xy[i] for i in pareto(xy))
         ax.step([p[0] for p in front], [p[1] for p in front], "k:", where="post",
                 label="Pareto front")
@@ -159,21 +164,33 @@ def main():
                         help="a shorter horizon for a smoke run (the RMSE starts at 1.5 s)")
     parser.add_argument("--replot", action="store_true",
                         help="redraw from OUT/results.json without running")
+    parser.add_argument("--resume", action="store_true",
+                        help="run only the points OUT/results.json does not hold")
     args = parser.parse_args()
     out = Path(args.out)
     if args.replot:
         record = json.loads((out / "results.json").read_text())
         return report(record["results"], record["wall_s"], out, record["duration_s"])
-    start, results = time.time(), {}
+    start, results, wall = time.time(), {}, 0.0
+    if args.resume and (out / "results.json").exists():
+        record = json.loads((out / "results.json").read_text())
+        results, wall = record["results"], record["wall_s"]
+    todo = [j for j in jobs(args.duration)
+            if j[3] not in results.get(j[0][0], {}).get(j[0][1], {})]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        for (design, label), sensors, value in pool.map(run, list(jobs(args.duration))):
+        for (design, label), sensors, value in pool.map(run, todo):
             results.setdefault(design, {}).setdefault(label, {})[sensors] = value
             print(design, label, sensors, value, flush=True)
-    report(results, time.time() - start, out, args.duration)
+    report(results, wall + time.time() - start, out, args.duration)
 
 
 def report(results, wall, out, duration):
     """results.json, pareto.png and SUMMARY.md under `out`."""
+    order = [("A4", "A4"), ("A5", "A5")] + [(d, label) for d, values in DESIGNS.items()
+                                             for label, _ in values]
+    results = {d: {label: results[d][label] for dd, label in order
+                   if dd == d and label in results.get(d, {})}
+               for d in dict.fromkeys(d for d, _ in order)}
     a4, a5 = results["A4"]["A4"], results["A5"]["A5"]
     today = results[TODAY[0]][TODAY[1]]["realistic"]
     checks = {}
@@ -188,7 +205,7 @@ def report(results, wall, out, duration):
               "results": results,
               "criteria": {f"{d} | {l}": c for (d, l), c in checks.items()}}
     atomic_write_text(out / "results.json", json.dumps(record, indent=1, default=float))
-    figure(results, out / "pareto.png")
+    figure(results, checks, out / "pareto.png")
     atomic_write_text(out / "SUMMARY.md", summary(results, checks, wall, duration))
 
 if __name__ == "__main__":

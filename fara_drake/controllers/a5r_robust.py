@@ -22,11 +22,12 @@ gives the sources and the reasons for the defaults):
     the position is propagated to now with the measured velocity, q + d T qdot, and the
     measured acceleration is paired with the torque of its own time, tau(t - j - d T).
 
-(e) optional estimators of phi in place of (b1)'s fixed filter (`tde_estimator`,
-    estimators.py): "adaptive", the filter's time constant following an online noise
-    estimate, "levant", Levant's differentiator as an observer of q, or "kalman", a
-    Kalman filter on the same model (kalman.py). The default,
-    "lowpass", is (b1) as above.
+(e) the estimator of phi (`tde_estimator`, estimators.py): "adaptive" (the default since
+    issue 21), (b1)'s filter with its time constant following an online estimate of the
+    position noise, at most `tde_filter`, so that it all but vanishes on clean sensors;
+    "lowpass", (b1)'s fixed filter (A5R before issue 21); "levant", Levant's
+    differentiator as an observer of q; "kalman", a Kalman filter on the same model
+    (kalman.py).
 
 Every addition has a switch; with all of them off (anti_windup = 0, tde_filter = 0,
 velocity_filter = 0, bumpless_start = 0, delay_compensation = 0) A5R computes exactly
@@ -56,8 +57,9 @@ class A5RParams(A5Params):
     """A5's Table 1 gains plus the additions' parameters (module docstring):
     torque_limit = 0 (N m; 0: the scenario's actuator limits), anti_windup = 1,
     tde_filter = 1/240 s with tde_filter_order = 3, velocity_filter = 1/240 s,
-    bumpless_start = 1, delay_compensation = 1; tde_estimator = "lowpass" (with its
-    settings tde_noise, noise_window, levant_L, kalman_jerk: estimators.py)."""
+    bumpless_start = 1, delay_compensation = 1; tde_estimator = "adaptive" with
+    tde_noise = 0.0025 rad/s^2 and noise_window = 0.1 s (levant_L = 100, kalman_jerk = 1
+    for the others: estimators.py)."""
 
     method = "A5R"
     # A scenario's [params.A5] serves A5R too, unless [params.A5R] sets the parameter;
@@ -71,9 +73,10 @@ class A5RParams(A5Params):
     velocity_filter: float = param(MEASUREMENT_FILTER, NON_NEGATIVE)
     bumpless_start: int = field(default=1)
     delay_compensation: int = field(default=1)
-    tde_estimator: str = field(default="lowpass")
-    # rad/s^2, "adaptive": the noise its filter leaves in phi_hat / Hbar; 0: phi_bar's
-    tde_noise: float | tuple = param(0.0, NON_NEGATIVE, tune=False)
+    # (e): "adaptive" won all three tests of issue 21 (docs/a5r-estimators/SUMMARY.md)
+    tde_estimator: str = field(default="adaptive")
+    # rad/s^2, "adaptive": the noise its filter may leave in phi_hat / Hbar (phi_bar / 4)
+    tde_noise: float | tuple = param(0.0025, POSITIVE, tune=False)
     noise_window: float = param(0.1, POSITIVE, tune=False)  # s, "adaptive"
     levant_L: float | tuple = param(100.0, POSITIVE, tune=False)  # rad/s^3, "levant"
     kalman_jerk: float | tuple = param(1.0, POSITIVE, tune=False)  # rad/s^2.5, "kalman"

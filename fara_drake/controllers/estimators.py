@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from . import kalman
 from .shaping import sig, sign
 
@@ -112,8 +110,7 @@ class PhiEstimator:
         self.kind, self.n, self.period, self.hbar, self.params = kind, n, period, hbar, params
         self.size = self.SIZES[kind] * n
         self.levant_L = params.per_joint("levant_L", n).tolist()
-        noise = params.per_joint("tde_noise", n)
-        self.targets = np.where(noise > 0, noise, params.per_joint("phi_bar", n)).tolist()
+        self.targets = params.per_joint("tde_noise", n).tolist()
         self.gain = 1.0 - math.exp(-period / params.noise_window)
 
     def first(self, q: list, qdot: list) -> list:

@@ -177,7 +177,8 @@ def test_per_joint_lengths_and_contradictions_are_named_at_build():
     # the settings of estimators that are not chosen change nothing
     {"tde_estimator": "lowpass", "tde_noise": 0.5, "noise_window": 0.3, "levant_L": 7.0,
      "kalman_jerk": 9.0},
-    {"tde_estimator": "adaptive"},  # with tde_filter = 0 it has no filter to adapt
+    # with tde_filter = 0 the adaptive estimator has no filter to adapt
+    {"tde_estimator": "adaptive", "tde_noise": 0.5, "noise_window": 0.3},
 ], ids=["default", "lowpass-with-other-settings", "adaptive-without-filter"])
 def test_a5r_with_every_addition_off_is_a5_exactly(run_paper, estimator):
     a5 = run_paper("sinusoidal", "A5")
