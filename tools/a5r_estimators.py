@@ -20,13 +20,14 @@ from pathlib import Path
 
 from importlib.metadata import version
 
-from fara_drake import metrics, plotting
+from fara_drake.config.presets import preset_overrides
+from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.controllers import get_method
 from fara_drake.controllers.a5r_robust import A5RParams
-from fara_drake.presets import preset_overrides
-from fara_drake.results import atomic_write_text
-from fara_drake.scenario import PAPER_CASES, apply_overrides
-from fara_drake.simulation import simulate
+from fara_drake.output import plotting
+from fara_drake.output.results import atomic_write_text
+from fara_drake.sim import metrics
+from fara_drake.sim.simulation import simulate
 
 CASE = PAPER_CASES["sinusoidal"]
 NOISY = {"perturbations.noise_q": 6e-6, "perturbations.noise_v": 1e-3, "perturbations.seed": 1}

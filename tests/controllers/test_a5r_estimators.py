@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from fara_drake import metrics
+from fara_drake.sim import metrics
 from fara_drake.controllers import estimators as est
 from fara_drake.controllers import kalman
 from fara_drake.controllers.a5r_robust import A5RController, A5RParams
-from fara_drake.scenario import PAPER_CASES, apply_overrides
-from fara_drake.simulation import simulate
+from fara_drake.config.scenario import PAPER_CASES, apply_overrides
+from fara_drake.sim.simulation import simulate
 
 T = 1e-3
 SINUSOIDAL = PAPER_CASES["sinusoidal"]
