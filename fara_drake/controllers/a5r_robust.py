@@ -44,6 +44,7 @@ import numpy as np
 from . import estimators as est
 from .a5_mf_nfxtsmc import GAIN_NAMES, A5Params, a5_law, tde_estimate
 from .base import SampledController, per_joint
+from ..errors import ParameterError
 from .params import POSITIVE, Rule, param
 
 NON_NEGATIVE = Rule(low=0.0, low_closed=True)
@@ -84,17 +85,17 @@ class A5RParams(A5Params):
     def check_relations(self):
         super().check_relations()
         if self.tde_torque != "commanded":  # A5's setting, inherited; A5R has anti_windup
-            raise ValueError(f"A5R: parameter tde_torque = {self.tde_torque!r}: A5R feeds the "
-                             f"TDE the torque it clamps to its actuators' limits (anti_windup); "
-                             f"tde_torque is A5's")
+            raise ParameterError(f"A5R: parameter tde_torque = {self.tde_torque!r}: A5R feeds "
+                                 f"the TDE the torque it clamps to its actuators' limits "
+                                 f"(anti_windup); tde_torque is A5's")
         for name in ("anti_windup", "bumpless_start", "delay_compensation"):
             if getattr(self, name) not in (0, 1) or isinstance(getattr(self, name), float):
-                raise ValueError(f"A5R: parameter {name} = {getattr(self, name)!r} must be "
-                                 f"0 (off) or 1 (on)")
+                raise ParameterError(f"A5R: parameter {name} = {getattr(self, name)!r} must "
+                                     f"be 0 (off) or 1 (on)")
         order = self.tde_filter_order
         if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 4:
-            raise ValueError(f"A5R: parameter tde_filter_order = {order!r} must be a whole "
-                             f"number from 1 to 4")
+            raise ParameterError(f"A5R: parameter tde_filter_order = {order!r} must be a "
+                                 f"whole number from 1 to 4")
         limits = np.atleast_1d(self.torque_limit)
         if np.any(limits == 0) and np.any(limits > 0):
             self.fail("torque_limit", self.torque_limit,

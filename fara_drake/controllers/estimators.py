@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 
+from ..errors import ParameterError
 from . import kalman
 from .shaping import sig, sign
 
@@ -90,8 +91,8 @@ def check(params) -> None:
     """A5RParams' rules for the estimator settings (its check_relations calls this)."""
     kind = params.tde_estimator
     if kind not in ESTIMATORS:
-        raise ValueError(f"A5R: parameter tde_estimator = {kind!r} must be one of "
-                         f"{', '.join(repr(x) for x in ESTIMATORS)}")
+        raise ParameterError(f"A5R: parameter tde_estimator = {kind!r} must be one of "
+                             f"{', '.join(repr(x) for x in ESTIMATORS)}")
     if kind == "adaptive" and params.tde_filter > 0 and params.tde_filter_order < 3:
         params.fail("tde_filter_order", params.tde_filter_order,
                     "tde_filter_order >= 3 with tde_estimator = 'adaptive' (the noise of "

@@ -242,3 +242,18 @@ def test_kalman_a5r_is_accurate_on_clean_sensors_and_smooth_under_noise():
     fixed, kalman_run = short_run(FIXED, noisy=True), short_run(KALMAN, noisy=True)
     assert np.all(np.array(kalman_run.chattering) < np.array(fixed.chattering)), (
         kalman_run.chattering, fixed.chattering)
+
+
+@pytest.mark.parametrize("flag, message", [
+    ("tde_estimator=foo", "A5R: parameter tde_estimator = 'foo' must be one of"),
+    ("anti_windup=2", "A5R: parameter anti_windup = 2 must be 0 (off) or 1 (on)"),
+    ("kalman_jerk=-1", "A5R: parameter kalman_jerk = -1 is out of range"),
+])
+def test_bad_estimator_settings_exit_2_with_one_line(tmp_path, capsys, flag, message):
+    from fara_drake.cli.main import main
+    out = tmp_path / "run"
+    code = main(["run", "--case", "sinusoidal", "--controller", "A5R", "--param", flag,
+                 "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
