@@ -31,7 +31,8 @@ gives the sources and the reasons for the defaults):
 
 Every addition has a switch; with all of them off (anti_windup = 0, tde_filter = 0,
 velocity_filter = 0, bumpless_start = 0, delay_compensation = 0) A5R computes exactly
-A5's torques.
+A5's torques (with tde_filter = 0 the default "adaptive" has no filter to adapt; "levant"
+and "kalman" replace eq (33) and are additions of their own).
 """
 
 from __future__ import annotations

@@ -2,11 +2,11 @@
 
 A5's TDE (33)-(34) takes the acceleration from the second difference of the measured
 positions. It is exact to O(j) when the positions are clean and amplifies white position
-noise by sqrt(6) / j^2. A5R's default follows it with a fixed low-pass
-(`a5r_robust.py`, addition b1), which costs accuracy when the positions are clean. The
-estimators here are alternatives, chosen by A5RParams.tde_estimator:
+noise by sqrt(6) / j^2. A5R's "lowpass" (its design before issue 21) follows it with a
+fixed low-pass (`a5r_robust.py`, addition b1), which costs accuracy when the positions
+are clean. The alternatives here are chosen by A5RParams.tde_estimator:
 
-- "adaptive": the same low-pass cascade, but its time constant follows an online
+- "adaptive" (A5R's default): the same low-pass cascade, but its time constant follows an online
   estimate of the position noise, so it all but vanishes on clean measurements.
   * Noise. For white noise of std sigma the third difference q_k - 3 q_(k-1) + 3 q_(k-2)
     - q_(k-3) has variance 20 sigma^2 (1 + 9 + 9 + 1). A smooth motion leaves only
@@ -24,9 +24,11 @@ estimators here are alternatives, chosen by A5RParams.tde_estimator:
   `levant_step` is the explicit discretisation with the Taylor term of Livne & Levant
   (2014), which keeps the differentiator's accuracy asymptotics at the sample T. L bounds
   |d/dt (phi / Hbar)|.
+- "kalman": a Kalman filter on the same model, the position variance the "adaptive"
+  estimate (kalman.py).
 
 Every function takes and returns plain floats of one joint; the controller keeps the
-states in its declared discrete state (docs/paper-notes.md, "A5R estimators").
+states in its declared discrete state (docs/paper-notes.md, "A5R's estimators of phi").
 """
 
 from __future__ import annotations
