@@ -67,3 +67,18 @@ def scenarios(value, folder: Path, duration, where, sources: dict, error, requir
         sources[scenario.name] = source
         out.append(scenario)
     return tuple(out)
+
+
+def with_preset(value: tuple, name, source: str, error) -> tuple:
+    """The scenarios `value` with the preset `name` applied (presets.preset_overrides: its
+    fields win over the scenarios'); a bad name or a preset that does not fit a scenario
+    raises `error` naming the field."""
+    from ..config.presets import preset_overrides
+    try:
+        overrides = preset_overrides(name)
+    except ValueError as err:
+        raise error(f"{source}: {err}") from None
+    try:
+        return tuple(apply_overrides(s, overrides) for s in value)
+    except ValueError as err:
+        raise error(f"{source}: preset = {name!r} does not fit a scenario: {err}") from None

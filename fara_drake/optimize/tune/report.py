@@ -16,6 +16,7 @@ from ...output.plotting import COLORS, save
 from ...config.scenario import PAPER_CASES, apply_overrides, to_toml
 from ...runtime.progress import hide_password
 from .run import TuneResult, TuneSpec, load_spec, run_tune
+from .constraint_report import constraint_section, failing_cell, fails, trial_records
 
 
 
@@ -67,13 +68,17 @@ def _record(result: TuneResult) -> dict:
     return {"name": spec.name, "objectives": list(spec.objectives),
             "train": [s.name for s in spec.train], "validate": [s.name for s in spec.validate],
             "duration": spec.duration, "wall": result.wall, "trials_run": result.ran,
+            "preset": spec.preset, "torque_constraint": spec.torque_constraint,
             "methods": {m: {"counts": r.counts, "table1_trial": r.table1_trial,
                             "chosen_trial": r.chosen_trial, "improved": r.improved,
                             "table1": r.table1, "chosen": r.chosen,
                             "candidates": r.candidates,
                             "train_objective": r.train_objective,
                             "validate_objective": r.validate_objective,
-                            "train": r.train, "validate": r.validate}
+                            "train": r.train, "validate": r.validate,
+                            "train_constraint": r.train_constraint,
+                            "validate_constraint": r.validate_constraint,
+                            "trials": trial_records(r)}
                         for m, r in result.methods.items()}}
 
 
@@ -91,7 +96,7 @@ def best_toml(spec: TuneSpec, r) -> str:
     head = [f"# fara-drake tune, spec {spec.name!r}, method {r.method}: {what}.",
             f"# Faithful objectives on {scenario.name} (sum over joints): {objective}."]
     params = {k: _toml_number(v) for k, v in r.chosen.items()}
-    if source in PAPER_CASES:
+    if source in PAPER_CASES and not spec.preset:  # a preset's tables: the whole scenario
         lines = head + [f'base = "{source}"', f'name = "{scenario.name}-{r.method}-tuned"']
         if spec.duration is not None:
             lines.append(f"duration = {float(spec.duration)!r}")
@@ -125,9 +130,14 @@ def pareto_figure(spec: TuneSpec, r) -> Figure:
     ax = fig.subplots()
     done = {n: v for n, kind, v, _ in r.trials if kind == "complete"}
     color = _color(r.method, spec.methods)
-    if done:
-        xy = np.array(list(done.values()))[:, :2]
-        ax.scatter(xy[:, 0], xy[:, 1], s=10, color="0.6", label=f"trials ({len(done)})")
+    bad = {n: v for n, v in done.items() if not r.feasible(n)}
+    if bad:
+        xy = np.array(list(bad.values()))[:, :2]
+        ax.scatter(xy[:, 0], xy[:, 1], s=12, marker="x", color="tab:red", lw=0.8,
+                   label=f"infeasible: command beyond the limit ({len(bad)})")
+    if len(done) > len(bad):
+        xy = np.array([v for n, v in done.items() if n not in bad])[:, :2]
+        ax.scatter(xy[:, 0], xy[:, 1], s=10, color="0.6", label=f"trials ({len(xy)})")
         front = np.array(sorted(done[n][:2] for n in r.pareto if n in done))
         if len(front):
             ax.plot(front[:, 0], front[:, 1], "o-", ms=4, color=color, label="Pareto front")
@@ -193,7 +203,11 @@ def summary(result: TuneResult, figures, storage: str) -> str:
              f"({spec.sampler}, seed {spec.seed}, pruner {spec.pruner}); objectives "
              f"{', '.join(spec.objectives)}, each the sum over joints, averaged over the train "
              f"scenarios; train {train}, validate (held out) {validate}; horizon "
-             + (f"{spec.duration:g} s." if spec.duration else "each scenario's own."),
+             + (f"{spec.duration:g} s." if spec.duration else "each scenario's own.")
+             + (f" Every train and validate run has the {spec.preset} preset's actuators and "
+                f"sensors." if spec.preset else "")
+             + (" The torque limit is a constraint (`torque_constraint`): see below."
+                if spec.torque_constraint else ""),
              "",
              ("Trials ran on RK5 at one fixed step per control period (`fast_trials`); every "
               "number below comes from a faithful re-run on each scenario's own integrator."
@@ -204,6 +218,8 @@ def summary(result: TuneResult, figures, storage: str) -> str:
              f"{sum(r.counts['worker_time'] for r in result.methods.values()):.0f} s of "
              f"worker time.", ""]
     lines += _trials_table(result)
+    if spec.torque_constraint:
+        lines += constraint_section(result)
     lines += _answer(result)
     lines += _gains(result)
     for kind, scenarios in (("train", spec.train), ("validate", spec.validate)):
@@ -254,7 +270,8 @@ def _answer(result) -> list[str]:
              f"gains, beside the rank the same methods get with Table 1's gains"
              + (" and the tuned gains' rank on train" if spec.validate else "")
              + ". Tuned gains that fail on a scenario (diverge, or exceed the torque limit) "
-             "rank last.", "",
+             "rank last" + ("; gains that break the torque constraint show their measured objectives "
+             "in brackets" if spec.torque_constraint else "") + ".", "",
              "| rank | method | " + " | ".join(f"{o} tuned" for o in spec.objectives)
              + " | " + " | ".join(f"{o} Table 1" for o in spec.objectives)
              + " | rank with Table 1 |" + (" rank on train, tuned |" if spec.validate else ""),
@@ -288,11 +305,20 @@ def _cells(r, kind, label, values, spec) -> str:
         return " | ".join(_fmt(x) for x in values)
     runs = (r.train if kind == "train" else r.validate).get(label, {})
     why = runs.get("failed") if isinstance(runs, dict) else None
+    text = failing_cell(r, kind, label)
+    if text is not None:  # it ran: its measured objectives, in brackets
+        measured = (r.train_objective if kind == "train" else r.validate_objective)[label]
+        return " | ".join(f"{text}; ({_fmt(x)})" if i == 0 else f"({_fmt(x)})"
+                          for i, x in enumerate(measured))
     text = f"failed: {why.split(':')[0]}" if why else "n/a"
     return " | ".join([text] + ["n/a"] * (len(spec.objectives) - 1))
 
 
 def _objectives(r, kind, label):
+    """The faithful objectives there, or None where the gains failed (or broke the
+    torque constraint)."""
+    if fails(r, kind, label):
+        return None
     return (r.train_objective if kind == "train" else r.validate_objective).get(label)
 
 

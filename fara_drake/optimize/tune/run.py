@@ -19,6 +19,8 @@ A spec (TOML) names the methods, the budget, the objectives and the scenarios:
                                       # 40, 60, 80 % of the shortest train run, from 1.51 s)
     fast_trials = true                # trials on RK5 at one step per control period (true)
     torque_limit = 1500.0             # N m, one or one per joint (default below)
+    preset = "realistic"              # applied to every train and validate scenario (none)
+    torque_constraint = true          # the limit as a constraint, not a failure (false)
 
     [space.A5]                        # optional, per method
     Hbar = [0.1, 2.0]                 # narrow to [low, high] (every joint of a per-joint gain)
@@ -50,7 +52,15 @@ arm's actuator effort limits, which Drake would silently clamp, or the scenario'
 torque_limit) is a penalised trial: complete, with every objective = inf (worse than any
 run, yet a member of NSGA-II's population, which counts complete trials only) and the
 reason in its `failure` attribute; it counts towards the budget and the tuning goes on.
-Runs are checked at every prune horizon, so such a run stops early.
+Runs are checked at every prune horizon, so such a run stops early. With
+`torque_constraint = true` a command beyond the limit is instead a constraint: the run goes
+on, its objectives are the measured ones, the trial is infeasible (c_j = peak |u_j| / L_j - 1
+> 0, stored per trial, fara_drake/optimize/tune/constraint.py) and only feasible gains are chosen;
+the sampler must then honour constraints (nsga2 or tpe).
+
+Preset. `preset` applies a preset's tables (fara_drake/config/presets.py, `--preset` of `run`) on
+top of every train and validate scenario, so every trial and every faithful re-run has its
+actuators and sensors; its fields win over the scenario's.
 
 Pruning (one objective). Each trial reports its objective on [0, h] at every horizon of
 `prune_at` (Optuna step = h in ms) and stops when Optuna's pruner says so. Workers never
@@ -70,7 +80,9 @@ Choice. One objective: the lowest faithful objective among Table 1 and the three
 trials. Several: among Table 1 and the three best Pareto points no worse than Table 1 on
 objectives 2..k, the one with the lowest first objective whose faithful re-run is still no
 worse than Table 1's faithful one on objectives 2..k. Either way the choice is Table 1
-itself when no candidate beats it.
+itself when no candidate beats it. With `torque_constraint`, only candidates feasible in
+their faithful re-run are chosen; an infeasible Table 1 is no reference (the lowest first
+objective among the feasible candidates wins), and no feasible candidate means no choice.
 
 Storage, resume, workers. One Optuna study per method, named "<name>-<method>", in any
 SQLAlchemy URL (default: an SQLite file DIR/study.db). Running again continues every study
@@ -94,10 +106,13 @@ from ...sim import metrics as metrics_lib
 from ...controllers import PAPER_METHODS, get_method
 from ...config.scenario import Scenario
 from ...runtime.pool import Executor
-from ..spec_checks import is_number, names, read_spec, scenarios, unknown_fields, whole
+from ..spec_checks import (is_number, names, read_spec, scenarios, unknown_fields, whole,
+                           with_preset)
 from .space import Space, TuneError, build_space, with_gains
 from ..trials import (StudyState, default_storage, make_sampler, open_study,
                      run_all, run_trials, trial_counts, trial_kind)
+from .constraint import (failed_constraint, feasible_points, is_feasible, stored_constraint,
+                         tell_constraint)
 from .trial import Task, evaluate, fast
 
 OBJECTIVES = ("rmse", "iae", "chattering", "convergence_time", "max_abs_torque")
@@ -105,7 +120,7 @@ SAMPLERS = {1: ("tpe", "cmaes"), 2: ("nsga2", "tpe")}
 PRUNERS = ("median", "percentile", "none")
 SPEC_KEYS = {"name", "methods", "trials", "objectives", "train", "validate", "duration", "seed",
              "sampler", "population", "pruner", "prune_at", "fast_trials", "torque_limit",
-             "space"}
+             "space", "preset", "torque_constraint"}
 CANDIDATES = 3          # best trials re-run faithfully beside Table 1
 MAX_INVALID = 200       # invalid samples in a row before giving up on a space
 
@@ -133,6 +148,8 @@ class TuneSpec:
     prune_at: tuple[float, ...] = ()
     fast_trials: bool = True
     torque_limit: tuple[float, ...] = ()
+    preset: str | None = None
+    torque_constraint: bool = False
 
     @property
     def multi(self) -> bool:
@@ -140,7 +157,9 @@ class TuneSpec:
 
     def fingerprint(self) -> dict:
         """What a resumed study must share with the spec (the budget may change)."""
-        return json.loads(json.dumps({
+        extra = {k: v for k, v in (("preset", self.preset),
+                                   ("torque_constraint", self.torque_constraint)) if v}
+        return json.loads(json.dumps({**extra,
             "objectives": self.objectives, "train": [self.sources[s.name] for s in self.train],
             "duration": self.duration, "fast_trials": self.fast_trials,
             "prune_at": self.prune_at, "pruner": self.pruner, "sampler": self.sampler,
@@ -177,6 +196,9 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     train = _scenarios(data.get("train", ["exponential"]), folder, duration, where("train"),
                        sources, required=True)
     validate = _scenarios(data.get("validate", []), folder, duration, where("validate"), sources)
+    preset = data.get("preset")
+    if preset is not None:
+        train, validate = (with_preset(s, preset, source, TuneError) for s in (train, validate))
     multi = len(objectives) > 1
     sampler = data.get("sampler", SAMPLERS[2 if multi else 1][0])
     if sampler not in SAMPLERS[2 if multi else 1]:
@@ -203,13 +225,19 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     for m in space:
         if m not in methods:
             raise TuneError(f"{where('space')}.{m}: {m!r} is not one of the methods {', '.join(methods)}")
+    constrain = data.get("torque_constraint", False)
+    if not isinstance(constrain, bool) or (constrain and sampler == "cmaes"):
+        raise TuneError(f"{where('torque_constraint')} = {constrain!r}: expected true or false"
+                        + ("; the cmaes sampler ignores constraints, use tpe" if constrain
+                           is True else ""))
     spaces = {m: build_space(m, train[0], space.get(m, {}), f"{source}: space.{m}") for m in methods}
     for m, s in spaces.items():
         if not s.dimensions:
             raise TuneError(f"{source}: space.{m}: every parameter is fixed; nothing to tune")
     return TuneSpec(str(data.get("name", Path(source).stem)), tuple(methods), trials,
                     tuple(objectives), train, validate, sources, spaces, duration, seed, sampler,
-                    population, pruner, prune_at, fast, tuple(float(x) for x in limit))
+                    population, pruner, prune_at, fast, tuple(float(x) for x in limit), preset,
+                    constrain)
 
 
 def _number(x) -> bool:
@@ -261,10 +289,17 @@ class MethodResult:
     train_objective: dict = field(default_factory=dict)
     validate_objective: dict = field(default_factory=dict)
     candidates: list = field(default_factory=list)   # [(trial number, faithful values or None)]
+    constraints: dict = field(default_factory=dict)  # trial number -> its torque constraint
+    train_constraint: dict = field(default_factory=dict)     # label -> faithful constraint
+    validate_constraint: dict = field(default_factory=dict)
 
     @property
     def improved(self) -> bool:
         return self.chosen_trial is not None and self.chosen_trial != self.table1_trial
+
+    def feasible(self, number) -> bool:
+        """The trial met the torque constraint (always, without one)."""
+        return is_feasible(self.constraints.get(number))
 
 
 @dataclass
@@ -335,6 +370,12 @@ class _MethodState(StudyState):
                            TuneError)
         return cls(spec, method, study)
 
+    def tell(self, trial, result) -> None:
+        if self.spec.torque_constraint and result["status"] != "pruned":
+            n = self.spec.train[0].num_joints
+            tell_constraint(trial, result.get("constraint") or failed_constraint(n))
+        super().tell(trial, result)
+
     def snapshot(self) -> tuple:
         return tuple(self.history) if self.spec.pruner != "none" else ()
 
@@ -358,7 +399,8 @@ class _MethodState(StudyState):
             return trial, Task(self.method, overrides,
                                tuple(fast(s) if spec.fast_trials else s for s in spec.train),
                                spec.objectives, self.limits, spec.prune_at,
-                               "none" if table1 else spec.pruner, self.snapshot())
+                               "none" if table1 else spec.pruner, self.snapshot(),
+                               constrain=spec.torque_constraint)
         raise TuneError(f"space.{self.method}: {MAX_INVALID} samples in a row broke "
                         f"{self.method}'s parameter rules; narrow the space")
 
@@ -375,7 +417,9 @@ class _MethodState(StudyState):
         return MethodResult(self.method, self.study.study_name, self.space,
                             _plain(self.space.defaults), {}, None,
                             table1.number if table1 else None, rows, pareto, overrides,
-                            trial_counts(trials))
+                            trial_counts(trials), constraints={
+                                t.number: stored_constraint(t) for t in trials
+                                if stored_constraint(t) is not None})
 
 
 _kind = trial_kind
@@ -398,11 +442,14 @@ def candidates(result: MethodResult, multi: bool) -> list[int]:
     if not complete:
         return []
     base = complete.get(result.table1_trial)
-    pool = [n for n in (result.pareto if multi else complete) if n != result.table1_trial]
+    pool = [n for n in (result.pareto if multi else complete)
+            if n != result.table1_trial and result.feasible(n)]
+    if not result.feasible(result.table1_trial):
+        base = None      # an infeasible Table 1 is no reference (it is still re-run)
     if multi and base is not None:
         pool = [n for n in pool if all(a <= b for a, b in zip(complete[n][1:], base[1:]))]
     pool.sort(key=lambda n: complete[n])
-    head = [result.table1_trial] if base is not None else []
+    head = [result.table1_trial] if result.table1_trial in complete else []
     return head + pool[:CANDIDATES]
 
 
@@ -428,24 +475,28 @@ def _faithful(spec: TuneSpec, results: dict, pool, limits) -> None:
         for n in candidates(r, spec.multi):
             tasks[(m, n)] = Task(m, r.overrides[n], spec.train, spec.objectives,
                                  tuple(limits[s.name] for s in spec.train), spec.prune_at,
-                                 label=f"{m} trial {n}")
+                                 label=f"{m} trial {n}", constrain=spec.torque_constraint)
     done = _run_all(pool, tasks)
     validate = {}
     for m, r in results.items():
         faithful = {n: done[(m, n)].get("values") for (mm, n) in tasks if mm == m}
+        held = {n: done[(m, n)].get("constraint") for n in faithful}
         r.candidates = sorted(faithful.items())
-        pick = choose(faithful, r.table1_trial, spec.multi)
+        base = r.table1_trial if is_feasible(held.get(r.table1_trial)) else None
+        pick = choose(feasible_points(faithful, held), base, spec.multi)
         r.chosen_trial = pick
         for label, n in (("table1", r.table1_trial), ("tuned", pick)):
             if n is None or done.get((m, n), {}).get("status") != "complete":
                 continue
             r.train[label] = done[(m, n)]["metrics"]
             r.train_objective[label] = done[(m, n)]["values"]
+            r.train_constraint[label] = done[(m, n)].get("constraint")
             if spec.validate and not (label == "tuned" and n == r.table1_trial):
                 validate[(m, label)] = Task(m, tasks[(m, n)].overrides, spec.validate,
                                             spec.objectives,
                                             tuple(limits[s.name] for s in spec.validate),
-                                            label=f"{m} {label} on validate")
+                                            label=f"{m} {label} on validate",
+                                            constrain=spec.torque_constraint)
         overrides = tasks[(m, pick)].overrides if pick is not None else {}
         params = with_gains(spec.train[0], m, overrides).as_dict()
         r.chosen = _plain({k: params[k] for k in r.table1})
@@ -454,6 +505,7 @@ def _faithful(spec: TuneSpec, results: dict, pool, limits) -> None:
         if out["status"] == "complete":
             r.validate[label] = out["metrics"]
             r.validate_objective[label] = out["values"]
+            r.validate_constraint[label] = out.get("constraint")
         else:
             r.validate[label] = {"failed": out["error"]}
     for r in results.values():  # Table 1 kept: its held-out numbers are the tuned ones
@@ -461,6 +513,7 @@ def _faithful(spec: TuneSpec, results: dict, pool, limits) -> None:
             r.validate["tuned"] = r.validate["table1"]
             if "table1" in r.validate_objective:
                 r.validate_objective["tuned"] = r.validate_objective["table1"]
+                r.validate_constraint["tuned"] = r.validate_constraint.get("table1")
 
 
 def _as_overrides(stored: dict) -> dict:

@@ -13,6 +13,7 @@ import numpy as np
 from ...sim import metrics as metrics_lib
 from ...config.scenario import Scenario, apply_overrides
 from ..trials import evaluated
+from .constraint import torque_constraint
 from .space import with_gains
 
 
@@ -29,6 +30,7 @@ class Task:
     pruner: str = "none"
     history: tuple = ()     # finished trials for the pruner: ((state, value, {step: v}), ...)
     label: str = ""
+    constrain: bool = False  # the torque limit as a constraint (tune.constraint), not a failure
 
 
 def objective_values(runs, objectives) -> list[float]:
@@ -58,7 +60,8 @@ def _evaluate(task: Task, intermediate: dict) -> dict:
         for stage in range(len(task.horizons) + 1):
             parts = [next(run) for run in runs]
             for limit, part in zip(task.torque_limits, parts):
-                _check_torque(part, limit)
+                if not task.constrain:
+                    _check_torque(part, limit)
             if stage == len(task.horizons):
                 break
             step = int(round(task.horizons[stage] * 1000))
@@ -75,8 +78,11 @@ def _evaluate(task: Task, intermediate: dict) -> dict:
     values = objective_values(measured, task.objectives)
     if not all(math.isfinite(v) for v in values):
         return {"status": "failed", "error": f"objective values {values} are not finite"}
-    return {"status": "complete", "values": values, "error": "",
-            "metrics": {s.name: m.as_dict() for s, (m, _) in zip(task.scenarios, measured)}}
+    out = {"status": "complete", "values": values, "error": "",
+           "metrics": {s.name: m.as_dict() for s, (m, _) in zip(task.scenarios, measured)}}
+    if task.constrain:
+        out["constraint"] = torque_constraint(parts, task.torque_limits)
+    return out
 
 
 def _measure(parts):
