@@ -81,7 +81,8 @@ def test_a_short_realistic_tuning_reports_every_trial_with_its_constraint(tmp_pa
         assert len(counted) == 4
         for t in counted:  # the report's constraint is the one the sampler saw
             values = [stored[t["number"]].constraints[f"torque_j{j}"] for j in (1, 2, 3)]
-            assert values == t["constraint"]["values"]
+            # summary.json writes a failed run's inf as null
+            assert [None if math.isinf(v) else v for v in values] == t["constraint"]["values"]
             assert t["feasible"] == all(v <= 0 for v in values)
         pareto = {t.number for t in study.best_trials}
         assert all(r["trials"][n]["feasible"] for n in pareto)
