@@ -16,7 +16,7 @@ from fara_drake.cli.main import main
 from fara_drake.config.presets import preset_overrides
 from fara_drake.config.scenario import apply_overrides, load_scenario
 from fara_drake.sim.simulation import simulate
-from fara_drake.optimize.tune.run import MethodResult, candidates, spec_from_dict
+from fara_drake.optimize.tune.run import MethodResult, candidates, load_spec, spec_from_dict
 from fara_drake.optimize.tune.constraint import is_feasible, torque_constraint
 
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -162,3 +162,14 @@ def test_the_preset_reaches_every_scenario_and_the_resume_check():
     # A spec without the new fields keeps its old fingerprint (its studies still resume).
     plain = spec_from_dict({"methods": ["A1"]})
     assert "preset" not in plain.fingerprint() and "torque_constraint" not in plain.fingerprint()
+
+
+def test_the_shipped_fair_realistic_spec_gives_every_method_the_same_constrained_budget():
+    spec = load_spec(ROOT / "scenarios" / "tune" / "fair-realistic.toml")
+    assert spec.methods == ("A1", "A2", "A3", "A4", "A5", "A5R")
+    assert spec.preset == "realistic" and spec.torque_constraint and spec.sampler == "nsga2"
+    assert spec.objectives == ("iae", "chattering")
+    assert [s.name for s in spec.train] == ["exponential"]
+    assert [s.name for s in spec.validate] == ["sinusoidal"]
+    for s in spec.train + spec.validate:
+        assert s.perturbations.torque_limit == LIMITS

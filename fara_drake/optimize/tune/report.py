@@ -270,8 +270,8 @@ def _answer(result) -> list[str]:
              f"gains, beside the rank the same methods get with Table 1's gains"
              + (" and the tuned gains' rank on train" if spec.validate else "")
              + ". Tuned gains that fail on a scenario (diverge, or exceed the torque limit) "
-             "rank last" + ("; gains that break the torque constraint show their measured objectives "
-             "in brackets" if spec.torque_constraint else "") + ".", "",
+             "rank last" + ("; gains that break the torque constraint show their measured "
+                            "objectives in brackets" if spec.torque_constraint else "") + ".", "",
              "| rank | method | " + " | ".join(f"{o} tuned" for o in spec.objectives)
              + " | " + " | ".join(f"{o} Table 1" for o in spec.objectives)
              + " | rank with Table 1 |" + (" rank on train, tuned |" if spec.validate else ""),
