@@ -93,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_yes_option(cal)
     from .arm import add_arm_parser
     add_arm_parser(sub)
+    from .hardware import add_hardware_commands
+    add_hardware_commands(sub)
     return parser
 
 
@@ -603,3 +605,5 @@ def cmd_arm(args) -> int:
 
 COMMANDS = {"run": cmd_run, "reproduce": cmd_reproduce, "sweep": cmd_sweep, "study": cmd_study,
             "tune": cmd_tune, "calibrate": cmd_calibrate, "arm": cmd_arm}
+from .hardware import HARDWARE_COMMANDS  # noqa: E402  (serve, plant: fara_drake/hardware/)
+COMMANDS.update(HARDWARE_COMMANDS)

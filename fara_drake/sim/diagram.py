@@ -39,23 +39,8 @@ def build_diagram(scenario: Scenario, controller: str | System,
 
     With `meshcat`, a MeshcatVisualizer draws the arm live."""
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    plant.set_name("plant")
-    add_arm(plant, scenario.arm)
-    add_payload(plant, scenario.arm, scenario.perturbations.payload)
-    set_viscous_friction(plant, scenario.friction)
-    if meshcat is not None:  # drawn live: a link without visuals is drawn as a capsule
-        from ..output.capsules import add_link_capsules
-        for instance in range(1, plant.num_model_instances()):
-            add_link_capsules(plant, ModelInstanceIndex(instance))
-    plant.Finalize()
-    check_fully_actuated(plant, scenario.arm)
+    plant, scene_graph = add_scenario_plant(builder, scenario, meshcat)
     n = plant.num_positions()
-    if n != scenario.num_joints:
-        raise ScenarioError(f"reference: the scenario {scenario.name!r} has "
-                            f"{scenario.num_joints} joints; the arm ({scenario.arm.urdf}) has {n}")
-
-    add_applied_forces(builder, plant, scenario.disturbance, scenario.friction)
     reference = builder.AddNamedSystem("reference", ReferenceSource(scenario.reference))
     if isinstance(controller, str):
         ctrl = make_controller(controller, params, scenario=scenario)
@@ -92,6 +77,29 @@ def build_diagram(scenario: Scenario, controller: str | System,
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-{name}")
     return ScenarioDiagram(diagram, plant, ctrl, loggers, scene_graph, name)
+
+
+def add_scenario_plant(builder, scenario: Scenario, meshcat=None):
+    """(plant, scene_graph): the scenario's arm (payload, friction) and its applied forces
+    d(t), f(qdot), in `builder`; the arm's joint count checked against the scenario's.
+    With `meshcat` (drawn live), a link without visuals is drawn as a capsule."""
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    plant.set_name("plant")
+    add_arm(plant, scenario.arm)
+    add_payload(plant, scenario.arm, scenario.perturbations.payload)
+    set_viscous_friction(plant, scenario.friction)
+    if meshcat is not None:  # drawn live: a link without visuals is drawn as a capsule
+        from ..output.capsules import add_link_capsules
+        for instance in range(1, plant.num_model_instances()):
+            add_link_capsules(plant, ModelInstanceIndex(instance))
+    plant.Finalize()
+    check_fully_actuated(plant, scenario.arm)
+    n = plant.num_positions()
+    if n != scenario.num_joints:
+        raise ScenarioError(f"reference: the scenario {scenario.name!r} has "
+                            f"{scenario.num_joints} joints; the arm ({scenario.arm.urdf}) has {n}")
+    add_applied_forces(builder, plant, scenario.disturbance, scenario.friction)
+    return plant, scene_graph
 
 
 def _add_measurement(builder, state, scenario: Scenario):

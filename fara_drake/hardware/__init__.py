@@ -1,0 +1,11 @@
+"""Running a controller against an arm over LCM, in real time.
+
+- `link`: the URL, the channels, Drake's driver messages (`lcmt_iiwa_status`,
+  `lcmt_iiwa_command`, torque only) and their time stamps;
+- `serve`, `serve_loop`, `serve_record`: the controller side (`fara-drake serve`);
+- `arm`, `safety`, `arm_record`: a simulated arm behind a driver (`fara-drake plant`):
+  Drake's `IiwaCommandReceiver` / `IiwaStatusSender`, the latch, clamping, watchdog and
+  range stop;
+- `timing`: latency, compute time, jitter and deadline misses;
+- `files`: a session's folder (metrics.json, timeseries.csv, timing.png).
+"""

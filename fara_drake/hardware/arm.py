@@ -1,0 +1,230 @@
+"""The simulated arm behind an LCM driver: `fara-drake plant`'s diagram and run.
+
+The scenario's plant, disturbance, friction, actuators and sensors (the same parts as
+`run`'s diagram, fara_drake/diagram.py), with Drake's driver systems in place of the
+controller, as Drake's `examples/hardware_sim` builds a simulated station:
+
+    IIWA_COMMAND -> LcmSubscriberSystem -> IiwaCommandReceiver (torque only)
+        -> DriverLatch (latch, clamp, watchdog, range stop) -> actuators -> plant
+    plant -> sensors -> IiwaStatusSender -> LcmPublisherSystem (every T) -> IIWA_STATUS
+
+An `LcmInterfaceSystem` lets the Simulator receive messages between its steps; the
+Simulator runs at real-time rate 1. Drake polls LCM at the start of each integration step
+(after that instant's updates), so a command is latched at t_k+1 if it arrives before the
+last step that starts before t_k+1: the deadline is T minus one integration step (0.75 ms
+at 1 kHz with the default 0.25 ms step; docs/hardware.md).
+
+Before the clock starts the arm is held (braked) at q0 and publishes its status every T
+until the first command arrives, so the two processes may start in any order.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.manipulation import IiwaCommandReceiver, IiwaControlMode, IiwaStatusSender
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput
+
+from ..actuators import add_actuators
+from ..diagram import add_scenario_plant
+from ..guard import DivergenceGuard
+from ..model import effort_limits
+from ..scenario import Scenario
+from ..sensors import add_sensors
+from ..simulation import initial_simulator
+from .link import LinkError, LinkSpec, check_joints, open_lcm
+from .safety import STOP_NONE, DriverLatch
+
+DEFAULT_WATCHDOG = 0.1  # s without a new command before the driver stops
+DEFAULT_WAIT = 30.0  # s for the first command
+
+
+class CommandArrivals:
+    """An LCM handler on the command channel: the wall time (time.monotonic, the same
+    clock in every process of this machine) at which each command stamp was first seen,
+    and the first message with the wrong joint count."""
+
+    def __init__(self, n: int, channel: str, period: float, steps: int):
+        from drake import lcmt_iiwa_command
+        self._decode = lcmt_iiwa_command.decode
+        self.n, self.channel, self.period = n, channel, period
+        self.wall = np.full(steps + 3, np.nan)
+        self.count = 0
+        self.bad: LinkError | None = None
+
+    def __call__(self, data: bytes) -> None:
+        now = time.monotonic()
+        message = self._decode(data)
+        if message.num_torques != self.n:
+            if self.bad is None:
+                try:
+                    check_joints("a command", self.channel, message.num_torques, self.n)
+                except LinkError as err:
+                    self.bad = err
+            return
+        self.count += 1
+        k = round(message.utime * 1e-6 / self.period)
+        if 0 <= k < len(self.wall) and math.isnan(self.wall[k]):
+            self.wall[k] = now
+
+
+class WallClock(LeafSystem):
+    """Records the wall time (time.monotonic) at which the Simulator reaches each sample
+    t_k, as a publish event of the same instant as the status's: `wall[k]`."""
+
+    def __init__(self, period: float, steps: int):
+        super().__init__()
+        self.period = period
+        self.wall = np.full(steps + 3, np.nan)
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._tick)
+
+    def _tick(self, context):
+        k = round(context.get_time() / self.period)
+        if k < len(self.wall):
+            self.wall[k] = time.monotonic()
+
+
+@dataclass
+class ArmParts:
+    diagram: object
+    plant: object
+    latch: DriverLatch
+    status_publisher: object
+    loggers: dict
+    arrivals: CommandArrivals
+    clock: WallClock
+    lcm: object
+
+
+def build_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHDOG,
+              lcm=None) -> ArmParts:
+    """The simulated arm and its driver (module docstring) on `link`."""
+    lcm = lcm if lcm is not None else open_lcm(link)
+    n, period = scenario.num_joints, scenario.control_period
+    steps = int(round(scenario.duration / period))
+    builder = DiagramBuilder()
+    plant, _ = add_scenario_plant(builder, scenario)
+    builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    from drake import lcmt_iiwa_command, lcmt_iiwa_status
+    sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
+        link.command_channel, lcmt_iiwa_command, lcm, use_cpp_serializer=True))
+    receiver = builder.AddNamedSystem("command_receiver",
+                                      IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly))
+    builder.Connect(sub.get_output_port(), receiver.GetInputPort("lcmt_iiwa_command"))
+    true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
+    builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
+    builder.Connect(true_q.get_output_port(0), receiver.GetInputPort("position_measured"))
+    latch = builder.AddNamedSystem("driver", DriverLatch(
+        n, period, effort_limits(plant), plant.GetPositionLowerLimits(),
+        plant.GetPositionUpperLimits(), watchdog))
+    builder.Connect(receiver.GetOutputPort("torque"), latch.GetInputPort("torque"))
+    builder.Connect(receiver.GetOutputPort("time"), latch.GetInputPort("command_time"))
+    builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
+    p = scenario.perturbations
+    applied = add_actuators(builder, latch.GetOutputPort("torque"), scenario.actuators,
+                            p.torque_limit, n, period)
+    builder.Connect(applied, plant.get_actuation_input_port())
+    measured = add_sensors(builder, plant.get_state_output_port(), scenario.sensors,
+                           p.noise_q, p.noise_v, n, period)
+    publisher = _add_status(builder, measured, latch, applied, n, period, link, lcm,
+                            lcmt_iiwa_status)
+    loggers = {"state": LogVectorOutput(plant.get_state_output_port(), builder, period),
+               "torque": LogVectorOutput(latch.GetOutputPort("torque"), builder, period),
+               "applied_torque": LogVectorOutput(applied, builder, period),
+               "command_age": LogVectorOutput(latch.GetOutputPort("command_age"), builder,
+                                              period)}
+    clock = builder.AddNamedSystem("wall_clock", WallClock(period, steps))
+    diagram = builder.Build()
+    diagram.set_name(f"{scenario.name}-arm")
+    arrivals = CommandArrivals(n, link.command_channel, period, steps)
+    lcm.Subscribe(link.command_channel, arrivals)
+    return ArmParts(diagram, plant, latch, publisher, loggers, arrivals, clock, lcm)
+
+
+def _add_status(builder, measured, latch, applied, n, period, link, lcm, message_type):
+    """measured [q; qdot], the latched and the applied torque -> IiwaStatusSender ->
+    a publisher every period."""
+    sender = builder.AddNamedSystem("status_sender", IiwaStatusSender(n))
+    split = builder.AddNamedSystem("measured_state", Demultiplexer([n, n]))
+    builder.Connect(measured, split.get_input_port())
+    builder.Connect(split.get_output_port(0), sender.GetInputPort("position_commanded"))
+    builder.Connect(split.get_output_port(0), sender.GetInputPort("position_measured"))
+    builder.Connect(split.get_output_port(1), sender.GetInputPort("velocity_estimated"))
+    builder.Connect(latch.GetOutputPort("torque"), sender.GetInputPort("torque_commanded"))
+    builder.Connect(applied, sender.GetInputPort("torque_measured"))
+    zero = builder.AddNamedSystem("no_external_torque", ConstantVectorSource(np.zeros(n)))
+    builder.Connect(zero.get_output_port(), sender.GetInputPort("torque_external"))
+    publisher = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
+        link.status_channel, message_type, lcm, publish_period=period,
+        use_cpp_serializer=True))
+    builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    return publisher
+
+
+class ArmMonitor:
+    """The Simulator's monitor: the divergence guard, then a stop of the driver or a bad
+    command ends the run (ReachedTermination: AdvanceTo returns, the caller says why)."""
+
+    def __init__(self, parts: ArmParts, scenario: Scenario):
+        self._parts = parts
+        self.guard = DivergenceGuard(parts.plant, scenario.num_joints, scenario.control_period)
+        self._done = EventStatus.ReachedTermination(parts.diagram, "driver stopped")
+
+    def __call__(self, root_context):
+        status = self.guard(root_context)
+        if self.guard.diverged is not None:
+            return status
+        if self._parts.arrivals.bad is not None or \
+                self._parts.latch.watch(root_context)[2] != STOP_NONE:
+            return self._done
+        return status
+
+
+def run_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHDOG,
+            wait: float = DEFAULT_WAIT, lcm=None):
+    """Runs the simulated arm at real-time rate 1 for the scenario's duration (module
+    docstring); returns an ArmSession (fara_drake/hardware/arm_record.py). Raises
+    LinkError (a bad command, no command within `wait` s) or SimulationDiverged; a driver
+    stop ends the session early and is said in its `stop`."""
+    from .arm_record import arm_session
+    parts = build_arm(scenario, link, watchdog, lcm)
+    simulator = initial_simulator(scenario, parts)
+    context = simulator.get_mutable_context()
+    wait_for_command(parts, context, link, wait)
+    monitor = ArmMonitor(parts, scenario)
+    simulator.set_monitor(monitor)
+    simulator.set_target_realtime_rate(1.0)
+    epoch = time.monotonic()
+    period = scenario.control_period
+    end = (int(round(scenario.duration / period)) + 1) * period
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(end)
+    except RuntimeError as err:
+        if monitor.guard.diverged is not None:
+            raise monitor.guard.diverged from None
+        raise monitor.guard.explain(err, context) from None
+    if parts.arrivals.bad is not None:
+        raise parts.arrivals.bad
+    return arm_session(parts, context, scenario, epoch, watchdog)
+
+
+def wait_for_command(parts: ArmParts, context, link: LinkSpec, wait: float) -> None:
+    """Publishes the held arm's status every period until the first command arrives."""
+    publisher = parts.status_publisher.GetMyContextFromRoot(context)
+    period_ms = max(1, int(round(1e3 * parts.clock.period)))
+    deadline = time.monotonic() + wait
+    while parts.arrivals.count == 0:
+        if parts.arrivals.bad is not None:
+            raise parts.arrivals.bad
+        if time.monotonic() > deadline:
+            raise LinkError(f"no command on {link.command_channel} at {link.url} within "
+                            f"{wait:g} s (is `fara-drake serve` running with the same --lcm "
+                            f"and channels?)")
+        parts.status_publisher.ForcedPublish(publisher)
+        parts.lcm.HandleSubscriptions(period_ms)

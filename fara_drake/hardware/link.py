@@ -1,0 +1,125 @@
+"""The LCM link between a controller and an arm: URL, channels, messages, their checks.
+
+The messages are those of Drake's arm drivers, `drake.lcmt_iiwa_status` and
+`drake.lcmt_iiwa_command`, which carry any number of joints. The command is torque only,
+as Drake's `IiwaCommandSender` in `IiwaControlMode.kTorqueOnly` writes it: no positions
+(`num_joints` = 0) and `num_torques` torques.
+
+Time stamps (`utime`, microseconds) are the arm's clock:
+- a status carries the time t_k at which the arm measured it;
+- a command carries the time at which the arm is to apply it. `serve` answers the status
+  of t_k with the command for t_k+1 = t_k + T: the arm applies it over [t_k+1, t_k+2) if
+  it arrives before the arm's driver latches its command at t_k+1 (otherwise the driver
+  holds the previous one: a deadline miss).
+
+Drake's `DrakeLcm` does not refuse a bad URL (the LCM library prints a line and the
+object receives nothing), so the URL is checked here first.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import re
+from dataclasses import dataclass
+from urllib.parse import parse_qsl, urlsplit
+
+from ..errors import FaraDrakeError, InputError
+
+DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
+STATUS_CHANNEL = "IIWA_STATUS"
+COMMAND_CHANNEL = "IIWA_COMMAND"
+MAX_CHANNEL = 63  # LCM_MAX_CHANNEL_NAME_LENGTH
+_CHANNEL = re.compile(r"^[A-Za-z0-9_.\-/]+$")
+_UDPM_OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2 ** 31 - 1)}
+
+
+class LinkError(InputError):
+    """A bad URL or channel, or a message that does not fit the arm: exit 2."""
+
+
+class LinkStopped(FaraDrakeError, RuntimeError):
+    """The link or the arm stopped the session: stale status, a watchdog trip, a joint
+    out of its range. Says when; the command line exits 1."""
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """Where the two sides meet: an LCM URL (`udpm://GROUP:PORT?ttl=0` for multicast on
+    this machine, `memq://` inside one process) and the two channel names."""
+
+    url: str = DEFAULT_URL
+    status_channel: str = STATUS_CHANNEL
+    command_channel: str = COMMAND_CHANNEL
+
+    def __post_init__(self):
+        check_url(self.url)
+        for name in ("status_channel", "command_channel"):
+            check_channel(name.replace("_", "-"), getattr(self, name))
+        if self.status_channel == self.command_channel:
+            raise LinkError(f"--command-channel {self.command_channel!r}: must differ from "
+                            f"--status-channel (both sides would read their own messages)")
+
+
+def check_url(url: str) -> None:
+    """`udpm://GROUP:PORT[?ttl=N&recv_buf_size=N]` (GROUP a multicast address, PORT 1-65535)
+    or `memq://`; raises LinkError naming what is wrong."""
+    show = f"--lcm {url!r}"
+    if not isinstance(url, str) or "://" not in url:
+        raise LinkError(f"{show}: expected udpm://GROUP:PORT?ttl=0 or memq://")
+    parts = urlsplit(url)
+    if parts.scheme == "memq":
+        if parts.netloc or parts.path or parts.query:
+            raise LinkError(f"{show}: memq:// takes no address")
+        return
+    if parts.scheme != "udpm":
+        raise LinkError(f"{show}: the provider {parts.scheme!r} is not supported (udpm or memq)")
+    try:
+        group, port = parts.hostname, parts.port
+    except ValueError:
+        raise LinkError(f"{show}: the port must be a whole number from 1 to 65535") from None
+    if group is None or port is None or not 1 <= port <= 65535:
+        raise LinkError(f"{show}: expected udpm://GROUP:PORT with PORT from 1 to 65535")
+    try:
+        multicast = ipaddress.IPv4Address(group).is_multicast
+    except ValueError:
+        multicast = False
+    if not multicast:
+        raise LinkError(f"{show}: {group!r} is not an IPv4 multicast group "
+                        f"(224.0.0.0 to 239.255.255.255)")
+    _check_options(show, parts.query)
+
+
+def _check_options(show: str, query: str) -> None:
+    for key, value in parse_qsl(query, keep_blank_values=True, strict_parsing=False):
+        if key not in _UDPM_OPTIONS:
+            raise LinkError(f"{show}: unknown option {key!r} (known: "
+                            f"{', '.join(_UDPM_OPTIONS)})")
+        low, high = _UDPM_OPTIONS[key]
+        if not value.isdigit() or not low <= int(value) <= high:
+            raise LinkError(f"{show}: option {key} = {value!r} must be a whole number from "
+                            f"{low} to {high}")
+
+
+def check_channel(flag: str, channel: str) -> None:
+    if not isinstance(channel, str) or not 1 <= len(channel) <= MAX_CHANNEL \
+            or not _CHANNEL.match(channel):
+        raise LinkError(f"--{flag} {channel!r}: a channel name is 1 to {MAX_CHANNEL} letters, "
+                        f"digits or _ . - /")
+
+
+def open_lcm(spec: LinkSpec):
+    """A DrakeLcm on the checked URL."""
+    from pydrake.lcm import DrakeLcm
+    return DrakeLcm(spec.url)
+
+
+def check_joints(kind: str, channel: str, found: int, expected: int) -> None:
+    """A message's joint count against the arm's."""
+    if found != expected:
+        raise LinkError(f"{kind} on {channel}: the message has {found} joints; the scenario's "
+                        f"arm has {expected}")
+
+
+def stamp(t: float) -> int:
+    """Seconds as a message's utime (whole microseconds)."""
+    return int(round(t * 1e6))

@@ -1,0 +1,122 @@
+"""The controller side of an LCM session: `fara-drake serve`'s diagram and loop.
+
+Any controller of fara_drake.controllers (built-in, plugin or `module:factory`) runs
+unchanged in a Drake diagram with its reference, and its torque goes out through Drake's
+`IiwaCommandSender` (torque only) and an `LcmPublisherSystem`:
+
+    status (decoded) -> [q; qdot] -> controller <- reference
+    controller torque -> IiwaCommandSender -> LcmPublisherSystem (forced) -> IIWA_COMMAND
+
+The loop is driven by the arm's status, as Drake's `LcmDrivenLoop` drives one: it waits
+for a status, then advances the controller's Simulator to the time the answer is for and
+publishes. The status measured at t_k is answered with the command for t_k+1 = t_k + T
+(the arm applies it over [t_k+1, t_k+2), fara_drake/hardware/link.py), so the controller
+samples at t_k+1 a measurement one period old: the in-process run with
+`sensors.delay = 1` is the same loop. The controller is built for the scenario with its
+sensor delay plus this one period (A5R's delay compensation reads it); the first status
+is also answered with the command for t_0 itself, so the arm starts with a torque.
+
+The controller sees only what arrives: a status that a newer one replaced before the loop
+took it is skipped (counted). No new status for `stale_periods` periods is stale status:
+the loop sends one zero-torque command, stops and says when (policy: zero torque; the
+arm's own watchdog then takes over).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, TriggerType
+from pydrake.systems.lcm import LcmPublisherSystem
+
+from ..controllers import make_controller
+from ..references import ReferenceSource
+from ..scenario import Scenario
+from .link import LinkError, LinkSpec, LinkStopped, check_joints, open_lcm, stamp
+
+LOOP_DELAY = 1  # control periods between a status and the arm applying its answer
+DEFAULT_STALE_PERIODS = 100
+DEFAULT_WAIT = 30.0  # s for the first status
+
+
+class StatusInbox:
+    """An LCM handler on the status channel: keeps the newest status (wall time of arrival,
+    time stamp, q, qdot, measured torque), counts those replaced before they were taken,
+    and holds the first message with the wrong joint count."""
+
+    def __init__(self, n: int, channel: str):
+        from drake import lcmt_iiwa_status
+        self._decode = lcmt_iiwa_status.decode
+        self.n, self.channel = n, channel
+        self.latest = None
+        self.replaced = 0
+        self.bad: LinkError | None = None
+
+    def __call__(self, data: bytes) -> None:
+        wall = time.monotonic()
+        m = self._decode(data)
+        if m.num_joints != self.n:
+            if self.bad is None:
+                try:
+                    check_joints("a status", self.channel, m.num_joints, self.n)
+                except LinkError as err:
+                    self.bad = err
+            return
+        if self.latest is not None and self.latest[1] != m.utime:
+            self.replaced += 1
+        self.latest = (wall, m.utime, m.joint_position_measured, m.joint_velocity_estimated,
+                       m.joint_torque_measured)
+
+    def take(self):
+        latest, self.latest = self.latest, None
+        return latest
+
+
+@dataclass
+class ControllerParts:
+    diagram: object
+    controller: object
+    publisher: object
+    lcm: object
+    name: str
+
+
+def controller_scenario(scenario: Scenario) -> Scenario:
+    """The scenario the controller is built for: the loop adds LOOP_DELAY periods to the
+    sensors' delay (the measurement it samples is that much older)."""
+    return scenario.replace(sensors=replace(scenario.sensors,
+                                            delay=scenario.sensors.delay + LOOP_DELAY))
+
+
+def build_controller_side(scenario: Scenario, controller: str, params, link: LinkSpec,
+                          lcm=None) -> ControllerParts:
+    """The controller, its reference and the command sender (module docstring); inputs
+    `state` ([q; qdot]), `command_time` and, if the controller reads it,
+    `applied_torque` (the status's measured torque) are fixed by the loop."""
+    lcm = lcm if lcm is not None else open_lcm(link)
+    n = scenario.num_joints
+    builder = DiagramBuilder()
+    ctrl = builder.AddNamedSystem("controller", make_controller(
+        controller, params, scenario=controller_scenario(scenario)))
+    reference = builder.AddNamedSystem("reference", ReferenceSource(scenario.reference))
+    builder.Connect(reference.get_output_port(), ctrl.GetInputPort("reference"))
+    builder.ExportInput(ctrl.GetInputPort("state"), "state")
+    if ctrl.HasInputPort("applied_torque"):
+        builder.ExportInput(ctrl.GetInputPort("applied_torque"), "applied_torque")
+    sender = builder.AddNamedSystem("command_sender",
+                                    IiwaCommandSender(n, IiwaControlMode.kTorqueOnly))
+    builder.Connect(ctrl.GetOutputPort("torque"), sender.GetInputPort("torque"))
+    builder.ExportInput(sender.GetInputPort("time"), "command_time")
+    builder.ExportOutput(ctrl.GetOutputPort("torque"), "torque")
+    from drake import lcmt_iiwa_command
+    publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
+        link.command_channel, lcmt_iiwa_command, lcm, publish_triggers={TriggerType.kForced},
+        publish_period=0.0, use_cpp_serializer=True))
+    builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    diagram = builder.Build()
+    diagram.set_name(f"{scenario.name}-{controller}-serve")
+    return ControllerParts(diagram, ctrl, publisher, lcm, controller)

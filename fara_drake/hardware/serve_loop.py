@@ -1,0 +1,123 @@
+"""The status-driven loop of `fara-drake serve` (fara_drake/hardware/serve.py explains the
+timing): wait for a status, advance the controller to the time of its answer, publish."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from ..scenario import Scenario
+from .link import LinkError, LinkSpec, stamp
+from .serve import DEFAULT_STALE_PERIODS, DEFAULT_WAIT, ControllerParts, StatusInbox
+
+
+class ControllerLoop:
+    """One session of `parts` (build_controller_side's) on `link`; `run()` returns a
+    ServeSession (fara_drake/hardware/serve_record.py)."""
+
+    def __init__(self, parts: ControllerParts, scenario: Scenario, link: LinkSpec,
+                 stale_periods: int = DEFAULT_STALE_PERIODS, wait: float = DEFAULT_WAIT):
+        self.parts, self.scenario, self.link = parts, scenario, link
+        n, self.period = scenario.num_joints, scenario.control_period
+        self.steps = int(round(scenario.duration / self.period))
+        self.stale_after, self.wait = stale_periods * self.period, wait
+        self.simulator = Simulator(parts.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self._publish_context = parts.publisher.GetMyContextFromRoot(self.context)
+        self._ports = {name: parts.diagram.GetInputPort(name) for name in
+                       ("state", "command_time", "applied_torque")
+                       if parts.diagram.HasInputPort(name)}
+        self.inbox = StatusInbox(n, link.status_channel)
+        parts.lcm.Subscribe(link.status_channel, self.inbox)
+        size = self.steps + 2
+        self.recv, self.done, self.compute = (np.full(size, np.nan) for _ in range(3))
+        self.q, self.v, self.tau = (np.full((size, n), np.nan) for _ in range(3))
+        self.last_k, self.last_wall, self.stop = -1, math.nan, None
+
+    def run(self):
+        """Serves until the status at the scenario's end is answered, or the status is
+        stale; on any exception (a controller's failure, Ctrl-C) sends zero torque first."""
+        from .serve_record import serve_session
+        try:
+            status = self._wait_first()
+            self._answer(status, first=True)
+            while self.last_k < self.steps:
+                status = self._next()
+                if status is None:
+                    break
+                self._answer(status)
+        except BaseException:
+            self.send_zero()
+            raise
+        return serve_session(self)
+
+    def _receive(self):
+        self.parts.lcm.HandleSubscriptions(1)
+        if self.inbox.bad is not None:
+            raise self.inbox.bad
+
+    def _wait_first(self):
+        deadline = time.monotonic() + self.wait
+        while self.inbox.latest is None:
+            if time.monotonic() > deadline:
+                raise LinkError(f"no status on {self.link.status_channel} at {self.link.url} "
+                                f"within {self.wait:g} s (is the arm or `fara-drake plant` "
+                                f"running with the same --lcm and channels?)")
+            self._receive()
+        return self.inbox.take()
+
+    def _next(self):
+        """The newest status not answered yet; None (and `stop` said) when it is stale."""
+        while True:
+            status = self.inbox.take()
+            if status is not None and round(status[1] * 1e-6 / self.period) > self.last_k:
+                return status
+            if time.monotonic() - self.last_wall > self.stale_after:
+                t = self.last_k * self.period
+                self.stop = (f"stale status: no new status on {self.link.status_channel} for "
+                             f"{self.stale_after:g} s after the one of t = {t:.3f} s; sent "
+                             f"zero torque and stopped")
+                self.send_zero()
+                return None
+            self._receive()
+
+    def _answer(self, status, first: bool = False) -> None:
+        wall, utime, q, v, measured = status
+        t = utime * 1e-6
+        k = round(t / self.period)
+        self._ports["state"].FixValue(self.context, np.r_[q, v])
+        if "applied_torque" in self._ports:
+            self._ports["applied_torque"].FixValue(self.context, np.asarray(measured))
+        start = time.monotonic()
+        if first:
+            self.context.SetTime(t)
+            self.simulator.Initialize()
+            self.tau[k] = self._advance_and_publish(t)
+        tau = self._advance_and_publish(t + self.period)
+        self.done[k] = time.monotonic()
+        self.compute[k] = self.done[k] - start
+        if k + 1 < len(self.tau):
+            self.tau[k + 1] = tau
+        self.recv[k], self.q[k], self.v[k] = wall, q, v
+        self.last_k, self.last_wall = k, wall
+
+    def _advance_and_publish(self, t: float) -> np.ndarray:
+        """Advances just past t (so that the controller's update at t is done) and
+        publishes its torque, stamped t."""
+        self.simulator.AdvanceTo(t + 1e-6 * self.period)
+        self._ports["command_time"].FixValue(self.context, [t])
+        self.parts.publisher.ForcedPublish(self._publish_context)
+        return self.parts.diagram.GetOutputPort("torque").Eval(self.context).copy()
+
+    def send_zero(self) -> None:
+        """One zero-torque command, stamped for the next period (torque-only message)."""
+        from drake import lcmt_iiwa_command
+        message = lcmt_iiwa_command()
+        message.utime = stamp(max(self.last_k + 2, 0) * self.period)
+        message.num_joints, message.joint_position = 0, []
+        message.num_torques = self.scenario.num_joints
+        message.joint_torque = [0.0] * self.scenario.num_joints
+        self.parts.lcm.Publish(self.link.command_channel, message.encode())
