@@ -114,6 +114,21 @@ def bench_methods(repeats: int) -> dict:
                 "vs_native": median[m] / median[NATIVE]} for m in METHODS}
 
 
+def bench_step_compute(steps: int) -> dict:
+    """Each method's compute time per step in `fara-drake serve`'s loop (the same code
+    path, statuses made in-process), in ms, against the control period."""
+    from fara_drake.hardware.step_cost import step_compute_times
+    from fara_drake.hardware.timing import distribution
+    scenario = PAPER_CASES[CASE]
+    out = {}
+    for method in ("CTC",) + PAPER_METHODS + ("A5R",):
+        d = distribution(step_compute_times(scenario, method, steps)[1:])  # after the first
+        d["budget_ms"] = scenario.control_period * 1e3
+        d["p99_of_budget"] = d["p99"] / d["budget_ms"]
+        out[method] = d
+    return out
+
+
 def bench_parallel() -> dict:
     import tempfile
 
@@ -139,6 +154,13 @@ def markdown(result) -> str:
     for m, r in result["methods"].items():
         lines.append(f"| {m} | {r['median_s']:.3f} | {r['real_time_factor']:.1f} | "
                      f"{r['vs_plant_only']:.2f} | {r['vs_native']:.2f} |")
+    if "step_compute" in result:
+        lines += ["", "Controller compute time per step in `fara-drake serve`'s loop "
+                  f"({next(iter(result['step_compute'].values()))['count']} steps each):", "",
+                  "| method | p50 ms | p99 ms | max ms | p99 / 1 ms budget |", "|---|---|---|---|---|"]
+        for m, d in result["step_compute"].items():
+            lines.append(f"| {m} | {d['p50']:.3f} | {d['p99']:.3f} | {d['max']:.3f} | "
+                         f"{d['p99_of_budget']:.2f} |")
     if "parallel" in result:
         p = result["parallel"]
         walls = ", ".join(f"{k} process(es) {v:.1f} s" for k, v in p["wall_s"].items())
@@ -150,10 +172,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--parallel", action="store_true")
+    parser.add_argument("--steps", type=int, default=2000,
+                        help="controller steps timed per method in serve's loop (0: none)")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "latest.json"))
     args = parser.parse_args()
     result = {"machine": machine(), "repeats": args.repeats, "case": CASE,
               "methods": bench_methods(args.repeats)}
+    if args.steps > 0:
+        result["step_compute"] = bench_step_compute(args.steps)
     if args.parallel:
         result["parallel"] = bench_parallel()
     text = markdown(result)

@@ -174,6 +174,7 @@ class ArmMonitor:
         self._parts = parts
         self.guard = DivergenceGuard(parts.plant, scenario.num_joints, scenario.control_period)
         self._done = EventStatus.ReachedTermination(parts.diagram, "driver stopped")
+        self.stopped = False
 
     def __call__(self, root_context):
         status = self.guard(root_context)
@@ -181,6 +182,7 @@ class ArmMonitor:
             return status
         if self._parts.arrivals.bad is not None or \
                 self._parts.latch.watch(root_context)[2] != STOP_NONE:
+            self.stopped = True
             return self._done
         return status
 
@@ -204,14 +206,38 @@ def run_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHD
     end = (int(round(scenario.duration / period)) + 1) * period
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(end)
+        lost = advance_paced(simulator, end, period, monitor)
     except RuntimeError as err:
         if monitor.guard.diverged is not None:
             raise monitor.guard.diverged from None
         raise monitor.guard.explain(err, context) from None
     if parts.arrivals.bad is not None:
         raise parts.arrivals.bad
-    return arm_session(parts, context, scenario, epoch, watchdog)
+    session = arm_session(parts, context, scenario, epoch, watchdog)
+    session.timing["time_lost_s"] = lost
+    return session
+
+
+def advance_paced(simulator, end: float, period: float, monitor) -> float:
+    """Advances to `end` one period at a time at real-time rate 1. When the process falls
+    more than a period behind the wall clock (descheduled on a loaded machine), the pacing
+    restarts from now instead of racing to catch up: a simulated arm that ran faster than
+    real time would send statuses faster than a real one does. Returns the wall time so
+    lost (s): the session's clock is then that much behind the wall clock."""
+    context = simulator.get_context()
+    origin = (time.monotonic(), context.get_time())
+    lost = 0.0
+    last = int(round(end / period))
+    k = int(round(context.get_time() / period))
+    while k < last and not monitor.stopped:
+        k += 1
+        simulator.AdvanceTo(k * period)  # the samples' own times, as Drake computes them
+        behind = time.monotonic() - origin[0] - (context.get_time() - origin[1])
+        if behind > period:
+            simulator.ResetStatistics()  # the real-time pacing starts again from here
+            origin = (time.monotonic(), context.get_time())
+            lost += behind
+    return lost
 
 
 def wait_for_command(parts: ArmParts, context, link: LinkSpec, wait: float) -> None:

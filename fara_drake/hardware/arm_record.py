@@ -32,13 +32,15 @@ def arm_session(parts, context, scenario, epoch: float, watchdog: float) -> ArmS
     watch = parts.latch.watch(context)
     reached = int(np.floor(context.get_time() / period + 1e-9))
     steps = min(planned, reached - 1) if watch[2] != STOP_NONE else planned
+    steps = min(steps, parts.loggers["state"].FindLog(context).num_samples() - 2)
     trajectory, age = arm_trajectory(parts, context, scenario, max(steps, 1))
     stop = describe_stop(watch, watchdog)
     timing = arm_timing(parts, age, steps, period, epoch)
     timing["stop"] = None if stop is None else {
         "kind": {STOP_WATCHDOG: "watchdog", STOP_RANGE: "range"}[int(watch[2])],
         "time": watch[3], "last_command_time": watch[0], "joint": int(watch[4]) or None,
-        "wall": float(parts.clock.wall[int(round(watch[3] / period))] - epoch)}
+        "wall": float(parts.clock.wall[int(round(watch[3] / period))] - epoch),
+        "monotonic": float(parts.clock.wall[int(round(watch[3] / period))])}
     timing["clamped_periods"] = int(watch[5])
     status = parts.clock.wall[: len(trajectory.t)]
     latency = parts.arrivals.wall[1: len(trajectory.t) + 1] - status

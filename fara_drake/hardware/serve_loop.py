@@ -43,12 +43,12 @@ class ControllerLoop:
         from .serve_record import serve_session
         try:
             status = self._wait_first()
-            self._answer(status, first=True)
+            self.answer(status, first=True)
             while self.last_k < self.steps:
                 status = self._next()
                 if status is None:
                     break
-                self._answer(status)
+                self.answer(status)
         except BaseException:
             self.send_zero()
             raise
@@ -84,7 +84,7 @@ class ControllerLoop:
                 return None
             self._receive()
 
-    def _answer(self, status, first: bool = False) -> None:
+    def answer(self, status, first: bool = False) -> None:
         wall, utime, q, v, measured = status
         t = utime * 1e-6
         k = round(t / self.period)
