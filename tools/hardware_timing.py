@@ -18,8 +18,6 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from fara_drake.metrics import compute
 from fara_drake.results import atomic_write_text
 from fara_drake.scenario import PAPER_CASES
@@ -28,17 +26,29 @@ from fara_drake.simulation import simulate
 CASE = "sinusoidal"
 
 
-def rate_settings(rate: float) -> list[str]:
-    """--set options for a control rate: the period, and an integration step of a quarter
-    period (the arm polls LCM once per step, so its deadline is T minus one step)."""
+def rate_settings(rate: float, method: str) -> list[str]:
+    """--set options for a control rate: the period, an integration step of at most a
+    quarter period (the arm polls LCM once per step, so its deadline is T minus one
+    step) and, for A5 and A5R, the TDE delay j = T (Table 1: j = T = 1 ms) and P = 2 j."""
     period = 1.0 / rate
-    return ["--set", f"control_period={period!r}",
-            "--set", f"simulator.max_step_size={min(2.5e-4, period / 4)!r}"]
+    out = ["--set", f"control_period={period!r}",
+           "--set", f"simulator.max_step_size={min(2.5e-4, period / 4)!r}"]
+    if method in ("A5", "A5R") and period > 1e-3:
+        out += ["--set", f'params."{method}".j={period!r}',
+                "--set", f'params."{method}".P={2 * period!r}']
+    return out
+
+
+def _overrides(rate: float, method: str) -> dict:
+    """rate_settings as apply_overrides paths, for the in-process runs."""
+    pairs = rate_settings(rate, method)[1::2]
+    return {k: float(v) for k, v in (p.split("=") for p in pairs)}
 
 
 def session(method: str, rate: float, duration: float, port: int, folder: Path) -> dict:
     url = f"udpm://239.255.76.67:{port}?ttl=0"
-    common = ["--case", CASE, "--lcm", url, "--duration", str(duration)] + rate_settings(rate)
+    common = ["--case", CASE, "--lcm", url, "--duration", str(duration)] + \
+        rate_settings(rate, method)
     cli = [sys.executable, "-m", "fara_drake.cli"]
     arm = subprocess.Popen(cli + ["plant", *common, "--watchdog", "1", "--out",
                                   str(folder / "arm")], stdout=subprocess.DEVNULL,
@@ -52,21 +62,30 @@ def session(method: str, rate: float, duration: float, port: int, folder: Path) 
     for side in ("arm", "ctrl"):
         path = folder / side / "metrics.json"
         result[side] = json.loads(path.read_text()) if path.exists() else None
+    rows = folder / "arm" / "timeseries.csv"
+    if rows.exists() and result["arm"] and result["arm"].get("rmse"):
+        import numpy as np
+        ages = np.genfromtxt(rows, delimiter=",", names=True)["command_age"]
+        result["replay"] = replay_rmse(method, rate, duration, ages)
     return result
 
 
+def replay_rmse(method: str, rate: float, duration: float, ages) -> list[float]:
+    """The session's loop in one Simulator with its measured command ages."""
+    from fara_drake.hardware.replay import replay
+    return compute(replay(_scenario(rate, duration, method), method, ages)).rmse
+
+
+def _scenario(rate: float, duration: float, method: str):
+    from fara_drake.scenario import apply_overrides
+    scenario = PAPER_CASES[CASE].replace(duration=duration)
+    return apply_overrides(scenario, _overrides(rate, method))
+
+
 def in_process_rmse(method: str, rate: float, duration: float) -> list[float]:
-    scenario = PAPER_CASES[CASE].replace(duration=duration, control_period=1.0 / rate)
-    scenario = scenario.replace(sensors=replace(scenario.sensors, delay=1),
-                                simulator=_config(scenario.simulator, rate))
+    scenario = _scenario(rate, duration, method)
+    scenario = scenario.replace(sensors=replace(scenario.sensors, delay=1))
     return compute(simulate(scenario, method)).rmse
-
-
-def _config(config, rate):
-    from pydrake.systems.analysis import SimulatorConfig
-    fields = {k: getattr(config, k) for k in ("integration_scheme", "accuracy",
-                                              "use_error_control")}
-    return SimulatorConfig(max_step_size=min(2.5e-4, 0.25 / rate), **fields)
 
 
 def row(r: dict) -> str:
@@ -79,10 +98,15 @@ def row(r: dict) -> str:
     m = at.get("deadline_misses") or {}
     miss = "-" if not m.get("total") else f"{100 * m['fraction']:.2f} %"
     rmse = arm.get("rmse")
-    ratio = "-" if not rmse else " ".join(f"{a / b:.2f}" for a, b in zip(rmse, r["in_process"]))
+
+    def ratio(reference):
+        if not rmse or not reference:
+            return "-"
+        return " ".join(f"{a / b:.2f}" for a, b in zip(rmse, reference))
     return (f"| {r['method']} | {r['rate_hz']:g} | {r['plant_exit']}/{r['serve_exit']} | "
             f"{d(ct, 'latency_ms')} | {d(at, 'latency_ms')} | {d(ct, 'compute_ms')} | "
-            f"{d(at, 'jitter_ms')} | {miss} | {ratio} |")
+            f"{d(at, 'jitter_ms')} | {miss} | {ratio(r['in_process'])} | "
+            f"{ratio(r.get('replay'))} |")
 
 
 def main() -> int:
@@ -106,7 +130,7 @@ def main() -> int:
             f"{os.cpu_count()} cores", "",
             "| method | rate Hz | exit arm/serve | serve latency p50/p99/max ms | arm latency | "
             "compute per step | arm period jitter | arm deadline misses | RMSE / in-process "
-            "(j1 j2 j3) |", "|---|---|---|---|---|---|---|---|---|"]
+            "(j1 j2 j3) | RMSE / replay |", "|---|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(head + [row(r) for r in results]))
     atomic_write_text(args.out, json.dumps({"load": load, "sessions": results}, indent=1,
                                            default=float) + "\n")

@@ -37,11 +37,12 @@ from ..model import effort_limits
 from ..scenario import Scenario
 from ..sensors import add_sensors
 from ..simulation import initial_simulator
-from .link import LinkError, LinkSpec, check_joints, open_lcm
+from .link import LinkError, LinkSpec, joint_count_error, open_lcm
 from .safety import STOP_NONE, DriverLatch
 
 DEFAULT_WATCHDOG = 0.1  # s without a new command before the driver stops
 DEFAULT_WAIT = 30.0  # s for the first command
+HOLD_AFTER = 0.2  # s of held status after the run
 
 
 class CommandArrivals:
@@ -60,12 +61,9 @@ class CommandArrivals:
     def __call__(self, data: bytes) -> None:
         now = time.monotonic()
         message = self._decode(data)
-        if message.num_torques != self.n:
-            if self.bad is None:
-                try:
-                    check_joints("a command", self.channel, message.num_torques, self.n)
-                except LinkError as err:
-                    self.bad = err
+        wrong = joint_count_error("a command", self.channel, message.num_torques, self.n)
+        if wrong is not None:
+            self.bad = self.bad or wrong
             return
         self.count += 1
         k = round(message.utime * 1e-6 / self.period)
@@ -213,6 +211,7 @@ def run_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHD
         raise monitor.guard.explain(err, context) from None
     if parts.arrivals.bad is not None:
         raise parts.arrivals.bad
+    publish_held(parts, context, HOLD_AFTER)
     session = arm_session(parts, context, scenario, epoch, watchdog)
     session.timing["time_lost_s"] = lost
     return session
@@ -238,6 +237,16 @@ def advance_paced(simulator, end: float, period: float, monitor) -> float:
             origin = (time.monotonic(), context.get_time())
             lost += behind
     return lost
+
+
+def publish_held(parts: ArmParts, context, seconds: float) -> None:
+    """After the run the arm is held (braked) and, as a real driver does, goes on
+    publishing its last status every period for `seconds`: a controller whose socket
+    dropped the last statuses while it lagged behind still gets the final one."""
+    publisher = parts.status_publisher.GetMyContextFromRoot(context)
+    for _ in range(int(round(seconds / parts.clock.period))):
+        parts.status_publisher.ForcedPublish(publisher)
+        time.sleep(parts.clock.period)
 
 
 def wait_for_command(parts: ArmParts, context, link: LinkSpec, wait: float) -> None:

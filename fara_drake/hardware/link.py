@@ -23,7 +23,7 @@ import re
 from dataclasses import dataclass
 from urllib.parse import parse_qsl, urlsplit
 
-from ..errors import FaraDrakeError, InputError
+from ..errors import InputError
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 STATUS_CHANNEL = "IIWA_STATUS"
@@ -35,11 +35,6 @@ _UDPM_OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2 ** 31 - 1)}
 
 class LinkError(InputError):
     """A bad URL or channel, or a message that does not fit the arm: exit 2."""
-
-
-class LinkStopped(FaraDrakeError, RuntimeError):
-    """The link or the arm stopped the session: stale status, a watchdog trip, a joint
-    out of its range. Says when; the command line exits 1."""
 
 
 @dataclass(frozen=True)
@@ -113,11 +108,12 @@ def open_lcm(spec: LinkSpec):
     return DrakeLcm(spec.url)
 
 
-def check_joints(kind: str, channel: str, found: int, expected: int) -> None:
-    """A message's joint count against the arm's."""
-    if found != expected:
-        raise LinkError(f"{kind} on {channel}: the message has {found} joints; the scenario's "
-                        f"arm has {expected}")
+def joint_count_error(kind: str, channel: str, found: int, expected: int):
+    """A LinkError when a message's joint count is not the arm's, else None."""
+    if found == expected:
+        return None
+    return LinkError(f"{kind} on {channel}: the message has {found} joints; the scenario's "
+                     f"arm has {expected}")
 
 
 def stamp(t: float) -> int:

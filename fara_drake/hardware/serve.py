@@ -27,16 +27,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 
-import numpy as np
 from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem
 
 from ..controllers import make_controller
 from ..references import ReferenceSource
 from ..scenario import Scenario
-from .link import LinkError, LinkSpec, LinkStopped, check_joints, open_lcm, stamp
+from .link import LinkError, LinkSpec, joint_count_error, open_lcm
 
 LOOP_DELAY = 1  # control periods between a status and the arm applying its answer
 DEFAULT_STALE_PERIODS = 100
@@ -59,12 +57,9 @@ class StatusInbox:
     def __call__(self, data: bytes) -> None:
         wall = time.monotonic()
         m = self._decode(data)
-        if m.num_joints != self.n:
-            if self.bad is None:
-                try:
-                    check_joints("a status", self.channel, m.num_joints, self.n)
-                except LinkError as err:
-                    self.bad = err
+        wrong = joint_count_error("a status", self.channel, m.num_joints, self.n)
+        if wrong is not None:
+            self.bad = self.bad or wrong
             return
         if self.latest is not None and self.latest[1] != m.utime:
             self.replaced += 1

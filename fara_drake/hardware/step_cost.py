@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from ..scenario import Scenario
 from .link import LinkSpec, stamp
 from .serve import build_controller_side
