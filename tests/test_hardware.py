@@ -268,7 +268,9 @@ def _running(url, *processes, commands=1000, timeout=120.0):
     """Waits until the session is on: `commands` commands heard on the link (a
     subscriber in this process, on the same URL); every process must still be running."""
     from pydrake.lcm import DrakeLcm
-    lcm, heard = DrakeLcm(url), []
+
+    from fara_drake.hardware.link import lcm_url
+    lcm, heard = DrakeLcm(lcm_url(url)), []
     lcm.Subscribe("IIWA_COMMAND", heard.append)
     deadline = time.monotonic() + timeout
     while len(heard) < commands and time.monotonic() < deadline:
@@ -333,3 +335,14 @@ def test_ctrl_c_stops_both_with_130_and_writes_nothing(tmp_path):
         rc, _, err = finish(process, timeout=30)
         assert rc == 130 and err.strip().endswith("fara-drake: interrupted"), err
     assert not (tmp_path / "arm").exists() and not (tmp_path / "ctrl").exists()
+
+
+def test_a_udpm_url_gets_a_receive_buffer_unless_it_sets_one():
+    from fara_drake.hardware.link import RECEIVE_BUFFER, lcm_url
+    assert lcm_url("udpm://239.255.76.67:7667?ttl=0") == \
+        f"udpm://239.255.76.67:7667?ttl=0&recv_buf_size={RECEIVE_BUFFER}"
+    assert lcm_url("udpm://239.255.76.67:7667") == \
+        f"udpm://239.255.76.67:7667?recv_buf_size={RECEIVE_BUFFER}"
+    assert lcm_url("udpm://239.255.76.67:7667?recv_buf_size=1000") == \
+        "udpm://239.255.76.67:7667?recv_buf_size=1000"
+    assert lcm_url("memq://") == "memq://"

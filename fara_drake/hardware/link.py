@@ -102,10 +102,24 @@ def check_channel(flag: str, channel: str) -> None:
                         f"digits or _ . - /")
 
 
+RECEIVE_BUFFER = 4 * 2 ** 20  # bytes
+
+
+def lcm_url(url: str) -> str:
+    """The URL a DrakeLcm opens: a udpm URL without `recv_buf_size` asks for a receive
+    buffer of RECEIVE_BUFFER bytes. At 1 kHz a process descheduled for 50 ms on a loaded
+    machine comes back to 50 statuses; with the system's default buffer (208 KiB here)
+    one in ten statuses was lost at a load average of 14 on 2 cores, with 4 MiB one in 150
+    (docs/hardware.md)."""
+    if not url.startswith("udpm://") or "recv_buf_size=" in url:
+        return url
+    return f"{url}{'&' if '?' in url else '?'}recv_buf_size={RECEIVE_BUFFER}"
+
+
 def open_lcm(spec: LinkSpec):
-    """A DrakeLcm on the checked URL."""
+    """A DrakeLcm on the checked URL (with `lcm_url`'s receive buffer)."""
     from pydrake.lcm import DrakeLcm
-    return DrakeLcm(spec.url)
+    return DrakeLcm(lcm_url(spec.url))
 
 
 def joint_count_error(kind: str, channel: str, found: int, expected: int):

@@ -23,7 +23,7 @@ from ..diagram import add_scenario_plant
 from ..references import ReferenceSource
 from ..scenario import Scenario
 from ..sensors import add_sensors
-from ..simulation import Trajectory, initial_simulator
+from ..simulation import Trajectory, initial_simulator, resolve_params
 from .serve import controller_scenario
 
 
@@ -71,6 +71,7 @@ def replay(scenario: Scenario, controller: str, ages, params=None) -> Trajectory
     plant, _ = add_scenario_plant(builder, scenario)
     n, period, p = scenario.num_joints, scenario.control_period, scenario.perturbations
     sensed = controller_scenario(scenario)
+    params = params if params is not None else resolve_params(scenario, controller)
     ctrl = builder.AddNamedSystem("controller", make_controller(controller, params,
                                                                 scenario=sensed))
     reference = builder.AddNamedSystem("reference", ReferenceSource(scenario.reference))

@@ -16,8 +16,10 @@ samples at t_k+1 a measurement one period old: the in-process run with
 sensor delay plus this one period (A5R's delay compensation reads it); the first status
 is also answered with the command for t_0 itself, so the arm starts with a torque.
 
-The controller sees only what arrives: a status that a newer one replaced before the loop
-took it is skipped (counted). No new status for `stale_periods` periods is stale status:
+The controller sees only what arrives, and every status that arrives: when several came
+while it was busy, it takes them in order (its memory, a TDE's history or an observer,
+sees each measurement) and publishes only the answer to the newest; the others are
+counted as skipped. No new status for `stale_periods` periods is stale status:
 the loop sends one zero-torque command, stops and says when (policy: zero torque; the
 arm's own watchdog then takes over).
 """
@@ -42,16 +44,15 @@ DEFAULT_WAIT = 30.0  # s for the first status
 
 
 class StatusInbox:
-    """An LCM handler on the status channel: keeps the newest status (wall time of arrival,
-    time stamp, q, qdot, measured torque), counts those replaced before they were taken,
-    and holds the first message with the wrong joint count."""
+    """An LCM handler on the status channel: queues each status that arrives (wall time of
+    arrival, time stamp, q, qdot, measured torque) and holds the first message with the
+    wrong joint count."""
 
     def __init__(self, n: int, channel: str):
         from drake import lcmt_iiwa_status
         self._decode = lcmt_iiwa_status.decode
         self.n, self.channel = n, channel
-        self.latest = None
-        self.replaced = 0
+        self.queue = []
         self.bad: LinkError | None = None
 
     def __call__(self, data: bytes) -> None:
@@ -61,14 +62,13 @@ class StatusInbox:
         if wrong is not None:
             self.bad = self.bad or wrong
             return
-        if self.latest is not None and self.latest[1] != m.utime:
-            self.replaced += 1
-        self.latest = (wall, m.utime, m.joint_position_measured, m.joint_velocity_estimated,
-                       m.joint_torque_measured)
+        self.queue.append((wall, m.utime, m.joint_position_measured,
+                           m.joint_velocity_estimated, m.joint_torque_measured))
 
-    def take(self):
-        latest, self.latest = self.latest, None
-        return latest
+    def take(self) -> list:
+        """The statuses that arrived since the last call, oldest first."""
+        taken, self.queue = self.queue, []
+        return taken
 
 
 @dataclass

@@ -36,19 +36,24 @@ class ControllerLoop:
         self.recv, self.done, self.compute = (np.full(size, np.nan) for _ in range(3))
         self.q, self.v, self.tau = (np.full((size, n), np.nan) for _ in range(3))
         self.last_k, self.last_wall, self.stop = -1, math.nan, None
+        self.skipped = 0
 
     def run(self):
         """Serves until the status at the scenario's end is answered, or the status is
         stale; on any exception (a controller's failure, Ctrl-C) sends zero torque first."""
         from .serve_record import serve_session
         try:
-            status = self._wait_first()
-            self.answer(status, first=True)
-            while self.last_k < self.steps:
-                status = self._next()
-                if status is None:
+            batch = self._wait_first()
+            self.answer(batch[0], first=True, publish=len(batch) == 1)
+            batch = batch[1:]
+            while True:
+                for status in batch:
+                    self.answer(status, publish=status is batch[-1])
+                if self.last_k >= self.steps:
                     break
-                self.answer(status)
+                batch = self._next()
+                if not batch:
+                    break
         except BaseException:
             self.send_zero()
             raise
@@ -59,32 +64,46 @@ class ControllerLoop:
         if self.inbox.bad is not None:
             raise self.inbox.bad
 
-    def _wait_first(self):
+    def _wait_first(self) -> list:
         deadline = time.monotonic() + self.wait
-        while self.inbox.latest is None:
+        while not self.inbox.queue:
             if time.monotonic() > deadline:
                 raise LinkError(f"no status on {self.link.status_channel} at {self.link.url} "
                                 f"within {self.wait:g} s (is the arm or `fara-drake plant` "
                                 f"running with the same --lcm and channels?)")
             self._receive()
-        return self.inbox.take()
+        return self._fresh(self.inbox.take(), -1)
 
-    def _next(self):
-        """The newest status not answered yet; None (and `stop` said) when it is stale."""
+    def _fresh(self, statuses: list, after: int) -> list:
+        """The statuses of samples after `after`, once each (the arm repeats its status
+        while it waits or holds)."""
+        fresh, last = [], after
+        for status in statuses:
+            k = round(status[1] * 1e-6 / self.period)
+            if k > last:
+                fresh.append(status)
+                last = k
+        return fresh
+
+    def _next(self) -> list:
+        """The statuses not answered yet, oldest first; [] (and `stop` said) when the
+        status is stale."""
         while True:
-            status = self.inbox.take()
-            if status is not None and round(status[1] * 1e-6 / self.period) > self.last_k:
-                return status
+            batch = self._fresh(self.inbox.take(), self.last_k)
+            if batch:
+                return batch
             if time.monotonic() - self.last_wall > self.stale_after:
                 t = self.last_k * self.period
                 self.stop = (f"stale status: no new status on {self.link.status_channel} for "
                              f"{self.stale_after:g} s after the one of t = {t:.3f} s; sent "
                              f"zero torque and stopped")
                 self.send_zero()
-                return None
+                return []
             self._receive()
 
-    def answer(self, status, first: bool = False) -> None:
+    def answer(self, status, first: bool = False, publish: bool = True) -> None:
+        """Advances the controller to the time of the answer to `status` and records it;
+        publishes the answer unless `publish` is False (a newer status is waiting)."""
         wall, utime, q, v, measured = status
         t = utime * 1e-6
         k = round(t / self.period)
@@ -95,8 +114,9 @@ class ControllerLoop:
         if first:
             self.context.SetTime(t)
             self.simulator.Initialize()
-            self.tau[k] = self._advance_and_publish(t)
-        tau = self._advance_and_publish(t + self.period)
+            self.tau[k] = self._advance(t, publish)
+        tau = self._advance(t + self.period, publish)
+        self.skipped += not publish
         self.done[k] = time.monotonic()
         self.compute[k] = self.done[k] - start
         if k + 1 < len(self.tau):
@@ -104,12 +124,13 @@ class ControllerLoop:
         self.recv[k], self.q[k], self.v[k] = wall, q, v
         self.last_k, self.last_wall = k, wall
 
-    def _advance_and_publish(self, t: float) -> np.ndarray:
+    def _advance(self, t: float, publish: bool) -> np.ndarray:
         """Advances just past t (so that the controller's update at t is done) and
-        publishes its torque, stamped t."""
+        publishes its torque, stamped t, if `publish`."""
         self.simulator.AdvanceTo(t + 1e-6 * self.period)
-        self._ports["command_time"].FixValue(self.context, [t])
-        self.parts.publisher.ForcedPublish(self._publish_context)
+        if publish:
+            self._ports["command_time"].FixValue(self.context, [t])
+            self.parts.publisher.ForcedPublish(self._publish_context)
         return self.parts.diagram.GetOutputPort("torque").Eval(self.context).copy()
 
     def send_zero(self) -> None:

@@ -44,14 +44,16 @@ def serve_session(loop) -> ServeSession:
 def serve_timing(loop, answered: np.ndarray, latency: np.ndarray) -> dict:
     """The controller side's timing: latency from a status's arrival to its command's
     publication, compute time per step, jitter of the status's arrival, and deadline
-    misses as this side sees them: statuses it skipped (a newer one had arrived) and
-    answers published after the next status had arrived (overruns)."""
+    misses as this side sees them: statuses it answered without publishing (a newer one
+    had arrived) or never received, and answers published after the next status had
+    arrived (overruns)."""
     period = loop.period
     recv, done = loop.recv[answered], loop.done[answered]
     consecutive = np.diff(answered) == 1
     overruns = int(np.sum(done[:-1][consecutive] > recv[1:][consecutive]))
     expected = int(answered[-1] - answered[0] + 1) if answered.size else 0
-    skipped = expected - answered.size
+    lost = expected - answered.size  # statuses that never arrived
+    skipped = loop.skipped + lost
     return {
         "latency_ms": distribution(latency[answered]),
         "compute_ms": distribution(loop.compute[answered]),
@@ -59,6 +61,7 @@ def serve_timing(loop, answered: np.ndarray, latency: np.ndarray) -> dict:
         "deadline_misses": misses(overruns + skipped, expected),
         "overruns": overruns,
         "skipped_statuses": int(skipped),
+        "lost_statuses": int(lost),
         "budget_ms": period * 1e3,
         "wall_s": float(recv[-1] - recv[0]) if answered.size else None,
     }
