@@ -75,12 +75,12 @@ class ControllerLoop:
         return self._fresh(self.inbox.take(), -1)
 
     def _fresh(self, statuses: list, after: int) -> list:
-        """The statuses of samples after `after`, once each (the arm repeats its status
-        while it waits or holds)."""
+        """The statuses of samples after `after` and within the session, once each (the
+        arm repeats its status while it waits or holds)."""
         fresh, last = [], after
         for status in statuses:
             k = round(status[1] * 1e-6 / self.period)
-            if k > last:
+            if last < k <= self.steps:
                 fresh.append(status)
                 last = k
         return fresh
