@@ -18,10 +18,10 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from fara_drake.metrics import compute
-from fara_drake.results import atomic_write_text
-from fara_drake.scenario import PAPER_CASES
-from fara_drake.simulation import simulate
+from fara_drake.sim.metrics import compute
+from fara_drake.output.results import atomic_write_text
+from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim.simulation import simulate
 
 CASE = "sinusoidal"
 
@@ -77,7 +77,7 @@ def replay_rmse(method: str, rate: float, duration: float, ages) -> list[float]:
 
 
 def _scenario(rate: float, duration: float, method: str):
-    from fara_drake.scenario import apply_overrides
+    from fara_drake.config.scenario import apply_overrides
     scenario = PAPER_CASES[CASE].replace(duration=duration)
     return apply_overrides(scenario, _overrides(rate, method))
 

@@ -1,7 +1,7 @@
 """The simulated arm behind an LCM driver: `fara-drake plant`'s diagram and run.
 
 The scenario's plant, disturbance, friction, actuators and sensors (the same parts as
-`run`'s diagram, fara_drake/diagram.py), with Drake's driver systems in place of the
+`run`'s diagram, fara_drake/sim/diagram.py), with Drake's driver systems in place of the
 controller, as Drake's `examples/hardware_sim` builds a simulated station:
 
     IIWA_COMMAND -> LcmSubscriberSystem -> IiwaCommandReceiver (torque only)
@@ -30,13 +30,13 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput
 
-from ..actuators import add_actuators
-from ..diagram import add_scenario_plant
-from ..guard import DivergenceGuard
-from ..model import effort_limits
-from ..scenario import Scenario
-from ..sensors import add_sensors
-from ..simulation import initial_simulator
+from ..plant.actuators import add_actuators
+from ..sim.diagram import add_scenario_plant
+from ..sim.guard import DivergenceGuard
+from ..plant.model import effort_limits
+from ..config.scenario import Scenario
+from ..plant.sensors import add_sensors
+from ..sim.simulator import initial_simulator
 from .link import LinkError, LinkSpec, joint_count_error, open_lcm
 from .safety import STOP_NONE, DriverLatch
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..simulation import Trajectory
+from ..sim.simulation import Trajectory
 from .safety import STOP_NONE, STOP_RANGE, STOP_WATCHDOG
 from .timing import distribution, jitter, misses
 

@@ -1,6 +1,6 @@
 """A session's folder: metrics.json (as `run` writes it, plus `timing`), timeseries.csv
 (the run's columns plus the wall clock and the timing of each sample) and timing.png.
-The folder is replaced as a whole (fara_drake/results.py), so a session that fails
+The folder is replaced as a whole (fara_drake/output/results.py), so a session that fails
 before it is written leaves nothing half written."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import json
 
 import numpy as np
 
-from ..plotting import png_bytes, subplots
-from ..results import metrics_record, replace_folder, timeseries_csv
+from ..output.plotting import png_bytes, subplots
+from ..output.results import metrics_record, replace_folder, timeseries_csv
 
 SESSION_FILES = ("metrics.json", "timeseries.csv", "timing.png")
 
@@ -32,7 +32,7 @@ def write_session(out, trajectory, metrics, extra: dict, columns: dict, figure) 
     if metrics is not None:
         record = metrics_record(trajectory, metrics, extra)
     else:
-        from ..results import json_safe
+        from ..output.results import json_safe
         scenario = trajectory.scenario
         record = json_safe({"case": scenario.name, "controller": trajectory.controller,
                             "duration": scenario.duration,

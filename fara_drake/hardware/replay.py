@@ -8,7 +8,7 @@ as `serve` builds it), and `ReplayLatch` applies over [t_k, t_k+1) the controlle
 of t_k - a_k T. With every a_k = 0 this is the in-process run with one period of sensor
 delay; with a session's ages it is the loop that session ran, minus what a loaded machine
 does to the controller side (statuses it skipped). Its RMSE is the reference for the
-session's tracking (tests/test_hardware.py).
+session's tracking (tests/hardware/test_hardware.py).
 """
 
 from __future__ import annotations
@@ -17,13 +17,14 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from ..actuators import add_actuators
+from ..plant.actuators import add_actuators
 from ..controllers import make_controller
-from ..diagram import add_scenario_plant
-from ..references import ReferenceSource
-from ..scenario import Scenario
-from ..sensors import add_sensors
-from ..simulation import Trajectory, initial_simulator, resolve_params
+from ..sim.diagram import add_scenario_plant
+from ..plant.references import ReferenceSource
+from ..config.scenario import Scenario
+from ..plant.sensors import add_sensors
+from ..sim.simulation import Trajectory, resolve_params
+from ..sim.simulator import initial_simulator
 from .serve import controller_scenario
 
 

@@ -34,8 +34,8 @@ from pydrake.systems.framework import DiagramBuilder, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem
 
 from ..controllers import make_controller
-from ..references import ReferenceSource
-from ..scenario import Scenario
+from ..plant.references import ReferenceSource
+from ..config.scenario import Scenario
 from .link import LinkError, LinkSpec, joint_count_error, open_lcm
 
 LOOP_DELAY = 1  # control periods between a status and the arm applying its answer

@@ -9,7 +9,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from ..scenario import Scenario
+from ..config.scenario import Scenario
 from .link import LinkError, LinkSpec, stamp
 from .serve import DEFAULT_STALE_PERIODS, DEFAULT_WAIT, ControllerParts, StatusInbox
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..simulation import Trajectory
+from ..sim.simulation import Trajectory
 from .timing import distribution, jitter, misses
 
 

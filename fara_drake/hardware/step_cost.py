@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from ..scenario import Scenario
+from ..config.scenario import Scenario
 from .link import LinkSpec, stamp
 from .serve import build_controller_side
 from .serve_loop import ControllerLoop

@@ -22,7 +22,7 @@ from fara_drake.cli import main
 from fara_drake.hardware.link import LinkError, LinkSpec, check_url
 from fara_drake.hardware.safety import STOP_NONE, STOP_RANGE, STOP_WATCHDOG, DriverLatch
 from fara_drake.hardware.timing import distribution, jitter, misses
-from fara_drake.scenario import PAPER_CASES
+from fara_drake.config.scenario import PAPER_CASES
 
 _ports = itertools.count()
 
@@ -193,7 +193,7 @@ def in_process(method, ages=None):
     """The session's loop in one Simulator (fara_drake/hardware/replay.py): the command
     ages `ages` of the session, or all 0 (the in-process run with one period of delay)."""
     from fara_drake.hardware.replay import replay
-    from fara_drake.metrics import compute
+    from fara_drake.sim.metrics import compute
     scenario = PAPER_CASES["sinusoidal"].replace(duration=SESSION)
     ages = np.zeros(round(SESSION / 1e-3) + 1) if ages is None else ages
     return np.array(compute(replay(scenario, method, ages)).rmse)
@@ -202,8 +202,8 @@ def in_process(method, ages=None):
 def test_the_replay_with_every_command_in_time_is_the_run_with_one_period_of_delay():
     from dataclasses import replace
 
-    from fara_drake.metrics import compute
-    from fara_drake.simulation import simulate
+    from fara_drake.sim.metrics import compute
+    from fara_drake.sim.simulation import simulate
     scenario = PAPER_CASES["sinusoidal"].replace(duration=SESSION)
     delayed = scenario.replace(sensors=replace(scenario.sensors, delay=1))
     assert np.array_equal(in_process("A4"), compute(simulate(delayed, "A4")).rmse)

@@ -7,14 +7,14 @@ import sys
 import time
 from pathlib import Path
 
-from .hardware.link import COMMAND_CHANNEL, DEFAULT_URL, STATUS_CHANNEL, LinkSpec
+from ..hardware.link import COMMAND_CHANNEL, DEFAULT_URL, STATUS_CHANNEL, LinkSpec
 
 
 def add_hardware_commands(sub) -> None:
     """The two commands' parsers, on the `fara-drake` subparsers `sub`."""
-    from .cli import _positive_int, add_perturbation_options
-    from .controllers import available
-    from .scenario import PAPER_CASES
+    from .main import _positive_int, add_perturbation_options
+    from ..controllers import available
+    from ..config.scenario import PAPER_CASES
     serve = sub.add_parser("serve", help="run a controller against an arm over LCM, paced by "
                                          "the arm's status (real time)")
     plant = sub.add_parser("plant", help="a simulated arm behind an LCM driver, at real-time "
@@ -45,20 +45,20 @@ def _link(args) -> LinkSpec:
 
 
 def _check_seconds(flag: str, value: float) -> None:
-    from .cli import UsageError
+    from ..errors import UsageError
     if not (value == value and 0 < value < float("inf")):
         raise UsageError(f"{flag} {value!r}: must be a positive number of seconds")
 
 
 def _resolve(args, controller: str | None):
     """(scenario, params, out) with every input checked before any message is sent."""
-    from .cli import (UsageError, check_options_apply, drake_warnings_held, option_overrides,
+    from .main import (UsageError, check_options_apply, drake_warnings_held, option_overrides,
                       resolve_run)
-    from .hardware.files import SESSION_FILES
-    from .metrics import RMSE_START
-    from .preflight import check_buildable, check_inputs
-    from .results import check_output_dir, output_path
-    from .scenario import apply_overrides, load_scenario
+    from ..hardware.files import SESSION_FILES
+    from ..sim.metrics import RMSE_START
+    from ..sim.preflight import check_buildable, check_inputs
+    from ..output.results import check_output_dir, output_path
+    from ..config.scenario import apply_overrides, load_scenario
     _check_seconds("--wait", args.wait)
     with drake_warnings_held():
         if controller is not None:
@@ -83,8 +83,8 @@ def _resolve(args, controller: str | None):
 
 
 def cmd_serve(args) -> int:
-    from .hardware.serve import build_controller_side
-    from .hardware.serve_loop import ControllerLoop
+    from ..hardware.serve import build_controller_side
+    from ..hardware.serve_loop import ControllerLoop
     link = _link(args)
     scenario, params, out = _resolve(args, args.controller)
     parts = build_controller_side(scenario, args.controller, params, link)
@@ -95,12 +95,12 @@ def cmd_serve(args) -> int:
 
 
 def cmd_plant(args) -> int:
-    from .hardware.arm import run_arm
+    from ..hardware.arm import run_arm
     link = _link(args)
     _check_seconds("--watchdog", args.watchdog)
     scenario, _, out = _resolve(args, None)
     if args.watchdog < scenario.control_period:
-        from .cli import UsageError
+        from ..errors import UsageError
         raise UsageError(f"--watchdog {args.watchdog:g}: must be at least one control period "
                          f"({scenario.control_period:g} s)")
     print(f"arm {scenario.name} on {link.url} ({link.command_channel} -> "
@@ -113,8 +113,8 @@ def cmd_plant(args) -> int:
 
 def serve_report(session, scenario, controller: str, params, out) -> int:
     """Writes the controller side's folder, prints its table and timing; 1 if it stopped."""
-    from .cli import effort_check, format_table, settling_bounds
-    from .hardware.files import timing_figure, write_session
+    from .main import effort_check, format_table, settling_bounds
+    from ..hardware.files import timing_figure, write_session
     trajectory, timing = session.trajectory, session.timing
     metrics = _metrics(trajectory)
     extra = {"params": params.as_dict() if params is not None else {},
@@ -142,8 +142,8 @@ def serve_report(session, scenario, controller: str, params, out) -> int:
 
 def plant_report(session, out, wall: float) -> int:
     """Writes the arm side's folder, prints its table and timing; 1 if the driver stopped."""
-    from .cli import format_table
-    from .hardware.files import timing_figure, write_session
+    from .main import format_table
+    from ..hardware.files import timing_figure, write_session
     trajectory, timing = session.trajectory, session.timing
     metrics = _metrics(trajectory)
     extra = {"wall_time": wall, "timing": timing, "stopped": session.stop,
@@ -163,14 +163,14 @@ def plant_report(session, out, wall: float) -> int:
 
 
 def _metrics(trajectory):
-    from .metrics import RMSE_START, compute
+    from ..sim.metrics import RMSE_START, compute
     if len(trajectory.t) < 2 or trajectory.t[-1] < RMSE_START + trajectory.scenario.control_period:
         return None
     return compute(trajectory)
 
 
 def _print_timing(side: str, timing: dict, *items) -> None:
-    from .hardware.timing import describe
+    from ..hardware.timing import describe
     for key, label in items:
         print(describe(f"{side} {label}", timing[key]))
     m = timing["deadline_misses"]
