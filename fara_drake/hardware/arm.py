@@ -37,7 +37,7 @@ from ..plant.model import effort_limits
 from ..config.scenario import Scenario
 from ..plant.sensors import add_sensors
 from ..sim.simulator import initial_simulator
-from .link import LinkError, LinkSpec, joint_count_error, open_lcm
+from .link import LinkError, LinkSpec, MessageHandler, open_lcm
 from .safety import STOP_NONE, DriverLatch
 
 DEFAULT_WATCHDOG = 0.1  # s without a new command before the driver stops
@@ -45,30 +45,24 @@ DEFAULT_WAIT = 30.0  # s for the first command
 HOLD_AFTER = 0.2  # s of held status after the run
 
 
-class CommandArrivals:
-    """An LCM handler on the command channel: the wall time (time.monotonic, the same
-    clock in every process of this machine) at which each command stamp was first seen,
-    and the first message with the wrong joint count."""
+class CommandArrivals(MessageHandler):
+    """The command channel's handler: the wall time at which each command stamp was first
+    seen, and the first message with the wrong joint count."""
+
+    kind = "a command"
 
     def __init__(self, n: int, channel: str, period: float, steps: int):
         from drake import lcmt_iiwa_command
-        self._decode = lcmt_iiwa_command.decode
-        self.n, self.channel, self.period = n, channel, period
+        super().__init__(lcmt_iiwa_command, "num_torques", n, channel)
+        self.period = period
         self.wall = np.full(steps + 3, np.nan)
         self.count = 0
-        self.bad: LinkError | None = None
 
-    def __call__(self, data: bytes) -> None:
-        now = time.monotonic()
-        message = self._decode(data)
-        wrong = joint_count_error("a command", self.channel, message.num_torques, self.n)
-        if wrong is not None:
-            self.bad = self.bad or wrong
-            return
+    def accept(self, wall: float, message) -> None:
         self.count += 1
         k = round(message.utime * 1e-6 / self.period)
         if 0 <= k < len(self.wall) and math.isnan(self.wall[k]):
-            self.wall[k] = now
+            self.wall[k] = wall
 
 
 class WallClock(LeafSystem):

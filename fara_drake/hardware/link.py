@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ipaddress
 import re
+import time
 from dataclasses import dataclass
 from urllib.parse import parse_qsl, urlsplit
 
@@ -133,3 +134,30 @@ def joint_count_error(kind: str, channel: str, found: int, expected: int):
 def stamp(t: float) -> int:
     """Seconds as a message's utime (whole microseconds)."""
     return int(round(t * 1e6))
+
+
+class MessageHandler:
+    """An LCM handler of one channel: decodes each message of `message_type`, keeps the
+    first one whose joint count (field `joints`) is not the arm's in `bad`, and passes
+    the others to `accept(wall, message)` with their arrival time (time.monotonic, the
+    same clock in every process of a machine)."""
+
+    kind = "a message"
+
+    def __init__(self, message_type, joints: str, n: int, channel: str):
+        self._decode, self._joints = message_type.decode, joints
+        self.n, self.channel = n, channel
+        self.bad: LinkError | None = None
+
+    def __call__(self, data: bytes) -> None:
+        wall = time.monotonic()
+        message = self._decode(data)
+        wrong = joint_count_error(self.kind, self.channel, getattr(message, self._joints),
+                                  self.n)
+        if wrong is not None:
+            self.bad = self.bad or wrong
+            return
+        self.accept(wall, message)
+
+    def accept(self, wall: float, message) -> None:
+        raise NotImplementedError

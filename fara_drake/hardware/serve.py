@@ -26,7 +26,6 @@ arm's own watchdog then takes over).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, replace
 
 from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
@@ -36,32 +35,26 @@ from pydrake.systems.lcm import LcmPublisherSystem
 from ..controllers import make_controller
 from ..plant.references import ReferenceSource
 from ..config.scenario import Scenario
-from .link import LinkError, LinkSpec, joint_count_error, open_lcm
+from .link import LinkSpec, MessageHandler, open_lcm
 
 LOOP_DELAY = 1  # control periods between a status and the arm applying its answer
 DEFAULT_STALE_PERIODS = 100
 DEFAULT_WAIT = 30.0  # s for the first status
 
 
-class StatusInbox:
-    """An LCM handler on the status channel: queues each status that arrives (wall time of
+class StatusInbox(MessageHandler):
+    """The status channel's handler: queues each status that arrives (wall time of
     arrival, time stamp, q, qdot, measured torque) and holds the first message with the
     wrong joint count."""
 
+    kind = "a status"
+
     def __init__(self, n: int, channel: str):
         from drake import lcmt_iiwa_status
-        self._decode = lcmt_iiwa_status.decode
-        self.n, self.channel = n, channel
+        super().__init__(lcmt_iiwa_status, "num_joints", n, channel)
         self.queue = []
-        self.bad: LinkError | None = None
 
-    def __call__(self, data: bytes) -> None:
-        wall = time.monotonic()
-        m = self._decode(data)
-        wrong = joint_count_error("a status", self.channel, m.num_joints, self.n)
-        if wrong is not None:
-            self.bad = self.bad or wrong
-            return
+    def accept(self, wall: float, m) -> None:
         self.queue.append((wall, m.utime, m.joint_position_measured,
                            m.joint_velocity_estimated, m.joint_torque_measured))
 
