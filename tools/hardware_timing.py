@@ -83,9 +83,13 @@ def _scenario(rate: float, duration: float, method: str):
 
 
 def in_process_rmse(method: str, rate: float, duration: float) -> list[float]:
+    from fara_drake.errors import SimulationDiverged
     scenario = _scenario(rate, duration, method)
     scenario = scenario.replace(sensors=replace(scenario.sensors, delay=1))
-    return compute(simulate(scenario, method)).rmse
+    try:
+        return compute(simulate(scenario, method)).rmse
+    except SimulationDiverged:  # the loop itself is unstable at this rate
+        return None
 
 
 def row(r: dict) -> str:

@@ -40,18 +40,18 @@ class ReplayLatch(LeafSystem):
         self._depth = int(self.ages.max(initial=0)) + 1
         self._command = self.DeclareVectorInputPort("command", n)
         self._past = self.DeclareDiscreteState(n * self._depth)
+        # The age of the period under way, set at its sample: at t_k+1 before that
+        # instant's update (an integrator stage ends the period there) it is still a_k.
+        self._current = self.DeclareDiscreteState(np.array([float(self.ages[0])]))
         self.DeclareVectorOutputPort(
             "torque", n, self._calc,
             prerequisites_of_calc={self.input_port_ticket(self._command.get_index()),
-                                   self.discrete_state_ticket(self._past), self.time_ticket()})
+                                   self.discrete_state_ticket(self._past),
+                                   self.discrete_state_ticket(self._current)})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
-    def _age(self, t: float) -> int:
-        k = min(int(np.floor(t / self.period + 1e-9)), len(self.ages) - 1)
-        return int(self.ages[k])
-
     def _calc(self, context, output: BasicVector):
-        age = self._age(context.get_time())
+        age = int(context.get_discrete_state(self._current).get_value()[0])
         if age == 0:
             output.SetFromVector(self._command.Eval(context))
             return
@@ -63,6 +63,8 @@ class ReplayLatch(LeafSystem):
         held = self._command.Eval(context)  # the command of the sample before this one
         discrete_state.get_mutable_vector(self._past).SetFromVector(
             np.concatenate([held, past[: -self.n]]))
+        k = min(round(context.get_time() / self.period), len(self.ages) - 1)
+        discrete_state.get_mutable_vector(self._current).SetFromVector([float(self.ages[k])])
 
 
 def replay(scenario: Scenario, controller: str, ages, params=None) -> Trajectory:

@@ -37,6 +37,22 @@ class ControllerLoop:
         self.q, self.v, self.tau = (np.full((size, n), np.nan) for _ in range(3))
         self.last_k, self.last_wall, self.stop = -1, math.nan, None
         self.skipped = 0
+        self._warm_up()
+
+    def _warm_up(self, periods: int = 20) -> None:
+        """Runs the controller for a few periods at q0 on a context of its own, before any
+        status: the first steps of a process are slow (allocations, caches), and they
+        would otherwise be the session's first answers. Nothing is published (the
+        publisher publishes only when forced) and the session's context is untouched, as
+        with the preflight's first-sample check of `run`."""
+        context = self.parts.diagram.CreateDefaultContext()
+        x0 = np.r_[self.scenario.q0, self.scenario.v0]
+        self._ports["state"].FixValue(context, x0)
+        self._ports["command_time"].FixValue(context, [0.0])
+        if "applied_torque" in self._ports:
+            self._ports["applied_torque"].FixValue(context, np.zeros(len(self.scenario.q0)))
+        Simulator(self.parts.diagram, context).AdvanceTo(periods * self.period)
+        self.parts.diagram.GetOutputPort("torque").Eval(context)
 
     def run(self):
         """Serves until the status at the scenario's end is answered, or the status is

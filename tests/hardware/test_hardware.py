@@ -210,15 +210,24 @@ def test_the_replay_with_every_command_in_time_is_the_run_with_one_period_of_del
 
 
 def test_the_replay_holds_the_command_of_the_age_given():
+    """As in the diagram: at t_k the latch's update sees the controller's torque before
+    that instant's update (the command of t_k-1); over the period it holds the command of
+    t_k - a_k T, also at t_k+1 before the next update (where an integrator stage ends)."""
     from fara_drake.hardware.replay import ReplayLatch
     latch = ReplayLatch(1, 0.001, [0, 0, 2, 1])
     context = latch.CreateDefaultContext()
-    for k, command in enumerate([10.0, 11.0, 12.0, 13.0]):
+    commands = [10.0, 11.0, 12.0, 13.0]  # the command of t_0, t_1, ...
+    held = []
+    for k, command in enumerate(commands):
         context.SetTime(k * 1e-3)
-        latch.get_input_port().FixValue(context, [command])
-        held = latch.get_output_port().Eval(context)[0]
-        assert held == [10.0, 11.0, 10.0, 12.0][k]  # ages 0, 0, 2, 1
+        latch.get_input_port().FixValue(context, [commands[k - 1] if k else 0.0])
         context.SetDiscreteState(latch.EvalUniquePeriodicDiscreteUpdate(context))
+        latch.get_input_port().FixValue(context, [command])
+        held.append(latch.get_output_port().Eval(context)[0])
+        if k == 2:  # the period's end, before the update of t_3: still age 2
+            context.SetTime(3e-3)
+            assert latch.get_output_port().Eval(context)[0] == 10.0
+    assert held == [10.0, 11.0, 10.0, 12.0]  # ages 0, 0, 2, 1
 
 
 OVERLOADED = 20  # periods: a command held this long means the machine stalled a process
