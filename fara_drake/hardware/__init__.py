@@ -7,5 +7,9 @@
   Drake's `IiwaCommandReceiver` / `IiwaStatusSender`, the latch, clamping, watchdog and
   range stop;
 - `timing`: latency, compute time, jitter and deadline misses;
+- `replay`: a session's loop in one Simulator, with its measured command ages;
+- `step_cost`: the controller's compute time per step in serve's loop (benchmarks/run.py);
 - `files`: a session's folder (metrics.json, timeseries.csv, timing.png).
+
+docs/hardware.md explains the timing and what was measured.
 """

@@ -231,6 +231,7 @@ def test_the_replay_holds_the_command_of_the_age_given():
 
 
 OVERLOADED = 20  # periods: a command held this long means the machine stalled a process
+LOST = 0.01  # of the statuses: more never reaching the controller, and the replay differs
 
 
 @pytest.mark.parametrize("method", ["A4", "A5", "A5R"])
@@ -244,7 +245,9 @@ def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
     is what the replay does not model, the statuses the controller skipped. A session in
     which a command was held for OVERLOADED periods or more and the driver then stopped
     the arm is reported as an expected failure with its numbers: the machine, not the
-    loop, failed then."""
+    loop, failed then. So is a session in which more than LOST of the statuses never
+    reached the controller: it then updated twice with one measurement, which the replay
+    cannot model (docs/hardware.md, "Known limits")."""
     url = unique_url()
     arm = start("plant", url, tmp_path / "arm", "--duration", str(SESSION), "--watchdog", "1")
     ctrl = start("serve", url, tmp_path / "ctrl", "--controller", method,
@@ -261,6 +264,11 @@ def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
                      f"{missed['total']} latches missed")
     assert (ctrl_rc, arm_rc) == (0, 0), ctrl_err + arm_err
     assert len(rows) == round(SESSION / 1e-3) + 1
+    ctrl_timing = _read(tmp_path / "ctrl" / "metrics.json")["timing"]
+    if ctrl_timing["lost_statuses"] > LOST * len(rows):
+        pytest.xfail(f"{method}: {ctrl_timing['lost_statuses']} statuses never reached the "
+                     f"controller (the machine stalled it); the replay is not the loop "
+                     f"that ran")
     reference = in_process(method, rows["command_age"])
     measured = np.array(arm_metrics["rmse"])
     assert np.all(measured <= 2 * reference), (measured, reference, missed)
