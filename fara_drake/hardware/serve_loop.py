@@ -92,11 +92,12 @@ class ControllerLoop:
 
     def _fresh(self, statuses: list, after: int) -> list:
         """The statuses of samples after `after` and within the session, once each (the
-        arm repeats its status while it waits or holds)."""
+        arm repeats its status while it waits or holds). The arm's last status, of
+        t_N+1, also ends the session when the one of t_N was lost."""
         fresh, last = [], after
         for status in statuses:
             k = round(status[1] * 1e-6 / self.period)
-            if last < k <= self.steps:
+            if last < k <= self.steps + 1:
                 fresh.append(status)
                 last = k
         return fresh

@@ -29,6 +29,7 @@ class ServeSession:
 def serve_session(loop) -> ServeSession:
     period = loop.period
     rows = np.flatnonzero(np.isfinite(loop.recv) & np.isfinite(loop.tau).all(axis=1))
+    rows = rows[rows <= loop.steps]  # the arm's status after its end only closes the session
     t = rows * period
     q_d, v_d, a_d = loop.scenario.reference.evaluate(t[:, None])
     trajectory = Trajectory(loop.scenario, loop.parts.name, t, loop.q[rows], loop.v[rows],
