@@ -8,7 +8,9 @@
   joint. The command line exits 1.
 - `ControllerFailure`: a control law raised an exception that is not arithmetic (a bug,
   such as a typo in a user's controller); reported as such, never as a divergence or as
-  bad input. The command line exits 3.
+  bad input. The command line exits 3. `ControllerExit`, one kind of it: a controller
+  that ended the process (`sys.exit` at import, in its factory or in its law; `os._exit` or
+  a crash of the process that ran it, which `run` reports from its parent).
 """
 
 
@@ -77,3 +79,19 @@ class JointLeftRange(SimulationDiverged):
 
     def __reduce__(self):
         return type(self), (self.time, self.joint, self.lower, self.upper, self.q)
+
+
+class ControllerExit(ControllerFailure):
+    """A controller ended its process instead of returning (`how`: "called sys.exit(0)",
+    "killed its process with SIGSEGV", ...) while `stage` ("its module was imported",
+    "its factory ran", "its law ran at t = 0.0020 s")."""
+
+    def __init__(self, controller: str, how: str, stage: str):
+        self.how, self.stage = how, stage
+        RuntimeError.__init__(self, f"controller {controller} {how} while {stage}; a "
+                                    f"controller must return a System and torques, never "
+                                    f"end the process (a bug in the controller)")
+        self.controller, self.time, self.detail = controller, 0.0, how
+
+    def __reduce__(self):
+        return type(self), (self.controller, self.how, self.stage)

@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from ..sim import metrics as metrics_lib
-from ..controllers import available, get_method
+from ..controllers import METHODS, available, get_method
 from ..controllers.params import parse_override
 from ..errors import ControllerFailure, InputError, SimulationDiverged, UsageError
 from ..sim.preflight import MAX_CPU_SECONDS, check_buildable, check_cost, describe, run_cost
+from ..sim.isolation import ProcessDied, call_isolated, died_error
 from ..runtime.progress import MessageProgress
+from ..output.ownership import check_owned
 from ..output.results import RUN_FILES, check_output_dir, output_path, write_run
 from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
 from ..sim.simulation import resolve_params, simulate
@@ -282,10 +284,8 @@ def cmd_run(args) -> int:
     for line in tde_lines:
         print(line, flush=True)
     meshcat = start_meshcat(args)
-    print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
-          flush=True)
     start = time.perf_counter()
-    trajectory = simulate(scenario, args.controller, params, meshcat=meshcat)
+    trajectory = run_closed_loop(scenario, args.controller, params, meshcat)
     wall = time.perf_counter() - start
     metrics = metrics_lib.compute(trajectory)
     extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
@@ -315,13 +315,34 @@ def check_run(args):
     if scenario.duration <= metrics_lib.RMSE_START:
         raise UsageError(f"duration = {scenario.duration:g}: the RMSE window starts at "
                          f"{metrics_lib.RMSE_START:g} s, so a run must be longer")
-    out = Path(args.out) if args.out else output_path(
+    out = out_arg(args.out) if args.out else output_path(
         "results/runs", f"{scenario.name}-{controller_label(args.controller)}")
     check_output_dir(out, "--out", own_files=RUN_FILES)
     check_options_apply(args, scenario, params)
-    check_buildable(scenario, args.controller, params)
     check_cost(run_cost(scenario), describe(scenario), args.yes)
     return scenario, params, out
+
+
+def run_closed_loop(scenario, controller: str, params, meshcat=None):
+    """`run`'s closed loop in a process of its own (sim.isolation), so a controller that
+    kills it is reported; with a live Meshcat view (its server lives in this process), here."""
+    if meshcat is not None:
+        return checked_simulation(scenario, controller, params, meshcat)
+    try:
+        return call_isolated(checked_simulation, scenario, controller, params,
+                             controller=controller)
+    except ProcessDied as died:
+        raise died_error(died, controller, controller not in METHODS) from None
+
+
+def checked_simulation(scenario, controller: str, params, meshcat=None):
+    """The first sample's check (preflight.check_buildable), then the run, announced once
+    it starts (in a child, stdout is the caller's)."""
+    with drake_warnings_held():
+        check_buildable(scenario, controller, params)
+    print(f"simulating {scenario.name} with {controller} for {scenario.duration:g} s ...",
+          flush=True)
+    return simulate(scenario, controller, params, meshcat=meshcat)
 
 
 @contextlib.contextmanager
@@ -350,6 +371,12 @@ def check_options_apply(args, scenario, params) -> None:
     if delay is not None and "j" not in (params.as_dict() if params is not None else {}):
         raise UsageError(f"--tde-delay {delay:g}: controller {args.controller} has no TDE "
                          f"delay (A5 has, as its parameter j)")
+
+
+def out_arg(text: str) -> Path:
+    """An --out as written, with `..` read as check_output_dir reads it (`new/../x` is
+    `x`), so making the folder leaves no stray `new/`."""
+    return Path(os.path.normpath(text))
 
 
 def controller_label(name: str) -> str:
@@ -462,7 +489,7 @@ def reproduce_out(args) -> str:
     """reproduce's folder: --out, else results/paper (the representative model) or
     results/paper-MODEL."""
     if args.out:
-        return args.out
+        return str(out_arg(args.out))
     if args.model == "representative":
         return "results/paper"
     return str(output_path("results", f"paper-{Path(args.model).stem}"))
@@ -486,8 +513,9 @@ def cmd_sweep(args) -> int:
     from ..studies.plots import write_plots
     with drake_warnings_held():
         spec = load_spec(args.spec, base=args.case)
-        out = Path(args.out) if args.out else output_path("results/sweeps", spec.name)
+        out = out_arg(args.out) if args.out else output_path("results/sweeps", spec.name)
         check_output_dir(out, "--out")
+        check_owned(out, "sweep")
         check_cost(estimated_cost(spec), f"sweep {spec.name!r}: {count_points(spec)} points "
                    f"(base: {describe(spec.base)})", args.yes)
     start = time.perf_counter()
@@ -508,8 +536,9 @@ def cmd_study(args) -> int:
     with drake_warnings_held():
         specs = [_study_samples(spec, args) for spec in study_specs(args.name, args.case)]
     name = f"{args.name}-{case_label(args.case)}" if args.case else args.name
-    out = Path(args.out) if args.out else output_path("results/studies", name)
+    out = out_arg(args.out) if args.out else output_path("results/studies", name)
     check_output_dir(out, "--out")
+    check_owned(out, "study")
     check_cost(_total_cost(specs), f"study {args.name!r}: {sum(map(_points, specs))} points "
                f"(base: {describe(specs[0].base)})", args.yes)
     start = time.perf_counter()
@@ -552,8 +581,9 @@ def cmd_tune(args) -> int:
     from ..optimize.tune.run import load_spec
     from ..optimize.tune.report import tune_command
     spec = load_spec(args.spec)
-    out = Path(args.out) if args.out else output_path("results/tune", spec.name)
+    out = out_arg(args.out) if args.out else output_path("results/tune", spec.name)
     check_output_dir(out, "--out")
+    check_owned(out, "tune")
     check_cost(tune_cost(spec, args.trials or spec.trials),
                f"tune {spec.name!r}: {len(spec.methods)} methods x "
                f"{args.trials or spec.trials} trials on {len(spec.train)} train scenario(s)",
@@ -583,8 +613,9 @@ def cmd_calibrate(args) -> int:
     from ..optimize.calibrate.report import calibrate_command, estimated_cost
     with drake_warnings_held():
         spec = load_spec(args.spec)
-    out = Path(args.out) if args.out else output_path("results/calibrate", spec.name)
+    out = out_arg(args.out) if args.out else output_path("results/calibrate", spec.name)
     check_output_dir(out, "--out")
+    check_owned(out, "calibrate")
     trials = args.trials or spec.trials
     check_cost(estimated_cost(spec, trials), f"calibrate {spec.name!r}: {trials} trials of "
                f"{sum(len(spec.methods(spec.fit, c)) for c in spec.cases(spec.fit))} runs each",

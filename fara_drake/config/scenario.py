@@ -44,6 +44,14 @@ __all__ = ["Scenario", "PerturbationSpec", "ScenarioError", "PAPER_CASES", "load
 MIN_ACCURACY = 1e-12
 # Drake's schemes without an error estimate: with them it ignores use_error_control.
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
+# Whole numbers in a scenario stay below this (Drake's integers are at most 64 bits).
+MAX_WHOLE = 2 ** 63
+# The noise generator (Drake's RandomGenerator, an mt19937) keeps 32 bits of a seed: 0 and
+# 2^32 give the same noise, so a seed must be below this.
+SEED_LIMIT = 2 ** 32
+# A run records one row per control sample; more than this (1e9 rows, 24 GB of state
+# alone) is no run a machine finishes, and duration / control_period would overflow first.
+MAX_SAMPLES = 10 ** 9
 
 
 def default_simulator_config() -> SimulatorConfig:
@@ -115,6 +123,11 @@ class PerturbationSpec:
                 raise ScenarioError(f"perturbations.{name} = {value!r}: must be a number >= 0")
         for limit in self.torque_limit:
             _require_positive("perturbations.torque_limit", limit)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not (
+                0 <= self.seed < SEED_LIMIT):
+            shown = self.seed if len(str(self.seed)) <= 30 else f"{str(self.seed)[:12]}..."
+            raise ScenarioError(f"perturbations.seed = {shown}: must be a whole number from 0 "
+                                f"to {SEED_LIMIT - 1} (the noise generator keeps 32 bits)")
 
     @property
     def noisy(self) -> bool:
@@ -179,6 +192,7 @@ class Scenario:
         if self.control_period > self.duration:
             raise ScenarioError(f"control_period = {self.control_period} exceeds "
                                 f"duration = {self.duration}")
+        _check_samples(self)
         if len(self.perturbations.torque_limit) not in (0, 1, n):
             raise ScenarioError(f"perturbations.torque_limit has "
                                 f"{len(self.perturbations.torque_limit)} values; give 1 or {n}")
@@ -221,6 +235,19 @@ class Scenario:
         state["simulator"] = SimulatorConfig(**state["simulator"])
         for key, value in state.items():
             object.__setattr__(self, key, value)
+
+
+def _check_samples(scenario: Scenario) -> None:
+    """The run's samples fit in memory (MAX_SAMPLES), and the sensor delay is shorter
+    than the run (a longer one never delivers a measurement)."""
+    samples = scenario.duration / scenario.control_period
+    if not samples <= MAX_SAMPLES:
+        raise ScenarioError(f"control_period = {scenario.control_period!r}: gives "
+                            f"{samples:.3g} samples over duration = {scenario.duration:g} s; "
+                            f"a run holds at most {MAX_SAMPLES:.0e}")
+    if scenario.sensors.delay > samples:
+        raise ScenarioError(f"sensors.delay = {scenario.sensors.delay}: longer than the run "
+                            f"({samples:.0f} control periods), so no measurement would arrive")
 
 
 def _config_fields(config) -> dict:
@@ -317,6 +344,10 @@ def read_table_file(path: Path, error=ScenarioError) -> dict:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
             raise error(f"{path}: not valid TOML ({err})") from None
+        except RecursionError:  # arrays or tables nested thousands deep
+            raise error(f"{path}: not valid TOML here (nested too deeply to read)") from None
+        except ValueError as err:  # an integer past Python's digit limit, say
+            raise error(f"{path}: not valid TOML here ({str(err).split(':')[0][:120]})") from None
     if not isinstance(data, dict):
         raise error(f"{path}: expected a table of fields at the top level")
     return data
@@ -332,7 +363,7 @@ def from_dict(data: Mapping, source: str = "scenario") -> Scenario:
     try:
         if base is None:
             return _build(Scenario, data, "")
-        if base not in PAPER_CASES:
+        if not isinstance(base, str) or base not in PAPER_CASES:
             raise ScenarioError(f"base = {base!r} must be one of {', '.join(PAPER_CASES)}")
         data.setdefault("v0", [])  # at rest, on the file's own joints
         return apply_overrides(PAPER_CASES[base], dict(_flatten(data, Scenario)))
@@ -406,10 +437,12 @@ def _convert(value, hint, name: str):
     if hint is float or hint is int:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{name} = {value!r}: expected a number")
+        check_magnitude(value, hint, name)
         if not math.isfinite(value):
             raise ScenarioError(f"{name} = {value!r}: must be finite")
         if hint is int and value != int(value):
             raise ScenarioError(f"{name} = {value!r}: expected a whole number")
+        check_magnitude(hint(value), hint, name)  # 1e300 in a whole-number field
         return hint(value)
     if hint is str:
         if not isinstance(value, str):
@@ -425,6 +458,23 @@ def _convert(value, hint, name: str):
     if origin in (typing.Union, types.UnionType):
         return value
     raise ScenarioError(f"{name}: unsupported field type {hint}")
+
+
+def check_magnitude(value, hint, name: str) -> None:
+    """A whole number beyond what its field holds (a float field: about 1.8e308; a whole
+    number field: a C++ integer, below 2^63) is refused by name, before any conversion
+    overflows."""
+    if isinstance(value, bool) or not isinstance(value, int) or abs(value) < MAX_WHOLE:
+        return
+    digits = len(str(abs(value)))
+    if hint is int:
+        raise ScenarioError(f"{name} = a {digits}-digit number: too large for a whole number "
+                            f"field (at most {MAX_WHOLE - 1})")
+    try:
+        float(value)
+    except OverflowError:
+        raise ScenarioError(f"{name} = a {digits}-digit number: too large for a float "
+                            f"(at most about 1.8e308)") from None
 
 
 def _simulator_config(value, name: str) -> SimulatorConfig:

@@ -25,7 +25,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Callable
 
-from ..errors import ControllerFailure, InputError, ParameterError
+from ..errors import ControllerExit, ControllerFailure, InputError, ParameterError
 from ..plant.nominal import NominalModel
 from .a1_smc import A1Controller, A1Params
 from .a2_finite_time import A2Controller, A2Params
@@ -103,6 +103,8 @@ def _entry_point(name: str):
                          f"or module.path:factory")
     try:
         return found[0].load()
+    except SystemExit as err:
+        raise ControllerExit(name, exit_call(err), "its module was imported") from None
     except Exception as err:  # a broken plugin package: say which
         raise InputError(f"controller = {name!r}: its entry point {found[0].value!r} failed to "
                          f"load ({type(err).__name__}: {err})") from None
@@ -115,6 +117,8 @@ def _import_factory(name: str):
             importlib.import_module(module_name)
     except ImportError as err:
         raise InputError(f"controller = {name!r}: cannot import {module_name!r} ({err})") from None
+    except SystemExit as err:
+        raise ControllerExit(name, exit_call(err), "its module was imported") from None
     except Exception as err:  # the user's module failed while loading: say so, briefly
         raise InputError(f"controller = {name!r}: cannot load {module_name!r} "
                          f"({type(err).__name__}: {err})") from None
@@ -152,9 +156,16 @@ def _plugin_build(name, factory, takes_params):
             return factory(**kwargs)
         except InputError:
             raise
+        except SystemExit as err:
+            raise ControllerExit(name, exit_call(err), "its factory ran") from None
         except Exception as err:  # the user's factory failed: its bug, said as such
             raise ControllerFailure(name, 0.0, err) from None
     return build
+
+
+def exit_call(err: SystemExit) -> str:
+    """`called sys.exit(CODE)`, for a controller that raised SystemExit."""
+    return f"called sys.exit({err.code!r})"
 
 
 def available() -> list[str]:

@@ -167,7 +167,13 @@ def _as_numbers(params: ControllerParams, name: str, value):
         if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
             raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = {x!r} "
                                  f"is not a number")
-        if not math.isfinite(float(x)):
+        try:
+            finite = math.isfinite(float(x))
+        except OverflowError:  # a whole number beyond any float
+            raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = a "
+                                 f"{len(str(abs(int(x))))}-digit number is too large for a "
+                                 f"float") from None
+        if not finite:
             raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = {x!r} "
                                  f"is not finite")
         numbers.append(float(x))

@@ -223,6 +223,8 @@ def replace_folder(target: str | Path, files: dict[str, bytes], swap=swap_in) ->
     """Makes `target` a folder holding exactly `files` ({name: bytes}), replacing an older
     one as a unit (see the module docstring)."""
     target = Path(target)
+    if target.is_symlink():  # replace the folder the link names; the link stays
+        target = Path(os.path.realpath(target))
     target.parent.mkdir(parents=True, exist_ok=True)
     _restore_interrupted_swap(target)
     remove_leftovers(target.parent, target.name)
@@ -264,6 +266,9 @@ def check_output_dir(path: str | Path, field: str = "--out",
     # `..` after a folder that does not exist yet: the OS would resolve it only once the
     # folder is made, so read the path as mkdir will, without it.
     path = Path(os.path.abspath(path))
+    if path == Path(path.anchor):
+        raise InputError(f"{show}: is the file system's root; an output must be a folder of "
+                         f"its own")
     existing = _nearest_existing(path)
     if existing.exists() and not existing.is_dir():
         where = "is an existing file" if existing == path else \
@@ -274,6 +279,7 @@ def check_output_dir(path: str | Path, field: str = "--out",
     if path.is_dir():
         _probe(path, show)
         if own_files is not None:
+            _check_not_working_folder(path, show)
             foreign = sorted(p.name for p in path.iterdir()
                              if p.name not in own_files and not _LEFTOVER.match(p.name))
             if foreign:
@@ -281,6 +287,14 @@ def check_output_dir(path: str | Path, field: str = "--out",
                                  f"({', '.join(foreign[:3])}); it would be replaced as a whole, "
                                  f"so choose a new or a run's folder")
     return path
+
+
+def _check_not_working_folder(path: Path, show: str) -> None:
+    """A folder replaced as a whole is renamed: never the working folder or one above it."""
+    here = Path(os.path.realpath(os.getcwd()))
+    if here == Path(os.path.realpath(path)) or Path(os.path.realpath(path)) in here.parents:
+        raise InputError(f"{show}: is the working folder or holds it; the output folder is "
+                         f"replaced as a whole, so name a folder inside it")
 
 
 def _check_lengths(path: Path, existing: Path, show: str) -> None:

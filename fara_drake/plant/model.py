@@ -14,6 +14,7 @@ from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
 from ..errors import ScenarioError
 from ..resources import FARA_AT2_URDF, resolve_path
 from .loading import add_models, check_joints, hold_entries, package_entries, weld_base
+from .urdf_checks import check_urdf
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class ArmSpec:
             raise ScenarioError(f"arm.urdf = {err}") from None
         if not path.is_file():
             raise ScenarioError(f"arm.urdf = {self.urdf!r}: no such file")
+        check_urdf(path)  # masses, inertias, limits that Drake would accept or abort on
         if len(self.tip_offset) not in (0, 3):
             raise ScenarioError(f"arm.tip_offset = {self.tip_offset}: expected 3 numbers (m)")
         package_entries(self.packages)
@@ -188,6 +190,10 @@ def _scaled_inertia(M: SpatialInertia, mass_scale: float, inertia_scale: float,
         return M
     com = M.get_com()
     central = M.Shift(com).CalcRotationalInertia() * (mass_scale * inertia_scale)
+    if not (math.isfinite(M.get_mass() * mass_scale)
+            and np.isfinite(central.CopyToFullMatrix3()).all()):
+        raise ScenarioError(f"{what}: the link's scaled mass or inertia overflows (is not a "
+                            f"finite number)")
     if not central.CouldBePhysicallyValid():
         raise ScenarioError(f"{what}: the link's inertia about its centre of mass is not "
                             f"physically valid")

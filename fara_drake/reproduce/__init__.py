@@ -27,12 +27,13 @@ from ..output.results import (atomic_write_text, check_output_dir, remove_leftov
                        staging_folder, swap_in)
 from ..runtime.workers import pool_of
 from . import figures as fig
+from . import manifest
+from .manifest import MANIFEST
 from ..paper.values import PAPER_IAE, PAPER_RMSE
 from .report import markdown, write_tables
 from .runs import execute, paper_specs
 
 FIGURE_NUMBERS = {"exponential": (4, 5, 8, 9), "sinusoidal": (10, 11, 14, 15)}
-MANIFEST = ".fara-drake-reproduce.json"
 OUTPUTS = ("REPORT.md", "runs", "figures", "tables", "recordings")
 
 
@@ -158,11 +159,7 @@ def record(results, stage: Path):
 
 def made_here(out_dir: Path) -> set:
     """The names in out_dir that an earlier reproduce made (its MANIFEST)."""
-    try:
-        items = json.loads((Path(out_dir) / MANIFEST).read_text()).get("items", [])
-    except (OSError, ValueError, AttributeError):
-        return set()
-    return {x for x in items if isinstance(x, str)}
+    return manifest.made_items(Path(out_dir))
 
 
 def check_reproduce_dir(out_dir) -> None:
@@ -178,6 +175,12 @@ def check_reproduce_dir(out_dir) -> None:
         raise InputError(f"--out {str(out_dir)!r}: {', '.join(foreign)} there was not made by "
                          f"reproduce, and reproduce replaces only what it made; choose another "
                          f"folder (the default is results/paper)")
+    unlisted = manifest.foreign_files(out_dir, [name for name in OUTPUTS if name in ours])
+    if unlisted:
+        raise InputError(f"--out {str(out_dir)!r}: {', '.join(unlisted[:3])}"
+                         f"{' ...' if len(unlisted) > 3 else ''} there was not made by "
+                         f"reproduce, and reproduce replaces its folders as a whole; move "
+                         f"{'it' if len(unlisted) == 1 else 'them'} or choose another folder")
 
 
 def _swap(stage: Path, out_dir: Path) -> None:
@@ -188,7 +191,7 @@ def _swap(stage: Path, out_dir: Path) -> None:
     remove_leftovers(out_dir)
     items = sorted(item.name for item in stage.iterdir())
     atomic_write_text(out_dir / MANIFEST, json.dumps(
-        {"items": sorted(made_here(out_dir) | set(items))}) + "\n")
+        manifest.contents(out_dir, stage, items)) + "\n")
     for name in items:
         target = out_dir / name
         if target.is_dir() != (stage / name).is_dir() and target.exists():

@@ -8,7 +8,8 @@ import numpy as np
 
 from ..controllers.params import ControllerParams
 from .diagram import build_diagram
-from ..errors import ControllerFailure, InputError, ScenarioError, SimulationDiverged
+from ..errors import (ControllerExit, ControllerFailure, InputError, ScenarioError,
+                      SimulationDiverged)
 from .guard import DivergenceGuard
 from ..plant.limits import JointLimits
 from .preflight import check_inputs
@@ -86,12 +87,30 @@ def _guarded(step, guard, parts, context) -> None:
         step()
     except (SimulationDiverged, ControllerFailure):
         raise
+    except SystemExit as err:  # a controller that tries to end the process
+        from ..controllers import exit_call
+        raise ControllerExit(parts.controller_name, exit_call(err),
+                             f"its law ran at t = {context.get_time():.4f} s") from None
     except RuntimeError as err:
         if guard.diverged is not None:
             raise guard.diverged from None
+        if _raised_in_python(err):  # by a Python system, not by Drake's integrator
+            raise ControllerFailure(parts.controller_name, context.get_time(), err) from err
         raise guard.explain(err, context) from None
     except Exception as err:  # raised by a Python system: a user's controller has a bug
         raise ControllerFailure(parts.controller_name, context.get_time(), err) from err
+
+
+def _raised_in_python(err: BaseException) -> bool:
+    """Whether `err` came out of Python code the simulator called (a control law's
+    update), not out of Drake's own C++ (the integrator): its traceback then goes on past
+    the step's frames in this file, into that code."""
+    tb = err.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename != __file__:
+            return True
+        tb = tb.tb_next
+    return False
 
 
 def resolve_params(scenario: Scenario, method: str, overrides: dict | None = None):

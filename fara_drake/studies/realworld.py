@@ -55,8 +55,9 @@ def _thin(values, k):
 def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, duration=None,
                         values_per_axis=None, cases=CASES, parts=PARTS) -> Path:
     """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md."""
+    from ..output.ownership import claim
     from .on_case import case_label, case_source
-    out = Path(out or "results/studies/realworld")
+    out = claim(out or "results/studies/realworld", "study")
     results = {}
     for part in parts:
         for case in cases:  # a paper case, or a scenario file (study --case)

@@ -21,6 +21,9 @@ STUDIES_DIR = scenarios_dir() / "studies"
 STUDIES = ("initial-conditions", "initial-conditions-6dof", "noise", "saturation", "payload", "realworld")
 
 
+from ..output.ownership import claim
+
+
 def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progress=None,
               case=None) -> Path:
     """Runs a study's sweep and writes DIR/SUMMARY.md; returns its path. The
@@ -35,7 +38,7 @@ def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progre
     spec = study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")
     if samples:
         spec = dataclasses.replace(spec, samples=samples)
-    out = Path(out or f"results/studies/{name}")
+    out = claim(out or f"results/studies/{name}", "study")
     rows = run_sweep(spec, out, jobs, scheduler, progress)
     plots = write_plots(spec, rows, out)
     on = f" on `{case}`" if case else ""

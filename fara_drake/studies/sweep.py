@@ -39,7 +39,9 @@ import numpy as np
 
 from ..controllers import get_method
 from ..errors import InputError, ParameterError, SweepError
+from ..output.ownership import claim
 from ..output.results import atomic_write_text, json_safe, remove_leftovers
+from .axes import check_distinct
 from ..config.scenario import (PAPER_CASES, Scenario, apply_overrides, load_scenario,
                        read_table_file, to_dict)
 
@@ -139,6 +141,7 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep") 
     check_size(spec, source)
     for axis in axes:
         _check_axis(spec, axis, source)
+    check_distinct(axes, spec.methods, source)
     _check_runs(spec, source)
     return spec
 
@@ -333,6 +336,7 @@ def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None
     if progress:
         progress(f"{len(todo_all)} points, {len(todo_all) - len(todo)} already done, "
                  f"{len(todo)} to run" + (f" on {scheduler}" if scheduler else ""))
+    claim(out_dir, "sweep")
     remove_leftovers(out_dir / "points")
     for i, row in enumerate(_execute(spec.base, todo, jobs, scheduler), 1):
         atomic_write_text(out_dir / "points" / f"{row['id']}.json", json.dumps(row) + "\n",

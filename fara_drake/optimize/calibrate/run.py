@@ -103,6 +103,7 @@ import numpy as np
 from .spec import (CalibrateError, CalibrateSpec, Unknown, load_spec, overrides,
                              spec_from_dict)
 from .trial import Task, evaluate, objective
+from ...output.ownership import claim
 from ...runtime.pool import Executor
 from ...config.scenario import apply_overrides, parse_path
 from ..trials import (StudyState, default_storage, make_sampler, open_study, run_all,
@@ -200,7 +201,8 @@ def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=N
     runs of the base model and of the best trial; `progress(event)` gets a dict after each
     trial and phase."""
     start = time.perf_counter()
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    if storage is None:  # the default SQLite file needs its folder; a given one does not
+        claim(out_dir, "calibrate")
     storage = storage or default_storage(out_dir)
     target = trials or spec.trials
     try:
@@ -211,6 +213,7 @@ def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=N
     state = _CalibrationState(spec, open_study(storage, name, sampler, 1, spec.fingerprint(),
                                                spec.start or None, {"start": True},
                                                CalibrateError))
+    claim(out_dir, "calibrate")  # only once the storage opened: a refused one leaves no folder
     report = progress or (lambda event: None)
     report({"kind": "start", "total": target, "done": min(state.counted, target),
             "storage": storage})

@@ -4,14 +4,16 @@ the tuning just run."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from ...output.results import atomic_write_text, json_safe
+from ...output.results import atomic_write_text, json_safe, safe_name
 from ...output.plotting import COLORS, save
 from ...config.scenario import PAPER_CASES, apply_overrides, to_toml
 from ...runtime.progress import hide_password
@@ -50,11 +52,12 @@ def write_outputs(result: TuneResult, out) -> Path:
     spec = result.spec
     for m, r in result.methods.items():
         if r.chosen_trial is not None:
-            atomic_write_text(out / "best" / f"{m}.toml", best_toml(spec, r))
+            atomic_write_text(best_file(out, m), best_toml(spec, r))
     figures = []
     if spec.multi:
         for m, r in result.methods.items():
-            figures.append(_save(pareto_figure(spec, r), out / "figures" / f"pareto_{m}.png", out))
+            figure = out / "figures" / f"pareto_{method_file_name(m)}.png"
+            figures.append(_save(pareto_figure(spec, r), figure, out))
     figures.append(_save(history_figure(result), out / "figures" / "history.png", out))
     atomic_write_text(out / "summary.json", json.dumps(json_safe(_record(result)), indent=1) + "\n")
     # The storage as the user would type it from here (the default one is absolute).
@@ -97,13 +100,37 @@ def best_toml(spec: TuneSpec, r) -> str:
             f"# Faithful objectives on {scenario.name} (sum over joints): {objective}."]
     params = {k: _toml_number(v) for k, v in r.chosen.items()}
     if source in PAPER_CASES and not spec.preset:  # a preset's tables: the whole scenario
-        lines = head + [f'base = "{source}"', f'name = "{scenario.name}-{r.method}-tuned"']
+        lines = head + [f"base = {json.dumps(source)}",
+                        f"name = {json.dumps(f'{scenario.name}-{r.method}-tuned')}"]
         if spec.duration is not None:
             lines.append(f"duration = {float(spec.duration)!r}")
-        lines += ["", f"[params.{r.method}]"] + [f"{k} = {v}" for k, v in params.items()]
+        lines += ["", f"[params.{toml_key(r.method)}]"] + [f"{toml_key(k)} = {v}"
+                                                           for k, v in params.items()]
         return "\n".join(lines) + "\n"
     tuned = apply_overrides(scenario, {f'params."{r.method}".{k}': v for k, v in r.chosen.items()})
     return "\n".join(head) + "\n" + to_toml(tuned)
+
+
+def best_file(out, method: str) -> Path:
+    """DIR/best/<method>.toml, the method's name made one file name inside best/: a
+    plugin's `/abs/ctl.py:make` is `ctl.py_make-<hash of the whole name>.toml`."""
+    return Path(out) / "best" / f"{method_file_name(method)}.toml"
+
+
+def method_file_name(method: str) -> str:
+    """A method's name as one file name (results.safe_name); a plugin named by a path
+    keeps its file and factory, and a hash of the whole name tells two such apart."""
+    module, sep, factory = method.rpartition(":")
+    if not (sep and module.endswith(".py")):
+        return safe_name(method)
+    digest = hashlib.sha1(method.encode()).hexdigest()[:8]
+    return safe_name(f"{Path(module).name}:{factory}"[:60] + f"-{digest}")
+
+
+def toml_key(key: str) -> str:
+    """A TOML key: bare if TOML allows it bare, else a quoted string (JSON's escapes are
+    TOML's)."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
 
 
 def _toml_number(value) -> str:

@@ -105,6 +105,7 @@ import numpy as np
 from ...sim import metrics as metrics_lib
 from ...controllers import PAPER_METHODS, get_method
 from ...config.scenario import Scenario
+from ...output.ownership import claim
 from ...runtime.pool import Executor
 from ..spec_checks import (is_number, names, read_spec, scenarios, unknown_fields, whole,
                            with_preset)
@@ -178,9 +179,12 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     methods = _names(data.get("methods", list(PAPER_METHODS)), where("methods"))
     for m in methods:
         try:
-            get_method(m)
+            method = get_method(m)
         except ValueError as err:
             raise TuneError(f"{where('methods')}: {err}") from None
+        if method.params is None:
+            raise TuneError(f"{where('methods')}: {m!r} takes no parameters (its factory has no "
+                            f"`params` attribute), so it has nothing to tune")
     objectives = _names(data.get("objectives", ["iae"]), where("objectives"))
     for o in objectives:
         if o not in OBJECTIVES:
@@ -316,11 +320,13 @@ def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, stora
     """Runs every method's study to `trials` (default: the spec's) counted trials, then the
     faithful re-runs; `progress(event)` gets a dict after each trial and phase."""
     start = time.perf_counter()
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    if storage is None:  # the default SQLite file needs its folder; a given one does not
+        claim(out_dir, "tune")
     storage = storage or default_storage(out_dir)
     target = trials or spec.trials
     limits = {s.name: _torque_limit(spec, s) for s in spec.train + spec.validate}
     states = {m: _MethodState.open(spec, m, storage) for m in spec.methods}
+    claim(out_dir, "tune")  # only once the storage opened: a refused one leaves no folder
     report = progress or (lambda event: None)
     total = target * len(spec.methods)
     report({"kind": "start", "total": total,
