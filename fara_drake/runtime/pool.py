@@ -6,20 +6,25 @@ from __future__ import annotations
 import multiprocessing
 import os
 import numbers
+import threading
 from concurrent.futures import ProcessPoolExecutor
 
 from ..errors import InputError
 from .workers import init_worker
 
 
-def process_pool(jobs: int) -> ProcessPoolExecutor:
+def process_pool(jobs: int, fork_if_alone: bool = False) -> ProcessPoolExecutor:
     """`jobs` worker processes started from a clean fork server: forking the caller
-    directly is unsafe once it runs threads (Meshcat's server, for one). The workers ignore
-    Ctrl-C and end with the main process (fara_drake.runtime.workers.init_worker)."""
+    directly is unsafe once it runs threads (Meshcat's server, for one). With
+    `fork_if_alone`, a caller whose only thread is the main one is forked instead (its
+    workers start without importing Drake again). The workers ignore Ctrl-C and end with
+    the main process (fara_drake.runtime.workers.init_worker)."""
     if isinstance(jobs, bool) or not isinstance(jobs, numbers.Integral) or jobs < 1:
         raise ValueError(f"jobs = {jobs!r}: must be a whole number >= 1")
-    return ProcessPoolExecutor(int(jobs), mp_context=multiprocessing.get_context("forkserver"),
-                               initializer=init_worker, initargs=(os.getpid(),))
+    alone = fork_if_alone and threading.active_count() == 1 \
+        and "fork" in multiprocessing.get_all_start_methods()
+    return ProcessPoolExecutor(int(jobs), mp_context=multiprocessing.get_context(
+        "fork" if alone else "forkserver"), initializer=init_worker, initargs=(os.getpid(),))
 
 
 class Executor:

@@ -1,8 +1,9 @@
 """One call in a process of its own, so that a controller which ends its process (a
 segfault, `os._exit`, an abort in Drake) is reported instead of taking the caller with it.
 
-`call_isolated(fn, *args)` runs fn(*args) in one worker of `runtime.pool.process_pool` (started
-from the fork server, Ctrl-C left to the caller, ended with it) and returns its result or
+`call_isolated(fn, *args)` runs fn(*args) in one worker of `runtime.pool.process_pool`
+(forked from the caller when it runs no other thread, else started from the fork server;
+Ctrl-C left to the caller, ended with it) and returns its result or
 re-raises its exception here. A process that dies without an answer raises `ProcessDied`
 with its exit status; `died_error` turns that into the error to report: a controller's
 bug (`ControllerExit`) when a user's controller ran, else a bug below fara-drake's Python
@@ -60,7 +61,7 @@ def call_isolated(fn, *args, controller: str | None = None):
     name) loaded there first; raises ProcessDied."""
     from ..runtime.pool import process_pool
     from ..runtime.workers import stop_pool
-    pool = process_pool(1)
+    pool = process_pool(1, fork_if_alone=True)
     try:
         future = pool.submit(_call_in_child, list(sys.path), controller, fn, pickle.dumps(args))
         processes = list(getattr(pool, "_processes", {}).values())
