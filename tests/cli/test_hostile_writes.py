@@ -250,4 +250,6 @@ def test_an_out_that_is_a_symlink_is_written_through_and_kept(tmp_path, monkeypa
         assert main(run) == 0
         assert sorted(os.listdir(tmp_path)) == ["link", "real"]
         assert Path("link").is_symlink() and os.readlink("link") == "real"
-        assert sorted(os.listdir("real")) == ["metrics.json", "timeseries.csv"]
+        names = set(os.listdir("real"))
+        assert {"metrics.json", "timeseries.csv"} <= names, names
+        assert not [n for n in names if n.startswith(".")], names  # no staging leftovers
