@@ -76,7 +76,7 @@ def call_isolated(fn, *args, controller: str | None = None):
 def _exitcode(processes) -> int | None:
     for process in processes:
         try:
-            process.join(2.0)
+            process.join(10.0)  # it has died: this only waits for it to be reaped
         except (AssertionError, ValueError):
             continue
         if process.exitcode is not None:
