@@ -12,8 +12,21 @@
 """
 
 
+MAX_MESSAGE = 1000  # characters of a message; the rest is cut (a value can be huge)
+
+
+def bounded(text: str, limit: int = MAX_MESSAGE) -> str:
+    """`text` cut to `limit` characters, saying how many were left out."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"
+
+
 class FaraDrakeError(Exception):
-    """Base of the errors below."""
+    """Base of the errors below; a message is at most MAX_MESSAGE characters long."""
+
+    def __str__(self) -> str:
+        return bounded(super().__str__())
 
 
 class InputError(FaraDrakeError, ValueError):
@@ -77,3 +90,19 @@ class JointLeftRange(SimulationDiverged):
 
     def __reduce__(self):
         return type(self), (self.time, self.joint, self.lower, self.upper, self.q)
+
+
+class RunTimedOut(BaseException):
+    """A run, a sweep point or a trial went past its wall-clock limit (fara_drake.deadline).
+    A BaseException, as KeyboardInterrupt is: an interruption from outside, which a
+    controller's `except Exception` must not swallow. The command line exits 1."""
+
+    def __init__(self, what: str, seconds: float, where: str = ""):
+        self.what, self.seconds, self.where = what, seconds, where
+        super().__init__(f"{what} timed out after {seconds:g} s of wall-clock time"
+                         + (f" ({where})" if where else "")
+                         + "; a hanging controller or a run far slower than its estimate: "
+                           "--timeout SECONDS sets the limit")
+
+    def __reduce__(self):
+        return type(self), (self.what, self.seconds, self.where)

@@ -16,7 +16,9 @@ import numpy as np
 from ..sim import metrics as metrics_lib
 from ..controllers import available, get_method
 from ..controllers.params import parse_override
-from ..errors import ControllerFailure, InputError, SimulationDiverged, UsageError
+from ..errors import (ControllerFailure, InputError, RunTimedOut, SimulationDiverged,
+                      UsageError)
+from ..runtime.deadline import MIN_SECONDS, check_timeout, deadline, default_timeout
 from ..sim.preflight import MAX_CPU_SECONDS, check_buildable, check_cost, describe, run_cost
 from ..runtime.progress import MessageProgress
 from ..output.results import RUN_FILES, check_output_dir, output_path, write_run
@@ -140,6 +142,9 @@ def add_yes_option(parser) -> None:
     parser.add_argument("--yes", action="store_true",
                         help="start work estimated to take more than "
                              f"{MAX_CPU_SECONDS / 3600:.2g} CPU-hours without asking")
+    parser.add_argument("--timeout", type=_timeout, metavar="SECONDS",
+                        help="wall-clock limit of each run, point or trial (default "
+                             f"{MIN_SECONDS:g} s plus 50 times its cost estimate)")
 
 
 def add_perturbation_options(parser) -> None:
@@ -212,6 +217,13 @@ def _positive_int(text):
     return value
 
 
+def _timeout(text):
+    try:
+        return check_timeout(float(text))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err).replace("--timeout = ", "")) from None
+
+
 def _jobs(text):
     value = _positive_int(text)
     limit = max(16, 4 * (os.cpu_count() or 1))
@@ -239,6 +251,9 @@ def main(argv=None) -> int:
     except ControllerFailure as err:
         print(f"fara-drake: {err}", file=sys.stderr)
         return 3
+    except RunTimedOut as err:
+        print(f"fara-drake: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("fara-drake: interrupted", file=sys.stderr)
         return 130
@@ -278,7 +293,8 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
 
 def cmd_run(args) -> int:
     from .arm import bound_applies, tde_gate
-    with drake_warnings_held():
+    with drake_warnings_held(), deadline(args.timeout or MIN_SECONDS, "checking the input",
+                                         announce=True):
         scenario, params, out = check_run(args)
         tde_lines = tde_gate(scenario, args.controller, params)
     for line in tde_lines:
@@ -287,7 +303,9 @@ def cmd_run(args) -> int:
     print(f"simulating {scenario.name} with {args.controller} for {scenario.duration:g} s ...",
           flush=True)
     start = time.perf_counter()
-    trajectory = simulate(scenario, args.controller, params, meshcat=meshcat)
+    limit = args.timeout or default_timeout(run_cost(scenario))
+    with deadline(limit, f"run {scenario.name} with {args.controller}", announce=True):
+        trajectory = simulate(scenario, args.controller, params, meshcat=meshcat)
     wall = time.perf_counter() - start
     metrics = metrics_lib.compute(trajectory)
     extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
@@ -487,14 +505,14 @@ def cmd_sweep(args) -> int:
     from ..studies.sweep import count_points, estimated_cost, load_spec, run_sweep
     from ..studies.plots import write_plots
     with drake_warnings_held():
-        spec = load_spec(args.spec, base=args.case)
+        spec = load_spec(args.spec, base=args.case, yes=args.yes)
         out = Path(args.out) if args.out else output_path("results/sweeps", spec.name)
         check_output_dir(out, "--out")
         check_cost(estimated_cost(spec), f"sweep {spec.name!r}: {count_points(spec)} points "
                    f"(base: {describe(spec.base)})", args.yes)
     start = time.perf_counter()
     rows = run_sweep(spec, out, args.jobs or os.cpu_count(), args.scheduler,
-                     progress=MessageProgress())
+                     progress=MessageProgress(), timeout=args.timeout)
     plots = write_plots(spec, rows, out)
     failed = sum(r["status"] != "ok" for r in rows)
     print(f"{len(rows)} points ({failed} failed or diverged) in {time.perf_counter() - start:.1f} s; "
@@ -517,7 +535,7 @@ def cmd_study(args) -> int:
     start = time.perf_counter()
     summary = run_study(args.name, out=out, jobs=args.jobs or os.cpu_count(),
                         scheduler=args.scheduler, samples=args.samples,
-                        progress=MessageProgress(), case=args.case)
+                        progress=MessageProgress(), case=args.case, timeout=args.timeout)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
@@ -562,7 +580,7 @@ def cmd_tune(args) -> int:
                args.yes)
     start = time.perf_counter()
     summary = tune_command(args.spec, out, args.trials, args.jobs or os.cpu_count(),
-                           args.scheduler, args.storage)
+                           args.scheduler, args.storage, timeout=args.timeout)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
@@ -593,7 +611,7 @@ def cmd_calibrate(args) -> int:
                args.yes)
     start = time.perf_counter()
     summary = calibrate_command(spec, out, args.trials, args.jobs or os.cpu_count(),
-                                args.scheduler, args.storage)
+                                args.scheduler, args.storage, timeout=args.timeout)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 

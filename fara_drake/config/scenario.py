@@ -302,12 +302,15 @@ def read_table_file(path: Path, error=ScenarioError) -> dict:
         raw = path.read_bytes()
     except OSError as err:
         raise error(f"{path}: cannot be read ({err.strerror})") from None
+    from .documents import check_size, check_yaml
+    check_size(raw, path, error)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise error(f"{path}: not a text file (not UTF-8)") from None
     if path.suffix in (".yaml", ".yml"):
         from pydrake.common.yaml import yaml_load_data
+        check_yaml(text, path, error)
         try:
             data = yaml_load_data(text)
         except Exception as err:  # Drake's YAML errors are RuntimeError or yaml's own

@@ -19,6 +19,16 @@ def read_spec(path, what: str, error) -> dict:
     return read_table_file(path, error)
 
 
+def scenario_digest(scenario: Scenario) -> str:
+    """A scenario's content in 16 hex digits (sha256 of its fields as JSON)."""
+    import hashlib
+    import json
+
+    from ..config.scenario import to_dict
+    text = json.dumps(to_dict(scenario), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 

@@ -43,7 +43,10 @@ def open_study(storage: str, name: str, sampler, objectives: int, fingerprint: d
     match `objectives` and `fingerprint`."""
     import optuna
     from optuna.trial import TrialState
+
+    from .storage import check_storage
     shown = hide_password(storage)
+    check_storage(storage, error)
     try:
         study = optuna.create_study(storage=storage, study_name=name, sampler=sampler,
                                     directions=["minimize"] * objectives, load_if_exists=True)
@@ -161,7 +164,7 @@ def run_trials(pool, states, target: int, evaluate, report=None) -> int:
         done = pool.next_done(list(running))
         state, trial = running.pop(done)
         state.running -= 1
-        result = done.result()
+        result = outcome(pool, done)
         state.tell(trial, result)
         ran += 1
         if report is not None:
@@ -176,20 +179,33 @@ def run_all(pool, evaluate, tasks: dict, each=None) -> dict:
     while pending:
         done = pool.next_done(pending)
         pending.remove(done)
-        out[futures[done]] = done.result()
+        out[futures[done]] = outcome(pool, done)
         if each is not None:
             each(futures[done], out[futures[done]])
     return {key: out[key] for key in tasks}
 
 
-def evaluated(run, result: dict) -> dict:
+def outcome(pool, job) -> dict:
+    """A job's result on `pool` (pool.Executor); a job whose worker process died is a
+    failed one with the reason in `error`, as any failed run (so the study goes on)."""
+    from ..runtime.pool import WorkerCrashed
+    try:
+        return pool.result(job)
+    except WorkerCrashed as err:
+        return {"status": "failed", "error": str(err), "wall": 0.0, "intermediate": {}}
+
+
+def evaluated(run, result: dict, timeout: float | None = None, what: str = "a trial") -> dict:
     """`result` updated with what `run()` returns, or with status "failed" and the reason
-    in `error` (a worker records every failure and the study goes on); `wall` is its time."""
-    from ..errors import SimulationDiverged
+    in `error` (a worker records every failure and the study goes on); `wall` is its time.
+    `run()` has `timeout` seconds of wall-clock time (runtime.deadline; None: none)."""
+    from ..errors import RunTimedOut, SimulationDiverged
+    from ..runtime.deadline import deadline
     start = time.perf_counter()
     try:
-        result.update(run())
-    except (SimulationDiverged, ValueError, ArithmeticError) as err:
+        with deadline(timeout, what):
+            result.update(run())
+    except (SimulationDiverged, ValueError, ArithmeticError, RunTimedOut) as err:
         result.update(status="failed", error=str(err))
     except Exception as err:  # a bug of its own: its type and where, in one line
         result.update(status="failed", error=f"{type(err).__name__}: {err}; "

@@ -3,13 +3,15 @@ their worker processes here; `Executor` runs jobs on it or on a Dask cluster."""
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
-import os
 import numbers
-from concurrent.futures import ProcessPoolExecutor
+import os
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import InputError
-from .workers import init_worker
+from .workers import WorkerCrash, _exitcode, init_worker, stop_pool
 
 
 def process_pool(jobs: int) -> ProcessPoolExecutor:
@@ -22,22 +24,47 @@ def process_pool(jobs: int) -> ProcessPoolExecutor:
                                initializer=init_worker, initargs=(os.getpid(),))
 
 
+CONNECT_TIMEOUT = 5.0  # s: how long to wait for a Dask scheduler to answer
+
+
+def connect(scheduler: str, error=InputError):
+    """The one way to a Dask cluster: a client of `scheduler`, or `error` (InputError) in
+    one line within CONNECT_TIMEOUT seconds."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise error("--scheduler needs dask.distributed: "
+                    "pip install 'fara-drake[dask]'") from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError, TypeError) as err:
+        reason = str(err).splitlines()[0][:200] if str(err) else type(err).__name__
+        raise error(f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
+                    f"{CONNECT_TIMEOUT:g} s ({reason})") from None
+
+
+class WorkerCrashed(RuntimeError):
+    """`Executor.result` of a job whose worker process died running it (a segfault, the
+    OOM killer, os._exit; on Dask, KilledWorker): the message says how."""
+
+
 class Executor:
     """Where independent jobs run: local processes (`process_pool`), or a Dask cluster
-    with `scheduler`; `slots` is how many run at once. Used as a context manager."""
+    with `scheduler` (`connect`); `slots` is how many run at once. Used as a context
+    manager. A job whose argument has a `timeout` field gets `timeout` there (if given).
 
-    def __init__(self, jobs=1, scheduler=None):
-        self.jobs, self.scheduler = jobs or 1, scheduler
+    A local worker that dies breaks its pool: every job then in flight is run again alone
+    in a one-worker pool, so only the one that kills its worker is a crash, and the pool
+    is made again (fara_drake.workers.isolated_map does the same for a map)."""
+
+    def __init__(self, jobs=1, scheduler=None, timeout=None):
+        self.jobs, self.scheduler, self.timeout = jobs or 1, scheduler, timeout
         self._pool = self._client = None
+        self._inflight = set()
 
     def __enter__(self):
         if self.scheduler:
-            try:
-                from dask.distributed import Client
-            except ImportError:
-                raise InputError("--scheduler needs dask.distributed: "
-                                 "pip install 'fara-drake[dask]'") from None
-            self._client = Client(self.scheduler)
+            self._client = connect(self.scheduler)
             self.slots = max(1, sum(self._client.nthreads().values()))
         else:
             self._pool = process_pool(self.jobs)
@@ -48,20 +75,79 @@ class Executor:
         if self._client is not None:
             self._client.close()
         if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
+            if exc[0] is None:
+                self._pool.shutdown(cancel_futures=True)
+            else:
+                stop_pool(self._pool)
         return False
 
     def submit(self, fn, arg):
+        if self.timeout and dataclasses.is_dataclass(arg) and hasattr(arg, "timeout"):
+            arg = dataclasses.replace(arg, timeout=self.timeout)
         if self._client is not None:
             return self._client.submit(fn, arg, pure=False)
-        return self._pool.submit(fn, arg)
+        job = _Job(fn, arg, self._pool.submit(fn, arg))
+        self._inflight.add(job)
+        return job
 
     def next_done(self, futures):
-        """One finished future of `futures` (waits for the first)."""
+        """One finished job of `futures` (waits for the first)."""
         if self._client is not None:
-            from dask.distributed import wait
-            done = wait(futures, return_when="FIRST_COMPLETED").done
-        else:
-            from concurrent.futures import FIRST_COMPLETED, wait
-            done = wait(futures, return_when=FIRST_COMPLETED).done
-        return next(f for f in futures if f in done)
+            from dask.distributed import wait as dask_wait
+            done = dask_wait(futures, return_when="FIRST_COMPLETED").done
+            return next(f for f in futures if f in done)
+        settled = next((j for j in futures if j.settled), None)
+        if settled is not None:
+            return settled
+        done = wait([j.future for j in futures], return_when=FIRST_COMPLETED).done
+        job = next(j for j in futures if j.future in done)
+        if isinstance(job.future.exception(), BrokenProcessPool):
+            self._recover()
+        job.settled = True
+        self._inflight.discard(job)
+        return job
+
+    def result(self, job):
+        """The job's result; WorkerCrashed if its worker process died running it."""
+        if self._client is not None:
+            from dask.distributed import KilledWorker
+            try:
+                return job.result()
+            except KilledWorker as err:
+                raise WorkerCrashed(f"the Dask workers running it died ({err})") from None
+        if job.crash is not None:
+            raise WorkerCrashed(f"{job.crash.reason} while running it (a crash in Drake or "
+                                f"in the controller)")
+        return job.future.result()
+
+    def _recover(self) -> None:
+        """The pool broke: runs every job in flight alone (class docstring)."""
+        stop_pool(self._pool)
+        suspects = [j for j in self._inflight if not j.settled and (
+            not j.future.done() or isinstance(j.future.exception(), BrokenProcessPool))]
+        for job in suspects:
+            alone = process_pool(1)
+            try:
+                job.future = _finished(alone.submit(job.fn, job.arg))
+            except BrokenProcessPool:
+                job.crash = WorkerCrash(_exitcode(alone))
+            stop_pool(alone)
+            job.settled = True
+            self._inflight.discard(job)
+        self._pool = process_pool(self.jobs)
+
+
+class _Job:
+    """A job on the local pool: its function, argument and current future."""
+
+    def __init__(self, fn, arg, future):
+        self.fn, self.arg, self.future = fn, arg, future
+        self.crash, self.settled = None, False
+
+
+def _finished(future):
+    """`future` once done; raises BrokenProcessPool if its worker died."""
+    exc = future.exception()
+    if isinstance(exc, BrokenProcessPool):
+        raise exc
+    return future

@@ -45,6 +45,10 @@ class WorkerCrash:
             except ValueError:
                 name = f"signal {-self.exitcode}"
             return f"the worker process was killed by {name}"
+        from .deadline import HUNG_STATUS
+        if self.exitcode == HUNG_STATUS:
+            return ("the worker process was stopped: it was past its time limit and did not "
+                    "return to Python (a hang in compiled code)")
         if self.exitcode is not None:
             return f"the worker process exited with status {self.exitcode}"
         return "the worker process died"

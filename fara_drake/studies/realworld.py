@@ -53,7 +53,7 @@ def _thin(values, k):
 
 
 def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, duration=None,
-                        values_per_axis=None, cases=CASES, parts=PARTS) -> Path:
+                        values_per_axis=None, cases=CASES, parts=PARTS, timeout=None) -> Path:
     """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md."""
     from .on_case import case_label, case_source
     out = Path(out or "results/studies/realworld")
@@ -65,7 +65,7 @@ def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, d
             if progress:
                 progress(f"realworld {part}, {label}:")
             results[part, label] = spec, run_sweep(spec, out / part / label, jobs, scheduler,
-                                                   progress)
+                                                   progress, timeout=timeout)
     lines = summarize(results, out)
     return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
 

@@ -22,7 +22,7 @@ STUDIES = ("initial-conditions", "initial-conditions-6dof", "noise", "saturation
 
 
 def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progress=None,
-              case=None) -> Path:
+              case=None, timeout=None) -> Path:
     """Runs a study's sweep and writes DIR/SUMMARY.md; returns its path. The
     initial-conditions studies (any arm) get the convergence-time summary. With `case`
     (a paper case or a scenario file) the study runs on it (studies/on_case.py)."""
@@ -31,12 +31,12 @@ def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progre
     if name == "realworld":  # four sweeps on both cases: fara_drake/studies/realworld.py
         from .realworld import CASES, run_realworld_study
         return run_realworld_study(out, jobs, scheduler, progress,
-                                   cases=(case,) if case else CASES)
+                                   cases=(case,) if case else CASES, timeout=timeout)
     spec = study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")
     if samples:
         spec = dataclasses.replace(spec, samples=samples)
     out = Path(out or f"results/studies/{name}")
-    rows = run_sweep(spec, out, jobs, scheduler, progress)
+    rows = run_sweep(spec, out, jobs, scheduler, progress, timeout=timeout)
     plots = write_plots(spec, rows, out)
     on = f" on `{case}`" if case else ""
     lines = [f"# Study: {name}", "", f"{len(rows)} closed-loop runs, "

@@ -46,7 +46,6 @@ from ..config.scenario import (PAPER_CASES, Scenario, apply_overrides, load_scen
 METRIC_KEYS = ("rmse", "iae", "convergence_time", "chattering", "max_abs_torque")
 SPEC_KEYS = {"base", "methods", "duration", "samples", "seed", "axis", "name"}
 MAX_POINTS = 1_000_000
-CONNECT_TIMEOUT = 5.0  # s: how long to wait for a Dask scheduler to answer
 
 
 @dataclass(frozen=True)
@@ -90,19 +89,24 @@ def _digest(base: Scenario) -> str:
     return hashlib.sha1(json.dumps(to_dict(base), sort_keys=True).encode()).hexdigest()[:12]
 
 
-def load_spec(path, base: str | None = None) -> SweepSpec:
+def load_spec(path, base: str | None = None, yes: bool = True) -> SweepSpec:
     """The spec in file `path`; `base` (a paper case or a scenario file, relative to the
-    working folder) replaces its base scenario."""
+    working folder) replaces its base scenario; `yes`: see spec_from_dict."""
     path = Path(path)
-    if not path.exists():
-        raise SweepError(f"sweep spec {str(path)!r}: no such file")
+    if not path.is_file():  # a FIFO or a device would block the read, a folder fail it
+        raise SweepError(f"sweep spec {str(path)!r}: "
+                         + ("not a regular file" if path.exists() else "no such file"))
     data = read_table_file(path, SweepError)
     if base is not None:
         data["base"] = base if base in PAPER_CASES else str(Path(base).resolve())
-    return spec_from_dict(data, path.parent, source=str(path))
+    return spec_from_dict(data, path.parent, source=str(path), yes=yes)
 
 
-def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep") -> SweepSpec:
+def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep",
+                   yes: bool = True) -> SweepSpec:
+    """The spec of `data`, every axis value checked. Unless `yes`, a sweep whose points
+    cost more than preflight.MAX_CPU_SECONDS at the base run's cost is refused before its
+    values are checked one by one (`check_work`)."""
     unknown = sorted(set(data) - SPEC_KEYS)
     if unknown:
         raise SweepError(f"{source}: unknown field {unknown[0]!r} (known: {', '.join(sorted(SPEC_KEYS))})")
@@ -137,6 +141,8 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep") 
     spec = SweepSpec(base, tuple(methods), axes, samples, seed,
                      str(data.get("name", Path(source).stem)))
     check_size(spec, source)
+    if not yes:
+        check_work(spec, source)
     for axis in axes:
         _check_axis(spec, axis, source)
     _check_runs(spec, source)
@@ -159,6 +165,19 @@ def check_size(spec: SweepSpec, source: str = "sweep") -> None:
             [f"samples = {spec.samples}"] if any(a.random for a in spec.axes) else []))
         raise SweepError(f"{source}: {sizes} = {count:.3g} points; a sweep holds at most "
                          f"{MAX_POINTS:g} (split it into several sweeps)")
+
+
+def check_work(spec: SweepSpec, source: str = "sweep") -> None:
+    """Refuses (as preflight.check_cost does without --yes) a sweep whose number of points
+    times the base run's cost is beyond preflight.MAX_CPU_SECONDS, before any axis value
+    is applied: checking a million values one by one takes minutes."""
+    from ..sim.preflight import Cost, check_cost, run_cost
+    base, count = run_cost(spec.base), count_points(spec)
+    try:
+        check_cost(Cost(base.steps * count, base.seconds * count, base.bytes),
+                   f"{source}: {count} points at the base run's cost", yes=False)
+    except InputError as err:
+        raise SweepError(str(err)) from None
 
 
 def estimated_cost(spec: SweepSpec):
@@ -280,24 +299,33 @@ def points(spec: SweepSpec) -> list[Point]:
     return out
 
 
-def run_point(base: Scenario, point: Point) -> dict:
-    """Simulates one point; always returns a row (status "ok", "error" or "diverged")."""
+def run_point(base: Scenario, point: Point, timeout=None) -> dict:
+    """Simulates one point; always returns a row (status "ok", "error" or "diverged").
+    A point past `timeout` s of wall-clock time (default: deadline.default_timeout of its
+    cost) is an error saying so."""
     from ..sim import metrics
-    from ..errors import SimulationDiverged
+    from ..errors import RunTimedOut, SimulationDiverged
+    from ..runtime.deadline import MIN_SECONDS, deadline, default_timeout
+    from ..sim.preflight import run_cost
     from ..sim.simulation import resolve_params, simulate
     row = {"id": point.id, "index": point.index, "method": point.method,
            **{k: v for k, v in point.values}}
     start = time.perf_counter()
     try:
-        scenario = apply_point(base, point)
-        params = resolve_params(scenario, point.method)
-        m = metrics.compute(simulate(scenario, point.method, params))
+        with deadline(timeout or MIN_SECONDS, f"point {point.id} ({point.method}), its set-up"):
+            scenario = apply_point(base, point)
+            params = resolve_params(scenario, point.method)
+        limit = timeout or default_timeout(run_cost(scenario))
+        with deadline(limit, f"point {point.id} ({point.method})"):
+            m = metrics.compute(simulate(scenario, point.method, params))
         row.update(status="ok", error="")
         for key in METRIC_KEYS:
             for j, x in enumerate(getattr(m, key)):
                 row[f"{key}{j + 1}"] = x
     except SimulationDiverged as err:
         row.update(status="diverged", error=str(err))
+    except RunTimedOut as err:
+        row.update(status="error", error=str(err))
     except (InputError, ValueError, ArithmeticError) as err:
         row.update(status="error", error=str(err))
     except Exception as err:  # a sweep records every failure and goes on
@@ -321,8 +349,10 @@ def apply_point(base: Scenario, point: Point) -> Scenario:
     return apply_overrides(base, overrides)
 
 
-def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None) -> list[dict]:
+def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None,
+              timeout=None) -> list[dict]:
     """Runs every point not yet recorded under out_dir; returns all rows in point order.
+    Each point has `timeout` seconds of wall-clock time (default: fara_drake.deadline's).
     A point that crashes its worker is recorded as an error like any failed point, and
     results.csv is written in the end whatever the points did."""
     out_dir = Path(out_dir)
@@ -334,7 +364,7 @@ def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None
         progress(f"{len(todo_all)} points, {len(todo_all) - len(todo)} already done, "
                  f"{len(todo)} to run" + (f" on {scheduler}" if scheduler else ""))
     remove_leftovers(out_dir / "points")
-    for i, row in enumerate(_execute(spec.base, todo, jobs, scheduler), 1):
+    for i, row in enumerate(_execute(spec.base, todo, jobs, scheduler, timeout), 1):
         atomic_write_text(out_dir / "points" / f"{row['id']}.json", json.dumps(row) + "\n",
                           clean=False)
         done[row["id"]] = row
@@ -369,18 +399,18 @@ def _recorded(out_dir: Path) -> dict:
     return rows
 
 
-def _execute(base, todo, jobs, scheduler):
+def _execute(base, todo, jobs, scheduler, timeout=None):
     """Yields rows as points finish: a Dask cluster if `scheduler`, else local processes."""
     if not todo:
         return
     if scheduler:
-        yield from _execute_dask(base, todo, scheduler)
+        yield from _execute_dask(base, todo, scheduler, timeout)
         return
     from functools import partial
 
     from ..runtime.pool import process_pool
     from ..runtime.workers import WorkerCrash, isolated_map
-    for point, row in isolated_map(partial(run_point, base), todo,
+    for point, row in isolated_map(partial(run_point, base, timeout=timeout), todo,
                                    max(1, min(jobs or 1, len(todo))), process_pool):
         if isinstance(row, WorkerCrash):
             row = failed_row(point, f"{row.reason} while running this point (a crash in "
@@ -389,23 +419,17 @@ def _execute(base, todo, jobs, scheduler):
 
 
 def connect(scheduler: str):
-    """A Dask client of `scheduler`, or a SweepError within CONNECT_TIMEOUT seconds."""
-    try:
-        from dask.distributed import Client
-    except ImportError:
-        raise SweepError("--scheduler needs dask.distributed: pip install 'fara-drake[dask]'") from None
-    try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT)
-    except (OSError, TimeoutError, ValueError, TypeError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise SweepError(f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
-                         f"{CONNECT_TIMEOUT:g} s ({reason})") from None
+    """A Dask client of `scheduler`, or a SweepError within CONNECT_TIMEOUT seconds
+    (fara_drake.pool.connect, the one connection path)."""
+    from ..runtime.pool import connect as connect_to
+    return connect_to(scheduler, SweepError)
 
 
-def _execute_dask(base, todo, scheduler):
+def _execute_dask(base, todo, scheduler, timeout=None):
     from dask.distributed import as_completed as dask_completed
     with connect(scheduler) as client:
-        futures = {client.submit(run_point, base, p, pure=False): p for p in todo}
+        futures = {client.submit(run_point, base, p, timeout=timeout, pure=False): p
+                   for p in todo}
         for future in dask_completed(futures):
             try:
                 yield future.result()

@@ -40,7 +40,7 @@ def estimated_cost(spec: CalibrateSpec, trials=None) -> Cost:
 
 
 def calibrate_command(spec: CalibrateSpec, out, trials=None, jobs=1, scheduler=None,
-                      storage=None, stream=None) -> Path:
+                      storage=None, stream=None, timeout=None) -> Path:
     """Runs a calibration with progress on `stream` and writes its files into `out` (the
     command line checks it and the cost first); returns SUMMARY.md."""
     import optuna
@@ -59,7 +59,7 @@ def calibrate_command(spec: CalibrateSpec, out, trials=None, jobs=1, scheduler=N
         return f"#{event['number']} objective {event['values'][0]:.4g}"
 
     progress = StudyProgress(f"calibrate {spec.name}", header, describe, stream, scheduler)
-    result = run_calibrate(spec, out, trials, jobs, scheduler, storage, progress)
+    result = run_calibrate(spec, out, trials, jobs, scheduler, storage, progress, timeout)
     progress.close()
     return write_outputs(result, out)
 

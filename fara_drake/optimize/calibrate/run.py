@@ -104,6 +104,7 @@ from .spec import (CalibrateError, CalibrateSpec, Unknown, load_spec, overrides,
                              spec_from_dict)
 from .trial import Task, evaluate, objective
 from ...runtime.pool import Executor
+from ..storage import check_storage, claimed
 from ...config.scenario import apply_overrides, parse_path
 from ..trials import (StudyState, default_storage, make_sampler, open_study, run_all,
                      run_trials, trial_counts, trial_kind)
@@ -195,14 +196,24 @@ class _CalibrationState(StudyState):
 
 
 def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=None,
-                  storage=None, progress=None) -> CalibrateResult:
+                  storage=None, progress=None, timeout=None) -> CalibrateResult:
     """Runs the study to `trials` (default: the spec's) counted trials, then the faithful
     runs of the base model and of the best trial; `progress(event)` gets a dict after each
-    trial and phase."""
+    trial and phase. Each trial has `timeout` s of wall-clock time (default: its cost's);
+    the scheduler is reached and the storage checked before anything is written, and one
+    process at a time holds the study (fara_drake.storage)."""
     start = time.perf_counter()
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
     storage = storage or default_storage(out_dir)
-    target = trials or spec.trials
+    check_storage(storage, CalibrateError)
+    with Executor(jobs, scheduler, timeout) as pool:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        with claimed(storage, [f"calibrate-{spec.name}"], CalibrateError):
+            result = _calibrate(spec, pool, storage, trials or spec.trials, progress)
+    result.wall = time.perf_counter() - start
+    return result
+
+
+def _calibrate(spec: CalibrateSpec, pool, storage: str, target: int, progress):
     try:
         sampler = make_sampler(spec.sampler, spec.seed, multivariate=True)
     except ImportError as err:
@@ -220,17 +231,16 @@ def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=N
                 "values": result.get("values"), "error": result.get("error", ""),
                 "wall": result["wall"], "done": done, "total": target})
 
-    with Executor(jobs, scheduler) as pool:
-        ran = run_trials(pool, [state], target, evaluate, trial_done)
-        trials, done = _completed(state.study)
-        report({"kind": "phase", "message": f"slices through the best trial ({spec.slice_points} "
-                                            f"points per unknown)"})
-        slices = _slices(state, done, pool, report)
-        result = _result(spec, state.study, storage, trials, done, slices)
-        report({"kind": "phase", "message": "faithful runs of the base model and the identified "
-                                            "values"})
-        _faithful(spec, result, pool)
-    result.ran, result.wall = ran, time.perf_counter() - start
+    ran = run_trials(pool, [state], target, evaluate, trial_done)
+    trials, done = _completed(state.study)
+    report({"kind": "phase", "message": f"slices through the best trial ({spec.slice_points} "
+                                        f"points per unknown)"})
+    slices = _slices(state, done, pool, report)
+    result = _result(spec, state.study, storage, trials, done, slices)
+    report({"kind": "phase", "message": "faithful runs of the base model and the identified "
+                                        "values"})
+    _faithful(spec, result, pool)
+    result.ran = ran
     return result
 
 

@@ -97,8 +97,12 @@ class CalibrateSpec:
         return list(dict.fromkeys(c.method for c in cells if case is None or c.case == case))
 
     def fingerprint(self) -> dict:
-        """What a resumed study must share with the spec (the budget may change)."""
-        return {"unknowns": [[u.path, u.low, u.high, u.log] for u in self.unknowns],
+        """What a resumed study must share with the spec (the budget may change); the
+        cases also by content, and the sampler's seed (tune.TuneSpec.fingerprint)."""
+        from ..spec_checks import scenario_digest
+        return {"seed": self.seed, "cases_content": {
+                    k: scenario_digest(self.scenarios[k]) for k in self.cases(self.fit)},
+                "unknowns": [[u.path, u.low, u.high, u.log] for u in self.unknowns],
                 "fixed": {k: _plain(v) for k, v in self.fixed.items()},
                 "fit": [[c.key, c.target, c.weight] for c in self.fit],
                 "cases": {k: self.sources[k] for k in self.cases(self.fit)},

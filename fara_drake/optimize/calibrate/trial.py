@@ -19,6 +19,7 @@ class Task:
     methods: dict                         # case name -> methods to run on it
     cells: tuple[Cell, ...]               # the cells of the objective
     label: str = ""
+    timeout: float | None = None          # s of wall-clock time (None: the default)
 
 
 def objective(cells, measured: dict) -> float:
@@ -43,7 +44,10 @@ def run_case(scenario: Scenario, values: dict, methods) -> dict:
 def evaluate(task: Task) -> dict:
     """Runs the task; always returns a result: status "complete" with `values` =
     [objective] and `metrics`, or "failed" with the reason in `error`."""
-    return evaluated(lambda: _evaluate(task), {"label": task.label, "intermediate": {}})
+    from ..tune.trial import time_limit
+    runs = [s for s in task.scenarios for _ in task.methods[s.name]]
+    return evaluated(lambda: _evaluate(task), {"label": task.label, "intermediate": {}},
+                     time_limit(runs, task.timeout), task.label or "a trial")
 
 
 def _evaluate(task: Task) -> dict:

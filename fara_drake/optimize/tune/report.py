@@ -21,7 +21,7 @@ from .constraint_report import constraint_section, failing_cell, fails, trial_re
 
 
 def tune_command(spec_path, out=None, trials=None, jobs=1, scheduler=None, storage=None,
-                 stream=None) -> Path:
+                 stream=None, timeout=None) -> Path:
     """Runs a tuning with progress on `stream` and writes its files; returns SUMMARY.md."""
     import optuna
 
@@ -40,7 +40,7 @@ def tune_command(spec_path, out=None, trials=None, jobs=1, scheduler=None, stora
         return f"{event['method']} #{event['number']} {event['status']} {why}"
 
     progress = StudyProgress(f"tune {spec.name}", header, describe, stream, scheduler)
-    result = run_tune(spec, out, trials, jobs, scheduler, storage, progress)
+    result = run_tune(spec, out, trials, jobs, scheduler, storage, progress, timeout)
     progress.close()
     return write_outputs(result, out)
 

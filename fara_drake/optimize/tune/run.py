@@ -89,7 +89,9 @@ SQLAlchemy URL (default: an SQLite file DIR/study.db). Running again continues e
 to `trials` counted trials; finished trials are never rerun, and trials left running by an
 interrupted process are marked failed and queued again with the same parameters. Only this
 process asks and tells (so SQLite sees one writer); local processes or Dask workers only
-simulate, so one tuning runs per storage at a time.
+simulate. One process holds a study at a time (a second is refused, fara_drake.storage), and
+a database that is not an Optuna storage is refused. A trial whose worker process dies (a
+segfault) is a failed, penalised trial; each trial has a wall-clock limit (deadline.py).
 """
 
 from __future__ import annotations
@@ -106,8 +108,9 @@ from ...sim import metrics as metrics_lib
 from ...controllers import PAPER_METHODS, get_method
 from ...config.scenario import Scenario
 from ...runtime.pool import Executor
-from ..spec_checks import (is_number, names, read_spec, scenarios, unknown_fields, whole,
-                           with_preset)
+from ..storage import check_storage, claimed
+from ..spec_checks import (is_number, names, read_spec, scenario_digest, scenarios,
+                           unknown_fields, whole, with_preset)
 from .space import Space, TuneError, build_space, with_gains
 from ..trials import (StudyState, default_storage, make_sampler, open_study,
                      run_all, run_trials, trial_counts, trial_kind)
@@ -156,11 +159,14 @@ class TuneSpec:
         return len(self.objectives) > 1
 
     def fingerprint(self) -> dict:
-        """What a resumed study must share with the spec (the budget may change)."""
+        """What a resumed study must share with the spec (the budget may change): every
+        field that changes what a trial is, with the train scenarios by content (a file
+        edited between two runs is another scenario) and the sampler's seed."""
         extra = {k: v for k, v in (("preset", self.preset),
                                    ("torque_constraint", self.torque_constraint)) if v}
         return json.loads(json.dumps({**extra,
             "objectives": self.objectives, "train": [self.sources[s.name] for s in self.train],
+            "train_content": [scenario_digest(s) for s in self.train], "seed": self.seed,
             "duration": self.duration, "fast_trials": self.fast_trials,
             "prune_at": self.prune_at, "pruner": self.pruner, "sampler": self.sampler,
             "population": self.population, "torque_limit": self.torque_limit,
@@ -312,13 +318,22 @@ class TuneResult:
 
 
 def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, storage=None,
-             progress=None) -> TuneResult:
+             progress=None, timeout=None) -> TuneResult:
     """Runs every method's study to `trials` (default: the spec's) counted trials, then the
-    faithful re-runs; `progress(event)` gets a dict after each trial and phase."""
+    faithful re-runs; `progress(event)` gets a dict after each trial and phase. Each trial
+    has `timeout` s of wall-clock time (default: tune_trial.time_limit). The scheduler is
+    reached and the storage checked before anything is written; one process at a time
+    holds the studies (fara_drake.storage)."""
     start = time.perf_counter()
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
     storage = storage or default_storage(out_dir)
-    target = trials or spec.trials
+    check_storage(storage, TuneError)
+    with Executor(jobs, scheduler, timeout) as pool:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        with claimed(storage, [f"{spec.name}-{m}" for m in spec.methods], TuneError):
+            return _tune(spec, pool, storage, trials or spec.trials, progress, start)
+
+
+def _tune(spec: TuneSpec, pool, storage: str, target: int, progress, start) -> TuneResult:
     limits = {s.name: _torque_limit(spec, s) for s in spec.train + spec.validate}
     states = {m: _MethodState.open(spec, m, storage) for m in spec.methods}
     report = progress or (lambda event: None)
@@ -331,11 +346,10 @@ def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, stora
                 "error": result.get("error", ""), "wall": result["wall"],
                 "done": done, "total": total})
 
-    with Executor(jobs, scheduler) as pool:
-        ran = run_trials(pool, list(states.values()), target, evaluate, trial_done)
-        report({"kind": "phase", "message": "faithful re-runs of Table 1's and the best gains"})
-        results = {m: states[m].result() for m in spec.methods}
-        _faithful(spec, results, pool, limits)
+    ran = run_trials(pool, list(states.values()), target, evaluate, trial_done)
+    report({"kind": "phase", "message": "faithful re-runs of Table 1's and the best gains"})
+    results = {m: states[m].result() for m in spec.methods}
+    _faithful(spec, results, pool, limits)
     return TuneResult(spec, storage, results, ran, time.perf_counter() - start)
 
 

@@ -31,6 +31,7 @@ class Task:
     history: tuple = ()     # finished trials for the pruner: ((state, value, {step: v}), ...)
     label: str = ""
     constrain: bool = False  # the torque limit as a constraint (tune.constraint), not a failure
+    timeout: float | None = None  # s of wall-clock time (None: deadline.default_timeout)
 
 
 def objective_values(runs, objectives) -> list[float]:
@@ -48,7 +49,15 @@ def objective_values(runs, objectives) -> list[float]:
 def evaluate(task: Task) -> dict:
     """Runs one set of gains; always returns a result ("complete", "pruned" or "failed")."""
     result = {"label": task.label, "method": task.method, "intermediate": {}}
-    return evaluated(lambda: _evaluate(task, result["intermediate"]), result)
+    return evaluated(lambda: _evaluate(task, result["intermediate"]), result,
+                     time_limit(task.scenarios, task.timeout), task.label or "a trial")
+
+
+def time_limit(scenarios, timeout=None) -> float:
+    """`timeout`, or deadline.default_timeout of running every one of `scenarios`."""
+    from ...runtime.deadline import default_timeout
+    from ...sim.preflight import run_cost
+    return timeout or default_timeout(sum(run_cost(s).seconds for s in scenarios))
 
 
 def _evaluate(task: Task, intermediate: dict) -> dict:

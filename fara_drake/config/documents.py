@@ -1,0 +1,78 @@
+"""Bounds on the files fara-drake reads (scenarios, sweep, tuning and calibration specs),
+checked before they are parsed into data.
+
+- `MAX_BYTES`: far beyond any spec written by hand or by a script (a sweep axis of a
+  million values is about 7 MB), and small enough to parse in seconds.
+- YAML: aliases make a document of 1 KB stand for a structure of billions of nodes (an
+  "alias bomb"); once expanded, any message that shows a value can be gigabytes long. The
+  document is composed (PyYAML's composer, which shares an aliased node instead of copying
+  it) and its nodes are counted as they would be expanded, with their nesting depth,
+  before Drake's loader builds any data. More than `MAX_NODES`, deeper than `MAX_DEPTH`,
+  or aliases that make it more than `MAX_ALIAS_GROWTH` times the document's own nodes
+  (and above 10 000) is refused.
+"""
+
+from __future__ import annotations
+
+MAX_BYTES = 32 * 1024 * 1024
+MAX_NODES = 1_000_000
+MAX_DEPTH = 100
+MAX_ALIAS_GROWTH = 10
+
+
+def check_size(raw: bytes, path, error) -> None:
+    """Raises `error` for a document above MAX_BYTES."""
+    if len(raw) > MAX_BYTES:
+        raise error(f"{path}: {len(raw) / 1e6:.3g} MB; a scenario or spec file may have at "
+                    f"most {MAX_BYTES / 1e6:.3g} MB")
+
+
+def check_yaml(text: str, path, error) -> None:
+    """Raises `error` for a YAML document whose expansion has more than MAX_NODES nodes or
+    is nested deeper than MAX_DEPTH (module docstring). Syntax errors are left to the
+    loader that follows, which names them."""
+    import yaml
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return
+    except RecursionError:
+        raise error(f"{path}: nested deeper than {MAX_DEPTH} levels") from None
+    if root is None:
+        return
+    seen = {}
+    nodes, depth = _expanded(root, seen)
+    if depth > MAX_DEPTH:
+        raise error(f"{path}: nested {depth} levels deep; at most {MAX_DEPTH} are read")
+    if nodes > max(MAX_ALIAS_GROWTH * len(seen), 10_000):
+        raise error(f"{path}: its aliases expand its {len(seen)} values to {_count(nodes)}; "
+                    f"at most {MAX_ALIAS_GROWTH} times the document's own are read (a YAML "
+                    f"alias bomb?)")
+    if nodes > MAX_NODES:
+        raise error(f"{path}: its aliases expand to {_count(nodes)} values; at most "
+                    f"{MAX_NODES:g} are read (a YAML alias bomb?)")
+
+
+def _expanded(node, seen: dict) -> tuple[int, int]:
+    """(nodes, depth) of `node` once every alias is copied; `seen` memoises shared nodes,
+    so a bomb is measured without being expanded. Stops counting past the bounds."""
+    key = id(node)
+    if key in seen:
+        return seen[key]
+    seen[key] = (MAX_NODES + 1, MAX_DEPTH + 1)  # a node inside itself: refused
+    nodes, depth = 1, 1
+    children = []
+    if isinstance(node.value, list):
+        for item in node.value:
+            children.extend(item if isinstance(item, tuple) else (item,))
+    for child in children:
+        n, d = _expanded(child, seen)
+        nodes, depth = nodes + n, max(depth, d + 1)
+        if nodes > MAX_NODES or depth > MAX_DEPTH:
+            break
+    seen[key] = (nodes, depth)
+    return nodes, depth
+
+
+def _count(n: int) -> str:
+    return f"more than {MAX_NODES:g}" if n > MAX_NODES else f"{n:g}"
