@@ -219,8 +219,12 @@ def _positive_int(text):
 
 def _timeout(text):
     try:
-        return check_timeout(float(text))
-    except ValueError as err:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    try:
+        return check_timeout(value)
+    except InputError as err:
         raise argparse.ArgumentTypeError(str(err).replace("--timeout = ", "")) from None
 
 

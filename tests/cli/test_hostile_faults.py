@@ -299,6 +299,7 @@ def test_a_bad_timeout_is_bad_input(tmp_path, value, capsys):
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "--timeout" in err and one_line(err), err
+    assert "must be a number of seconds > 0" in err or "is not a number" in err, err
 
 
 def test_a_sensor_delay_as_long_as_the_run_is_refused(tmp_path):
