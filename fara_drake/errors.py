@@ -93,7 +93,7 @@ class JointLeftRange(SimulationDiverged):
 
 
 class RunTimedOut(BaseException):
-    """A run, a sweep point or a trial went past its wall-clock limit (fara_drake.deadline).
+    """A run, a sweep point or a trial went past its wall-clock limit (runtime.deadline).
     A BaseException, as KeyboardInterrupt is: an interruption from outside, which a
     controller's `except Exception` must not swallow. The command line exits 1."""
 

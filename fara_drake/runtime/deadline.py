@@ -12,11 +12,11 @@ forever and keep a sweep or a tuning on one point. `deadline(seconds, what)` bou
   a further `GRACE` seconds a watchdog thread ends the process with status `HUNG_STATUS`
   (after `announce`, a one-line message on stderr, which only the command line asks for).
   A pool worker that ends so is recorded as a failed point by the crash handling of
-  fara_drake.workers.
+  runtime.workers.
 - Outside the main thread (a Dask worker's task threads) no timer can be set and the block
   runs unbounded: a Dask cluster has its own limits.
 
-`default_timeout(cost)` derives the limit from the cost estimate of fara_drake.preflight:
+`default_timeout(cost)` derives the limit from the cost estimate of sim.preflight:
 `MIN_SECONDS` plus `FACTOR` times the estimated seconds. The estimate is a rough one (the
 paper runs take 2-5 times it), so the limit is far above any run that works and still
 finite for one that hangs. `--timeout SECONDS` sets it on the command line.

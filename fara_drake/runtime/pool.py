@@ -55,7 +55,7 @@ class Executor:
 
     A local worker that dies breaks its pool: every job then in flight is run again alone
     in a one-worker pool, so only the one that kills its worker is a crash, and the pool
-    is made again (fara_drake.workers.isolated_map does the same for a map)."""
+    is made again (runtime.workers.isolated_map does the same for a map)."""
 
     def __init__(self, jobs=1, scheduler=None, timeout=None):
         self.jobs, self.scheduler, self.timeout = jobs or 1, scheduler, timeout

@@ -352,7 +352,7 @@ def apply_point(base: Scenario, point: Point) -> Scenario:
 def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None,
               timeout=None) -> list[dict]:
     """Runs every point not yet recorded under out_dir; returns all rows in point order.
-    Each point has `timeout` seconds of wall-clock time (default: fara_drake.deadline's).
+    Each point has `timeout` seconds of wall-clock time (default: runtime.deadline's).
     A point that crashes its worker is recorded as an error like any failed point, and
     results.csv is written in the end whatever the points did."""
     out_dir = Path(out_dir)
@@ -420,7 +420,7 @@ def _execute(base, todo, jobs, scheduler, timeout=None):
 
 def connect(scheduler: str):
     """A Dask client of `scheduler`, or a SweepError within CONNECT_TIMEOUT seconds
-    (fara_drake.pool.connect, the one connection path)."""
+    (runtime.pool.connect, the one connection path)."""
     from ..runtime.pool import connect as connect_to
     return connect_to(scheduler, SweepError)
 

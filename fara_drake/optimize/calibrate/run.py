@@ -201,7 +201,7 @@ def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=N
     runs of the base model and of the best trial; `progress(event)` gets a dict after each
     trial and phase. Each trial has `timeout` s of wall-clock time (default: its cost's);
     the scheduler is reached and the storage checked before anything is written, and one
-    process at a time holds the study (fara_drake.storage)."""
+    process at a time holds the study (optimize.storage)."""
     start = time.perf_counter()
     storage = storage or default_storage(out_dir)
     check_storage(storage, CalibrateError)

@@ -89,9 +89,9 @@ SQLAlchemy URL (default: an SQLite file DIR/study.db). Running again continues e
 to `trials` counted trials; finished trials are never rerun, and trials left running by an
 interrupted process are marked failed and queued again with the same parameters. Only this
 process asks and tells (so SQLite sees one writer); local processes or Dask workers only
-simulate. One process holds a study at a time (a second is refused, fara_drake.storage), and
+simulate. One process holds a study at a time (a second is refused, optimize.storage), and
 a database that is not an Optuna storage is refused. A trial whose worker process dies (a
-segfault) is a failed, penalised trial; each trial has a wall-clock limit (deadline.py).
+segfault) is a failed, penalised trial; each trial has a wall-clock limit (runtime.deadline).
 """
 
 from __future__ import annotations
@@ -323,7 +323,7 @@ def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, stora
     faithful re-runs; `progress(event)` gets a dict after each trial and phase. Each trial
     has `timeout` s of wall-clock time (default: tune_trial.time_limit). The scheduler is
     reached and the storage checked before anything is written; one process at a time
-    holds the studies (fara_drake.storage)."""
+    holds the studies (optimize.storage)."""
     start = time.perf_counter()
     storage = storage or default_storage(out_dir)
     check_storage(storage, TuneError)
