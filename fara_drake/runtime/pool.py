@@ -123,8 +123,7 @@ class Executor:
     def _recover(self) -> None:
         """The pool broke: runs every job in flight alone (class docstring)."""
         stop_pool(self._pool)
-        suspects = [j for j in self._inflight if not j.settled and (
-            not j.future.done() or isinstance(j.future.exception(), BrokenProcessPool))]
+        suspects = [j for j in self._inflight if not j.settled and _lost(j.future)]
         for job in suspects:
             alone = process_pool(1)
             try:
@@ -143,6 +142,13 @@ class _Job:
     def __init__(self, fn, arg, future):
         self.fn, self.arg, self.future = fn, arg, future
         self.crash, self.settled = None, False
+
+
+def _lost(future) -> bool:
+    """Whether a future of a broken pool never got its result (cancelled or broken)."""
+    if future.cancelled() or not future.done():
+        return True
+    return isinstance(future.exception(), BrokenProcessPool)
 
 
 def _finished(future):
