@@ -16,7 +16,9 @@ import numpy as np
 from ..sim import metrics as metrics_lib
 from ..controllers import METHODS, available, get_method
 from ..controllers.params import parse_override
-from ..errors import ControllerFailure, InputError, SimulationDiverged, UsageError
+from ..errors import (ControllerFailure, InputError, RunTimedOut, SimulationDiverged,
+                      UsageError)
+from ..runtime.deadline import MIN_SECONDS, check_timeout, deadline, default_timeout
 from ..sim.preflight import MAX_CPU_SECONDS, check_buildable, check_cost, describe, run_cost
 from ..sim.isolation import ProcessDied, call_isolated, died_error
 from ..runtime.progress import MessageProgress
@@ -142,6 +144,9 @@ def add_yes_option(parser) -> None:
     parser.add_argument("--yes", action="store_true",
                         help="start work estimated to take more than "
                              f"{MAX_CPU_SECONDS / 3600:.2g} CPU-hours without asking")
+    parser.add_argument("--timeout", type=_timeout, metavar="SECONDS",
+                        help="wall-clock limit of each run, point or trial (default "
+                             f"{MIN_SECONDS:g} s plus 50 times its cost estimate)")
 
 
 def add_perturbation_options(parser) -> None:
@@ -214,6 +219,17 @@ def _positive_int(text):
     return value
 
 
+def _timeout(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    try:
+        return check_timeout(value)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(str(err).replace("--timeout = ", "")) from None
+
+
 def _jobs(text):
     value = _positive_int(text)
     limit = max(16, 4 * (os.cpu_count() or 1))
@@ -241,6 +257,9 @@ def main(argv=None) -> int:
     except ControllerFailure as err:
         print(f"fara-drake: {err}", file=sys.stderr)
         return 3
+    except RunTimedOut as err:
+        print(f"fara-drake: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("fara-drake: interrupted", file=sys.stderr)
         return 130
@@ -280,14 +299,17 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
 
 def cmd_run(args) -> int:
     from .arm import bound_applies, tde_gate
-    with drake_warnings_held():
+    with drake_warnings_held(), deadline(args.timeout or MIN_SECONDS, "checking the input",
+                                         announce=True):
         scenario, params, out = check_run(args)
         tde_lines = tde_gate(scenario, args.controller, params)
     for line in tde_lines:
         print(line, flush=True)
     meshcat = start_meshcat(args)
     start = time.perf_counter()
-    trajectory = run_closed_loop(scenario, args.controller, params, meshcat)
+    limit = args.timeout or default_timeout(run_cost(scenario))
+    with deadline(limit, f"run {scenario.name} with {args.controller}", announce=True):
+        trajectory = run_closed_loop(scenario, args.controller, params, meshcat)
     wall = time.perf_counter() - start
     metrics = metrics_lib.compute(trajectory)
     extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
@@ -514,7 +536,7 @@ def cmd_sweep(args) -> int:
     from ..studies.sweep import count_points, estimated_cost, load_spec, run_sweep
     from ..studies.plots import write_plots
     with drake_warnings_held():
-        spec = load_spec(args.spec, base=args.case)
+        spec = load_spec(args.spec, base=args.case, yes=args.yes)
         out = out_arg(args.out) if args.out else output_path("results/sweeps", spec.name)
         check_output_dir(out, "--out")
         check_owned(out, "sweep")
@@ -522,7 +544,7 @@ def cmd_sweep(args) -> int:
                    f"(base: {describe(spec.base)})", args.yes)
     start = time.perf_counter()
     rows = run_sweep(spec, out, args.jobs or os.cpu_count(), args.scheduler,
-                     progress=MessageProgress())
+                     progress=MessageProgress(), timeout=args.timeout)
     plots = write_plots(spec, rows, out)
     failed = sum(r["status"] != "ok" for r in rows)
     print(f"{len(rows)} points ({failed} failed or diverged) in {time.perf_counter() - start:.1f} s; "
@@ -546,7 +568,7 @@ def cmd_study(args) -> int:
     start = time.perf_counter()
     summary = run_study(args.name, out=out, jobs=args.jobs or os.cpu_count(),
                         scheduler=args.scheduler, samples=args.samples,
-                        progress=MessageProgress(), case=args.case)
+                        progress=MessageProgress(), case=args.case, timeout=args.timeout)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
@@ -592,7 +614,7 @@ def cmd_tune(args) -> int:
                args.yes)
     start = time.perf_counter()
     summary = tune_command(args.spec, out, args.trials, args.jobs or os.cpu_count(),
-                           args.scheduler, args.storage)
+                           args.scheduler, args.storage, timeout=args.timeout)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
@@ -624,7 +646,7 @@ def cmd_calibrate(args) -> int:
                args.yes)
     start = time.perf_counter()
     summary = calibrate_command(spec, out, args.trials, args.jobs or os.cpu_count(),
-                                args.scheduler, args.storage)
+                                args.scheduler, args.storage, timeout=args.timeout)
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
