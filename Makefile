@@ -20,7 +20,7 @@ reproduce: install
 	$(BIN)/fara-drake reproduce
 
 test: install
-	$(BIN)/python -m pytest -n auto
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

@@ -298,13 +298,10 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
 
 
 def cmd_run(args) -> int:
-    from .arm import bound_applies, tde_gate
+    from .arm import bound_applies
     with drake_warnings_held(), deadline(args.timeout or MIN_SECONDS, "checking the input",
                                          announce=True):
         scenario, params, out = check_run(args)
-        tde_lines = tde_gate(scenario, args.controller, params)
-    for line in tde_lines:
-        print(line, flush=True)
     meshcat = start_meshcat(args)
     start = time.perf_counter()
     limit = args.timeout or default_timeout(run_cost(scenario))
@@ -360,10 +357,15 @@ def run_closed_loop(scenario, controller: str, params, meshcat=None):
 
 
 def checked_simulation(scenario, controller: str, params, meshcat=None):
-    """The first sample's check (preflight.check_buildable), then the run, announced once
-    it starts (in a child, stdout is the caller's)."""
+    """The first sample's check (preflight.check_buildable), A5's and A5R's TDE condition
+    (arm.tde_gate, on a scenario known to build), then the run, announced once it starts
+    (in a child, stdout is the caller's)."""
+    from .arm import tde_gate
     with drake_warnings_held():
         check_buildable(scenario, controller, params)
+        tde_lines = tde_gate(scenario, controller, params)  # needs a buildable scenario
+    for line in tde_lines:
+        print(line, flush=True)
     print(f"simulating {scenario.name} with {controller} for {scenario.duration:g} s ...",
           flush=True)
     return simulate(scenario, controller, params, meshcat=meshcat)

@@ -239,15 +239,20 @@ class Scenario:
 
 def _check_samples(scenario: Scenario) -> None:
     """The run's samples fit in memory (MAX_SAMPLES), and the sensor delay is shorter
-    than the run (a longer one never delivers a measurement)."""
+    than the run: a delay of d periods keeps 2 n d values in the diagram's state, copied at
+    every sample, and one as long as the run delivers no measurement (d = 1e6: hours)."""
     samples = scenario.duration / scenario.control_period
     if not samples <= MAX_SAMPLES:
         raise ScenarioError(f"control_period = {scenario.control_period!r}: gives "
                             f"{samples:.3g} samples over duration = {scenario.duration:g} s; "
                             f"a run holds at most {MAX_SAMPLES:.0e}")
-    if scenario.sensors.delay > samples:
-        raise ScenarioError(f"sensors.delay = {scenario.sensors.delay}: longer than the run "
-                            f"({samples:.0f} control periods), so no measurement would arrive")
+    delay = scenario.sensors.delay
+    if delay and delay >= samples:  # an int against a float: exact, never an overflow
+        digits = str(delay)
+        shown = digits if len(digits) <= 20 else f"{digits[:4]}...e{len(digits) - 1}"
+        raise ScenarioError(f"sensors.delay = {shown} control periods: must be fewer than "
+                            f"duration / control_period = {samples:g} (a delay as long as the "
+                            f"run gives the controller no measurement of it)")
 
 
 def _config_fields(config) -> dict:

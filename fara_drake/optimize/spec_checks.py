@@ -19,7 +19,7 @@ def read_spec(path, what: str, error) -> dict:
     return read_table_file(path, error)
 
 
-def scenario_digest(scenario: Scenario) -> str:
+def scenario_digest(scenario) -> str:
     """A scenario's content in 16 hex digits (sha256 of its fields as JSON)."""
     import hashlib
     import json

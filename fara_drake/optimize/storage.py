@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import time
 import sqlite3
 import urllib.parse
 from pathlib import Path
@@ -30,8 +31,10 @@ LOCK_SUFFIX = ":fara-drake-lock"
 SQLITE_HEADER = b"SQLite format 3\x00"
 
 
-def check_storage(url: str, error=ValueError) -> None:
-    """Raises `error` for a database that is not an Optuna storage (module docstring)."""
+def check_storage(url: str, error=ValueError, made_here: bool = False) -> None:
+    """Raises `error` for a database that is not an Optuna storage (module docstring), or
+    a new SQLite file in a folder that does not exist (unless `made_here`: the default
+    file, in the output folder the command makes)."""
     from sqlalchemy.engine import make_url
 
     from ..runtime.progress import hide_password
@@ -41,7 +44,7 @@ def check_storage(url: str, error=ValueError) -> None:
     except Exception as err:  # SQLAlchemy's ArgumentError: not a URL
         raise error(f"--storage {shown!r}: not a database URL ({_first_line(err)})") from None
     if parsed.get_backend_name() == "sqlite":
-        tables = _sqlite_tables(parsed.database, shown, error)
+        tables = _sqlite_tables(parsed.database, shown, error, made_here)
     else:
         tables = _server_tables(url, shown, error)
     missing = [t for t in OPTUNA_TABLES if t not in tables]
@@ -53,11 +56,13 @@ def check_storage(url: str, error=ValueError) -> None:
                     f"file or an Optuna storage")
 
 
-def _sqlite_tables(database, shown: str, error) -> list[str]:
+def _sqlite_tables(database, shown: str, error, made_here: bool = False) -> list[str]:
     if not database or database == ":memory:" or database.startswith("file:"):
         return []
     path = Path(database)
     if not path.exists():
+        if not made_here and not path.parent.is_dir():
+            raise error(f"--storage {shown!r}: the folder {path.parent} does not exist")
         return []
     if not path.is_file():
         raise error(f"--storage {shown!r}: {database} is not a file")
@@ -108,7 +113,7 @@ def claimed(url: str, names, error=ValueError):
     """Holds the studies `names` of storage `url` while the block runs (module docstring);
     raises `error` if another process holds one."""
     import optuna
-    storage = optuna.storages.RDBStorage(url)
+    storage = rdb_storage(url)
     held = []
     try:
         for name in names:
@@ -119,6 +124,21 @@ def claimed(url: str, names, error=ValueError):
         for lock in held:
             with contextlib.suppress(Exception):
                 optuna.delete_study(study_name=lock, storage=storage)
+
+
+def rdb_storage(url: str, attempts: int = 5):
+    """Optuna's RDBStorage of `url`. A new SQLite file whose schema another process is
+    creating at the same moment fails with an IntegrityError or a locked database: wait and
+    open again (the other process's schema is then complete)."""
+    import optuna
+    from sqlalchemy.exc import IntegrityError, OperationalError
+    for attempt in range(attempts):
+        try:
+            return optuna.storages.RDBStorage(url)
+        except (IntegrityError, OperationalError):
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.5 * (attempt + 1))
 
 
 def _claim(storage, url: str, lock: str, error) -> None:

@@ -68,26 +68,12 @@ def check_inputs(scenario, params=None) -> None:
         _fail("perturbations.tde_delay", p.tde_delay,
               f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
               f"sample of this run)")
-    _check_sensor_delay(scenario)
     delay = dict(params.as_dict()).get("j") if params is not None else None
     if isinstance(delay, float) and delay > scenario.duration:
         _fail(f"params.{params.method}.j", delay,
               f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
               f"sample of this run)")
     _check_reference(scenario)
-
-
-def _check_sensor_delay(scenario) -> None:
-    """A sensor delay of d periods keeps 2 n d values in the diagram's state, copied at
-    every sample: a delay at least as long as the run gives the controller no measurement
-    of it (only the first one, held) and can take hours (d = 1e6)."""
-    delay, periods = scenario.sensors.delay, scenario.duration / scenario.control_period
-    if delay and delay >= periods:  # an int against a float: exact, never an overflow
-        digits = str(delay)
-        shown = digits if len(digits) <= 20 else f"{digits[:4]}...e{len(digits) - 1}"
-        raise ScenarioError(f"sensors.delay = {shown} control periods: must be fewer than "
-                            f"duration / control_period = {periods:g} (a delay as long as the "
-                            f"run gives the controller no measurement of it)")
 
 
 def check_buildable(scenario, controller: str, params=None) -> None:

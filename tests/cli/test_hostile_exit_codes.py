@@ -168,7 +168,7 @@ BAD = [
     case("delay-1e20", *scenario('base = "sinusoidal"\n[sensors]\ndelay = 1e20\n'),
          "sensors.delay = a 21-digit number: too large for a whole number field"),
     case("delay-longer-than-the-run", *scenario('base = "sinusoidal"\n[sensors]\ndelay = 15001\n'),
-         "sensors.delay = 15001: longer than the run (15000 control periods)"),
+         "sensors.delay = 15001 control periods: must be fewer than"),
     case("sensor-delay-flag", case_run("sinusoidal", "--sensor-delay", BIG), "sensors.delay"),
     case("control-period-1e-320", *scenario('base = "sinusoidal"\ncontrol_period = 1e-320\n'),
          "control_period = 1e-320: gives inf samples"),

@@ -255,14 +255,15 @@ def test_a_hanging_controller_stops_run_with_a_clear_message(tmp_path, where):
     assert not (tmp_path / "o").exists()
 
 
-def test_a_hang_outside_python_is_stopped_by_the_watchdog(tmp_path):
+def test_a_hang_outside_python_is_stopped(tmp_path):
     # The timer's Python handler replaced, as a hang in compiled code never runs it.
     block = "import signal; signal.signal(signal.SIGALRM, signal.SIG_IGN)\n" \
             "        while True: pass"
     ctl = plugin(tmp_path, law=block)
     status, _, err, wall = cli("run", "--case", "sinusoidal", "--controller", ctl,
                                "--duration", "1.6", "--out", tmp_path / "o", "--timeout", "1")
-    assert status == 1 and "did not return to Python" in err and one_line(err), err
+    # `run` simulates in a child process (sim.isolation): the parent's own timer ends it.
+    assert status == 1 and "timed out after 1 s" in err and one_line(err), err
     assert wall < 60
 
 

@@ -46,8 +46,8 @@ def test_a5_law_obeys_the_reaching_law(e, edot):
     (eq 39 with phi_tilde = 0). s_dot is measured by differentiating the surface (22)
     along the motion the torque produces on Hbar qddot + phi = tau (eq 2)."""
     e, edot = np.array(e), np.array(edot)
-    t, phi = 0.4, np.array([3.0, -7.0, 1.5])
-    q_d, qdot_d, qddot_d = np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, -0.1]), np.array([0.5, -0.2, 0.1])
+    phi = np.array([3.0, -7.0, 1.5])
+    qddot_d = np.array([0.5, -0.2, 0.1])
     tau, s, _ = a5_law(GAINS, e.tolist(), edot.tolist(), qddot_d.tolist(), phi.tolist())
     tau, s = np.array(tau), np.array(s)
     qddot = (tau - phi) / HBAR

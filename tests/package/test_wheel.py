@@ -17,6 +17,9 @@ from pathlib import Path
 
 import pytest
 
+# One wheel per worker, built from one source tree: keep these tests on one worker.
+pytestmark = pytest.mark.xdist_group("wheel")
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

@@ -259,9 +259,15 @@ def test_run_refuses_a5_short_of_the_margin_and_warns_when_asked(tmp_path):
     assert refused.returncode == 2, refused.stderr
     assert "misses its margin" in refused.stderr and "> 0.9 at q = (" in refused.stderr
     assert "reflected_inertia" in refused.stderr and not (tmp_path / "out").exists()
+    # Warned, it runs, and leaves the arm's range: the limits stop it (exit 1) ...
     warned = fara(*args, "--set", 'tde_check="warn"', cwd=tmp_path)
-    assert warned.returncode == 0, warned.stderr
+    assert warned.returncode == 1, warned.stderr
     assert "warning: A5: the TDE condition" in warned.stdout
+    assert "left its range" in warned.stderr and not (tmp_path / "out").exists()
+    # ... unless they only report, and then T_max is withheld from the record.
+    warned = fara(*args, "--set", 'tde_check="warn"', "--set", "limits.stop=false",
+                  cwd=tmp_path)
+    assert warned.returncode == 0, warned.stderr
     assert "T_max (eq 44) not shown" in warned.stdout
     record = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert "settling_time_bound" not in record

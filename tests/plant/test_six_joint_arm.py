@@ -10,7 +10,6 @@ import pytest
 from pydrake.multibody.tree import JointActuatorIndex, RevoluteJoint
 
 from fara_drake.cli.main import main
-from fara_drake.controllers.a5_mf_nfxtsmc import A5Params
 from fara_drake.resources import models_dir
 from fara_drake.plant.model import ArmSpec, effort_limits, make_plant, worst_tde_condition
 from fara_drake.output.results import read_timeseries

@@ -17,6 +17,9 @@ from fara_drake.reproduce.runs import RunResult, RunSpec
 from fara_drake.config.scenario import load_scenario
 from fara_drake.sim.simulation import simulate
 
+# The reproduce fixture runs once per worker: keep its users on one (make test).
+pytestmark = pytest.mark.xdist_group("reproduce")
+
 TABLES = {2: ("rmse", "exponential"), 3: ("iae", "exponential"),
           4: ("rmse", "sinusoidal"), 5: ("iae", "sinusoidal")}
 

@@ -23,6 +23,9 @@ from fara_drake.controllers import PAPER_METHODS
 from fara_drake.sim import metrics
 from fara_drake.sim.simulation import resolve_params, simulate
 
+# The paper runs are simulated once per worker: keep their users on one (make test).
+pytestmark = pytest.mark.xdist_group("paper_runs")
+
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = json.loads((ROOT / "tests" / "golden" / "paper_metrics.json").read_text())
 FLOORS = json.loads((ROOT / "tests" / "golden" / "noise_floor.json").read_text())

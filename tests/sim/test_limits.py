@@ -148,6 +148,7 @@ def test_an_initial_state_outside_the_range_is_refused_before_the_run():
     check_buildable(apply_overrides(scenario, {"q0[2]": -2.65}), "A1")  # within the margin
 
 
+@pytest.mark.xdist_group("paper_runs")  # shares the cached paper runs (make test)
 @pytest.mark.parametrize("case", ["exponential", "sinusoidal"])
 def test_the_paper_runs_stay_inside_their_ranges(run_paper, case):
     """The ten paper runs (golden) are never stopped: 1.4 rad or more inside every range,

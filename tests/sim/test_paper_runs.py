@@ -6,6 +6,9 @@ import pytest
 from fara_drake.sim import metrics
 from fara_drake.controllers import PAPER_METHODS
 
+# The paper runs are simulated once per worker: keep their users on one (make test).
+pytestmark = pytest.mark.xdist_group("paper_runs")
+
 CASES = ("exponential", "sinusoidal")
 
 # Largest |e| after 2 s, measured over both cases and all joints (Drake 1.51.1, RK3 at

@@ -18,7 +18,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from fara_drake.sim import metrics
 from fara_drake.plant.actuators import ActuatorSpec, SlewRateLimiter, add_actuators, sampled_lag
 from fara_drake.cli.main import main
-from fara_drake.controllers import get_method, make_controller
+from fara_drake.controllers import make_controller
 from fara_drake.controllers.a5r_robust import A5RParams
 from fara_drake.errors import SimulationDiverged
 from fara_drake.config.presets import arm_loads, load_preset, preset_overrides
@@ -172,6 +172,7 @@ def test_per_joint_lengths_and_contradictions_are_named_at_build():
 
 # ---- A5R -------------------------------------------------------------------------------
 
+@pytest.mark.xdist_group("paper_runs")  # shares the cached paper runs (make test)
 @pytest.mark.parametrize("estimator", [
     {},
     # the settings of estimators that are not chosen change nothing

@@ -203,8 +203,9 @@ def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=N
     the scheduler is reached and the storage checked before anything is written, and one
     process at a time holds the study (optimize.storage)."""
     start = time.perf_counter()
+    made_here = storage is None
     storage = storage or default_storage(out_dir)
-    check_storage(storage, CalibrateError)
+    check_storage(storage, CalibrateError, made_here)
     with Executor(jobs, scheduler, timeout) as pool:
         claim(out_dir, "calibrate")  # past the scheduler and storage checks: no folder if refused
         with claimed(storage, [f"calibrate-{spec.name}"], CalibrateError):

@@ -7,7 +7,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from ...controllers import PAPER_METHODS, get_method
 from ...errors import SweepError

@@ -329,8 +329,9 @@ def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, stora
     reached and the storage checked before anything is written; one process at a time
     holds the studies (optimize.storage)."""
     start = time.perf_counter()
+    made_here = storage is None
     storage = storage or default_storage(out_dir)
-    check_storage(storage, TuneError)
+    check_storage(storage, TuneError, made_here)
     with Executor(jobs, scheduler, timeout) as pool:
         claim(out_dir, "tune")  # past the scheduler and storage checks: no folder if refused
         with claimed(storage, [f"{spec.name}-{m}" for m in spec.methods], TuneError):
