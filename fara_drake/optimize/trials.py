@@ -12,6 +12,7 @@ NSGA-II's population, which counts complete trials only)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 import traceback
@@ -22,6 +23,26 @@ from ..runtime.progress import hide_password
 
 def default_storage(out_dir) -> str:
     return f"sqlite:///{(Path(out_dir) / 'study.db').resolve()}"
+
+
+@contextlib.contextmanager
+def study_session(out_dir, storage, command: str, studies, error, jobs=1, scheduler=None,
+                  timeout=None):
+    """The worker pool and the storage URL of a tune or a calibrate run, opened in an order
+    that writes nothing when refused: the storage checked (a foreign database, a missing
+    folder), the scheduler reached, then the output folder claimed for `command` and the
+    `studies` held for this process (optimize.storage). `storage` None: the default SQLite
+    file in `out_dir`."""
+    from ..output.ownership import claim
+    from ..runtime.pool import Executor
+    from .storage import check_storage, claimed
+    made_here = storage is None
+    storage = storage or default_storage(out_dir)
+    check_storage(storage, error, made_here)
+    with Executor(jobs, scheduler, timeout) as pool:
+        claim(out_dir, command)
+        with claimed(storage, studies, error):
+            yield pool, storage
 
 
 def make_sampler(name: str, seed: int, population: int = 20, multivariate: bool = False):

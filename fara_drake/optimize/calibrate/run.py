@@ -102,11 +102,9 @@ import numpy as np
 from .spec import (CalibrateError, CalibrateSpec, Unknown, load_spec, overrides,
                              spec_from_dict)
 from .trial import Task, evaluate, objective
-from ...output.ownership import claim
-from ...runtime.pool import Executor
-from ..storage import check_storage, claimed
 from ...config.scenario import apply_overrides, parse_path
-from ..trials import (StudyState, default_storage, make_sampler, open_study, run_all,
+from ..trials import (StudyState, make_sampler, open_study, run_all,
+                     study_session,
                      run_trials, trial_counts, trial_kind)
 from ..tune.trial import fast
 
@@ -203,13 +201,9 @@ def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=N
     the scheduler is reached and the storage checked before anything is written, and one
     process at a time holds the study (optimize.storage)."""
     start = time.perf_counter()
-    made_here = storage is None
-    storage = storage or default_storage(out_dir)
-    check_storage(storage, CalibrateError, made_here)
-    with Executor(jobs, scheduler, timeout) as pool:
-        claim(out_dir, "calibrate")  # past the scheduler and storage checks: no folder if refused
-        with claimed(storage, [f"calibrate-{spec.name}"], CalibrateError):
-            result = _calibrate(spec, pool, storage, trials or spec.trials, progress)
+    with study_session(out_dir, storage, "calibrate", [f"calibrate-{spec.name}"],
+                       CalibrateError, jobs, scheduler, timeout) as (pool, storage):
+        result = _calibrate(spec, pool, storage, trials or spec.trials, progress)
     result.wall = time.perf_counter() - start
     return result
 

@@ -107,13 +107,10 @@ import numpy as np
 from ...sim import metrics as metrics_lib
 from ...controllers import PAPER_METHODS, get_method
 from ...config.scenario import Scenario
-from ...output.ownership import claim
-from ...runtime.pool import Executor
-from ..storage import check_storage, claimed
 from ..spec_checks import (is_number, names, read_spec, scenario_digest, scenarios,
                            unknown_fields, whole, with_preset)
 from .space import Space, TuneError, build_space, with_gains
-from ..trials import (StudyState, default_storage, make_sampler, open_study,
+from ..trials import (StudyState, default_storage, make_sampler, open_study, study_session,
                      run_all, run_trials, trial_counts, trial_kind)
 from .constraint import (failed_constraint, feasible_points, is_feasible, stored_constraint,
                          tell_constraint)
@@ -329,13 +326,10 @@ def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, stora
     reached and the storage checked before anything is written; one process at a time
     holds the studies (optimize.storage)."""
     start = time.perf_counter()
-    made_here = storage is None
-    storage = storage or default_storage(out_dir)
-    check_storage(storage, TuneError, made_here)
-    with Executor(jobs, scheduler, timeout) as pool:
-        claim(out_dir, "tune")  # past the scheduler and storage checks: no folder if refused
-        with claimed(storage, [f"{spec.name}-{m}" for m in spec.methods], TuneError):
-            return _tune(spec, pool, storage, trials or spec.trials, progress, start)
+    names = [f"{spec.name}-{m}" for m in spec.methods]
+    with study_session(out_dir, storage, "tune", names, TuneError, jobs, scheduler,
+                       timeout) as (pool, storage):
+        return _tune(spec, pool, storage, trials or spec.trials, progress, start)
 
 
 def _tune(spec: TuneSpec, pool, storage: str, target: int, progress, start) -> TuneResult:
