@@ -76,10 +76,11 @@ def _quiet_meshcat(quiet: bool):
 
 
 def serve(meshcat) -> int:
-    """Keeps the live Meshcat until Ctrl-C; the run is already written, so status 0."""
-    print(f"Meshcat at {meshcat.web_url()} holds the run's recording; press Ctrl-C to stop",
-          flush=True)
+    """Keeps the live Meshcat until Ctrl-C; the run is already written, so status 0. The
+    prompt is inside the try: a Ctrl-C the moment it is read still ends with 0."""
     try:
+        print(f"Meshcat at {meshcat.web_url()} holds the run's recording; press Ctrl-C to "
+              f"stop", flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
