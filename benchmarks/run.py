@@ -29,11 +29,11 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, ZeroOrderHold
 
+from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.controllers import PAPER_METHODS
 from fara_drake.controllers.ctc import CTCParams
-from fara_drake.plant.nominal import NominalModel
 from fara_drake.output.results import atomic_write_text
-from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.plant.nominal import NominalModel
 from fara_drake.sim.simulation import simulate
 
 CASE = "sinusoidal"
@@ -43,7 +43,9 @@ METHODS = ("plant only", NATIVE, "CTC") + PAPER_METHODS
 
 def holding_torque(scenario):
     """The torque that holds the arm at q0 against gravity: a constant source."""
-    _, _, g = NominalModel(scenario.arm, 1.0).terms(np.asarray(scenario.q0), np.zeros(scenario.num_joints))
+    _, _, g = NominalModel(scenario.arm, 1.0).terms(
+        np.asarray(scenario.q0), np.zeros(scenario.num_joints)
+    )
     source = ConstantVectorSource(g)
     source.set_name("plant only")
     return source
@@ -57,9 +59,16 @@ def native_ctc(scenario):
     nominal = NominalModel(scenario.arm, scenario.model_uncertainty)
     builder = DiagramBuilder()
     gains = CTCParams()
-    idc = builder.AddSystem(InverseDynamicsController(
-        nominal.plant, gains.per_joint("kp", n), gains.per_joint("ki", n),
-        gains.per_joint("kd", n), True, nominal.context))
+    idc = builder.AddSystem(
+        InverseDynamicsController(
+            nominal.plant,
+            gains.per_joint("kp", n),
+            gains.per_joint("ki", n),
+            gains.per_joint("kd", n),
+            True,
+            nominal.context,
+        )
+    )
     eye, zero = np.eye(n), np.zeros((n, n))
     desired = builder.AddSystem(MatrixGain(np.block([[eye, zero, zero], [zero, eye, zero]])))
     acceleration = builder.AddSystem(MatrixGain(np.hstack([zero, zero, eye])))
@@ -108,10 +117,16 @@ def bench_methods(repeats: int) -> dict:
         for method in METHODS:
             samples[method].append(time_one(method, scenario))
     median = {m: statistics.median(v) for m, v in samples.items()}
-    return {m: {"median_s": median[m], "samples_s": samples[m],
-                "real_time_factor": scenario.duration / median[m],
-                "vs_plant_only": median[m] / median["plant only"],
-                "vs_native": median[m] / median[NATIVE]} for m in METHODS}
+    return {
+        m: {
+            "median_s": median[m],
+            "samples_s": samples[m],
+            "real_time_factor": scenario.duration / median[m],
+            "vs_plant_only": median[m] / median["plant only"],
+            "vs_native": median[m] / median[NATIVE],
+        }
+        for m in METHODS
+    }
 
 
 def bench_step_compute(steps: int) -> dict:
@@ -119,6 +134,7 @@ def bench_step_compute(steps: int) -> dict:
     path, statuses made in-process), in ms, against the control period."""
     from fara_drake.hardware.step_cost import step_compute_times
     from fara_drake.hardware.timing import distribution
+
     scenario = PAPER_CASES[CASE]
     out = {}
     for method in ("CTC",) + PAPER_METHODS + ("A5R",):
@@ -133,6 +149,7 @@ def bench_parallel() -> dict:
     import tempfile
 
     from fara_drake.reproduce.runs import paper_specs, run_all
+
     specs = [s for s in paper_specs() if s.label in PAPER_METHODS]
     walls = {}
     for jobs in (1, os.cpu_count() or 1):
@@ -141,26 +158,41 @@ def bench_parallel() -> dict:
             run_all(specs, Path(tmp), jobs)
             walls[jobs] = time.perf_counter() - start
     serial, parallel = walls[1], walls[max(walls)]
-    return {"runs": len(specs), "wall_s": {str(k): v for k, v in walls.items()},
-            "speed_up": serial / parallel}
+    return {
+        "runs": len(specs),
+        "wall_s": {str(k): v for k, v in walls.items()},
+        "speed_up": serial / parallel,
+    }
 
 
 def markdown(result) -> str:
-    lines = [f"Case 2 ({CASE}), 15 s, median of {result['repeats']} runs; "
-             f"{result['machine']['cpu']}, {result['machine']['cores']} cores, "
-             f"drake {result['machine']['drake']}.", "",
-             f"| method | wall s | real-time factor | x plant only | x {NATIVE} |",
-             "|---|---|---|---|---|"]
+    lines = [
+        f"Case 2 ({CASE}), 15 s, median of {result['repeats']} runs; "
+        f"{result['machine']['cpu']}, {result['machine']['cores']} cores, "
+        f"drake {result['machine']['drake']}.",
+        "",
+        f"| method | wall s | real-time factor | x plant only | x {NATIVE} |",
+        "|---|---|---|---|---|",
+    ]
     for m, r in result["methods"].items():
-        lines.append(f"| {m} | {r['median_s']:.3f} | {r['real_time_factor']:.1f} | "
-                     f"{r['vs_plant_only']:.2f} | {r['vs_native']:.2f} |")
+        lines.append(
+            f"| {m} | {r['median_s']:.3f} | {r['real_time_factor']:.1f} | "
+            f"{r['vs_plant_only']:.2f} | {r['vs_native']:.2f} |"
+        )
     if "step_compute" in result:
-        lines += ["", "Controller compute time per step in `fara-drake serve`'s loop "
-                  f"({next(iter(result['step_compute'].values()))['count']} steps each):", "",
-                  "| method | p50 ms | p99 ms | max ms | p99 / 1 ms budget |", "|---|---|---|---|---|"]
+        lines += [
+            "",
+            "Controller compute time per step in `fara-drake serve`'s loop "
+            f"({next(iter(result['step_compute'].values()))['count']} steps each):",
+            "",
+            "| method | p50 ms | p99 ms | max ms | p99 / 1 ms budget |",
+            "|---|---|---|---|---|",
+        ]
         for m, d in result["step_compute"].items():
-            lines.append(f"| {m} | {d['p50']:.3f} | {d['p99']:.3f} | {d['max']:.3f} | "
-                         f"{d['p99_of_budget']:.2f} |")
+            lines.append(
+                f"| {m} | {d['p50']:.3f} | {d['p99']:.3f} | {d['max']:.3f} | "
+                f"{d['p99_of_budget']:.2f} |"
+            )
     if "parallel" in result:
         p = result["parallel"]
         walls = ", ".join(f"{k} process(es) {v:.1f} s" for k, v in p["wall_s"].items())
@@ -172,12 +204,20 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--parallel", action="store_true")
-    parser.add_argument("--steps", type=int, default=2000,
-                        help="controller steps timed per method in serve's loop (0: none)")
+    parser.add_argument(
+        "--steps",
+        type=int,
+        default=2000,
+        help="controller steps timed per method in serve's loop (0: none)",
+    )
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "latest.json"))
     args = parser.parse_args()
-    result = {"machine": machine(), "repeats": args.repeats, "case": CASE,
-              "methods": bench_methods(args.repeats)}
+    result = {
+        "machine": machine(),
+        "repeats": args.repeats,
+        "case": CASE,
+        "methods": bench_methods(args.repeats),
+    }
     if args.steps > 0:
         result["step_compute"] = bench_step_compute(args.steps)
     if args.parallel:

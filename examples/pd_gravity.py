@@ -6,7 +6,8 @@ with ghat from the nominal model fara-drake hands to every factory (the arm scal
 scenario's model-error factor). Run it like a built-in method:
 
     fara-drake run --case sinusoidal --controller examples/pd_gravity.py:make_controller
-    fara-drake run --case sinusoidal --controller examples.pd_gravity:make_controller --param kp=400
+    fara-drake run --case sinusoidal --param kp=400 \
+        --controller examples.pd_gravity:make_controller
 
 or register it from an installed package, under a name of your choice:
 
@@ -52,7 +53,7 @@ class PDGravity(LeafSystem):
         x, r = self._state.Eval(context), self._reference.Eval(context)
         q, qdot = x[:n], x[n:]
         gravity = np.asarray(self._nominal.inverse_dynamics(q, np.zeros(n), np.zeros(n)))
-        tau = self._kp * (r[:n] - q) + self._kd * (r[n:2 * n] - qdot) + gravity
+        tau = self._kp * (r[:n] - q) + self._kd * (r[n : 2 * n] - qdot) + gravity
         discrete_state.get_mutable_vector(self._tau).SetFromVector(tau)
 
 

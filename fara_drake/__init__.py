@@ -23,6 +23,19 @@ from .sim.simulation import Trajectory, simulate
 
 __version__ = "0.1.0"
 
-__all__ = ["PAPER_CASES", "Scenario", "apply_overrides", "load_scenario", "available",
-           "get_method", "make_controller", "ControllerFailure", "InputError",
-           "SimulationDiverged", "metrics", "build_diagram", "Trajectory", "simulate"]
+__all__ = [
+    "PAPER_CASES",
+    "Scenario",
+    "apply_overrides",
+    "load_scenario",
+    "available",
+    "get_method",
+    "make_controller",
+    "ControllerFailure",
+    "InputError",
+    "SimulationDiverged",
+    "metrics",
+    "build_diagram",
+    "Trajectory",
+    "simulate",
+]

@@ -13,7 +13,6 @@
   a crash of the process that ran it, which `run` reports from its parent).
 """
 
-
 MAX_MESSAGE = 1000  # characters of a message; the rest is cut (a value can be huge)
 
 
@@ -71,8 +70,10 @@ class ControllerFailure(FaraDrakeError, RuntimeError):
         self.controller = controller
         self.time = time
         self.detail = error if isinstance(error, str) else f"{type(error).__name__}: {error}"
-        super().__init__(f"controller {controller} failed at t = {time:.4f} s with "
-                         f"{self.detail} (a bug in the control law, not a divergence)")
+        super().__init__(
+            f"controller {controller} failed at t = {time:.4f} s with "
+            f"{self.detail} (a bug in the control law, not a divergence)"
+        )
 
     def __reduce__(self):
         return type(self), (self.controller, self.time, self.detail)
@@ -87,8 +88,10 @@ class JointLeftRange(SimulationDiverged):
         self.lower, self.upper, self.q = lower, upper, q
         reason = f"left its range [{lower:.2f}, {upper:.2f}] (q = {q:.3g})"
         super().__init__(time, joint, reason)
-        self.args = (f"joint {joint} left its range [{lower:.2f}, {upper:.2f}] at "
-                     f"t = {time:.3g} s (q = {q:.3g})",)
+        self.args = (
+            f"joint {joint} left its range [{lower:.2f}, {upper:.2f}] at "
+            f"t = {time:.3g} s (q = {q:.3g})",
+        )
 
     def __reduce__(self):
         return type(self), (self.time, self.joint, self.lower, self.upper, self.q)
@@ -101,9 +104,12 @@ class ControllerExit(ControllerFailure):
 
     def __init__(self, controller: str, how: str, stage: str):
         self.how, self.stage = how, stage
-        RuntimeError.__init__(self, f"controller {controller} {how} while {stage}; a "
-                                    f"controller must return a System and torques, never "
-                                    f"end the process (a bug in the controller)")
+        RuntimeError.__init__(
+            self,
+            f"controller {controller} {how} while {stage}; a "
+            f"controller must return a System and torques, never "
+            f"end the process (a bug in the controller)",
+        )
         self.controller, self.time, self.detail = controller, 0.0, how
 
     def __reduce__(self):
@@ -117,10 +123,12 @@ class RunTimedOut(BaseException):
 
     def __init__(self, what: str, seconds: float, where: str = ""):
         self.what, self.seconds, self.where = what, seconds, where
-        super().__init__(f"{what} timed out after {seconds:g} s of wall-clock time"
-                         + (f" ({where})" if where else "")
-                         + "; a hanging controller or a run far slower than its estimate: "
-                           "--timeout SECONDS sets the limit")
+        super().__init__(
+            f"{what} timed out after {seconds:g} s of wall-clock time"
+            + (f" ({where})" if where else "")
+            + "; a hanging controller or a run far slower than its estimate: "
+            "--timeout SECONDS sets the limit"
+        )
 
     def __reduce__(self):
         return type(self), (self.what, self.seconds, self.where)

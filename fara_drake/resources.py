@@ -37,6 +37,7 @@ def scenarios_dir() -> Path:
 def package_map():
     """A Drake PackageMap that knows `package://fara_drake/...`."""
     from pydrake.multibody.parsing import PackageMap
+
     packages = PackageMap()
     packages.AddPackageXml(str(models_dir() / "package.xml"))
     return packages

@@ -10,7 +10,7 @@ from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.sim.simulation import simulate
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def paper_run(case: str, controller: str):
     """The 15 s paper run (cached: several tests look at the same run)."""
     return simulate(PAPER_CASES[case], controller)

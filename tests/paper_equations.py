@@ -43,8 +43,9 @@ def paper_a2(p, e, edot):
 @np.errstate(divide="ignore", invalid="ignore")  # unused np.where branches
 def paper_a3(p, e, edot):
     """(49)-(51); v and v_dot of (50) switch at |e| = zeta (outer branch on the edge)."""
-    C3, C4, th3, th4, zeta, M0, M2, chi2 = arr(p.C3, p.C4, p.theta3, p.theta4, p.zeta, p.M0,
-                                               p.M2, p.chi2)
+    C3, C4, th3, th4, zeta, M0, M2, chi2 = arr(
+        p.C3, p.C4, p.theta3, p.theta4, p.zeta, p.M0, p.M2, p.chi2
+    )
     outer = np.abs(e) >= zeta
     v = np.where(outer, spow(e, th3), zeta ** (th3 - 1) * e)
     v_dot = np.where(outer, th3 * dpow(e, th3) * edot, zeta ** (th3 - 1) * edot)
@@ -55,9 +56,11 @@ def paper_a3(p, e, edot):
 
 def paper_iota(th7, l):
     """The iota coefficients printed below eq (56)."""
-    return ((th7 - 2) * (th7 - 3) * l ** (th7 - 1) / 2,
-            (1 - th7) * (th7 - 3) * l ** (th7 - 2),
-            (th7 - 1) * (th7 - 2) * l ** (th7 - 3) / 2)
+    return (
+        (th7 - 2) * (th7 - 3) * l ** (th7 - 1) / 2,
+        (1 - th7) * (th7 - 3) * l ** (th7 - 2),
+        (th7 - 1) * (th7 - 2) * l ** (th7 - 3) / 2,
+    )
 
 
 @np.errstate(divide="ignore", invalid="ignore")  # unused np.where branches
@@ -67,9 +70,12 @@ def paper_a4_surface(p, e, edot):
     C5, C6, C7, th5, th7, l = arr(p.C5, p.C6, p.C7, p.theta5, p.theta7, p.l)
     i1, i2, i3 = paper_iota(th7, l)
     outer = np.abs(e) >= l
-    om = np.where(outer, spow(e, th7), i1 * e + i2 * np.abs(e) * e + i3 * e ** 3)
-    om_dot = np.where(outer, th7 * dpow(e, th7) * edot,
-                      i1 * edot + 2 * i2 * np.abs(e) * edot + 3 * i3 * e ** 2 * edot)
+    om = np.where(outer, spow(e, th7), i1 * e + i2 * np.abs(e) * e + i3 * e**3)
+    om_dot = np.where(
+        outer,
+        th7 * dpow(e, th7) * edot,
+        i1 * edot + 2 * i2 * np.abs(e) * edot + 3 * i3 * e**2 * edot,
+    )
     s = edot + C5 * spow(e, th5) + C6 * e + C7 * om
     phi4 = C5 * th5 * dpow(e, th5) * edot + C6 * edot + C7 * om_dot
     return s, phi4
@@ -85,16 +91,16 @@ def paper_a4(p, e, edot):
 @np.errstate(divide="ignore", invalid="ignore")  # unused np.where branches
 def paper_a5(p, e, edot, qddot_d, phi_hat):
     """(22)-(24), (30)-(31), (36)-(38): (tau, s, psi)."""
-    a, th, vs, al, pb, b, mu, eps, lam, hb = arr(p.a, p.vartheta, p.varsigma, p.alpha,
-                                                 p.phi_bar, p.b, p.mu, p.epsilon, p.lambda_,
-                                                 p.Hbar)
+    a, th, vs, al, pb, b, mu, eps, lam, hb = arr(
+        p.a, p.vartheta, p.varsigma, p.alpha, p.phi_bar, p.b, p.mu, p.epsilon, p.lambda_, p.Hbar
+    )
     pe = al ** np.sign(np.abs(e) - 1)
     z = th + (1 - th) * np.exp(-vs * np.abs(e))
     z_dot = -vs * (1 - th) * np.exp(-vs * np.abs(e)) * np.sign(e) * edot
     kap = np.where(e == 0, e, spow(e, pe))
     kap_dot = np.where(e == 0, edot, pe * dpow(e, pe) * edot)
     s = edot + 2 * a / z * kap
-    psi = 2 * a / z ** 2 * (kap_dot * z - kap * z_dot)
+    psi = 2 * a / z**2 * (kap_dot * z - kap * z_dot)
     delta = mu + (1 - mu) * np.exp(-eps * np.abs(s))
     omega = lam ** np.sign(np.abs(s) - 1)
     tau_r = hb * (pb * np.sign(s) + 2 * b / delta * spow(s, omega))
@@ -107,5 +113,6 @@ def paper_inverse_dynamics(q, qdot, qddot, factor=0.9):
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, np.r_[q, qdot])
     H = plant.CalcMassMatrix(context)
-    return factor * (H @ qddot + plant.CalcBiasTerm(context)
-                     - plant.CalcGravityGeneralizedForces(context))
+    return factor * (
+        H @ qddot + plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
+    )

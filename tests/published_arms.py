@@ -17,8 +17,13 @@ def shared_arms_dir() -> Path | None:
     worktree), or None where there is none."""
     candidates = [ROOT.parent / "shared" / "arms"]
     try:
-        common = subprocess.run(["git", "rev-parse", "--git-common-dir"], cwd=ROOT,
-                                capture_output=True, text=True, timeout=10).stdout.strip()
+        common = subprocess.run(
+            ["git", "rev-parse", "--git-common-dir"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
         if common:
             candidates.append((ROOT / common).resolve().parent.parent / "shared" / "arms")
     except (OSError, subprocess.SubprocessError):
@@ -28,17 +33,19 @@ def shared_arms_dir() -> Path | None:
 
 def drake_example(name: str) -> str:
     from pydrake.common import FindResourceOrThrow
+
     return FindResourceOrThrow(f"drake/examples/{name}")
 
 
 def published_arms() -> dict[str, str | None]:
     """{label: path, or None where the shared folder is absent}."""
     shared = shared_arms_dir()
-    return {"pendulum": drake_example("pendulum/Pendulum.urdf"),
-            "acrobot": drake_example("acrobot/Acrobot.urdf"),
-            "jaco": str(shared / JACO) if shared else None,
-            "z1": str(shared / Z1) if shared else None}
+    return {
+        "pendulum": drake_example("pendulum/Pendulum.urdf"),
+        "acrobot": drake_example("acrobot/Acrobot.urdf"),
+        "jaco": str(shared / JACO) if shared else None,
+        "z1": str(shared / Z1) if shared else None,
+    }
 
 
-SKIP_REASON = (f"the published arms folder ../shared/arms (beside {ROOT}) is absent "
-               f"({JACO}, {Z1})")
+SKIP_REASON = f"the published arms folder ../shared/arms (beside {ROOT}) is absent ({JACO}, {Z1})"

@@ -27,6 +27,7 @@ TRACKING_RMSE = 1e-3
 def arms() -> dict[str, str]:
     sys.path.insert(0, str(ROOT / "tests"))
     from published_arms import published_arms
+
     return {label: path for label, path in published_arms().items() if path}
 
 
@@ -40,6 +41,7 @@ def judge(out: Path, arm_toml: Path) -> dict:
     from fara_drake.config.scenario import load_scenario
     from fara_drake.output.results import read_timeseries
     from fara_drake.plant.arm_inspect import build_plant, joint_infos
+
     metrics = json.loads((out / "metrics.json").read_text())
     data = read_timeseries(out / "timeseries.csv")
     joints = joint_infos(build_plant(load_scenario(str(arm_toml)).arm))
@@ -54,26 +56,48 @@ def judge(out: Path, arm_toml: Path) -> dict:
     over = (np.max(np.abs(tau), axis=0) - effort).clip(min=0)
     rmse = np.asarray(metrics["rmse"], dtype=float)
     commanded = [i + 1 for i, x in enumerate(metrics.get("effort_limit_exceeded", [])) if x]
-    return {"rmse": rmse.tolist(), "outside": outside.tolist(), "over": over.tolist(),
-            "commanded_over": commanded, "peak": metrics["max_abs_torque"],
-            "tracks": bool(np.all(rmse < TRACKING_RMSE) and not outside.any()
-                           and not over.any())}
+    return {
+        "rmse": rmse.tolist(),
+        "outside": outside.tolist(),
+        "over": over.tolist(),
+        "commanded_over": commanded,
+        "peak": metrics["max_abs_torque"],
+        "tracks": bool(np.all(rmse < TRACKING_RMSE) and not outside.any() and not over.any()),
+    }
 
 
 def one_arm(label: str, path: str, duration: float, work: Path) -> dict:
     folder = work / label.replace(" ", "_")
     folder.mkdir()
     made = fara("arm", path, "--write-scenario", "arm.toml", cwd=folder)
-    result = {"arm": label, "arm_exit": made.returncode, "arm_output": made.stdout,
-              "arm_error": _last(made.stderr), "runs": {}}
+    result = {
+        "arm": label,
+        "arm_exit": made.returncode,
+        "arm_output": made.stdout,
+        "arm_error": _last(made.stderr),
+        "runs": {},
+    }
     if made.returncode != 0:
         return result
     for method in METHODS:
         start = time.perf_counter()
-        run = fara("run", "--case", "arm.toml", "--controller", method, "--duration",
-                   str(duration), "--out", f"run-{method}", cwd=folder)
-        entry = {"exit": run.returncode, "wall": time.perf_counter() - start,
-                 "message": _last(run.stderr)}
+        run = fara(
+            "run",
+            "--case",
+            "arm.toml",
+            "--controller",
+            method,
+            "--duration",
+            str(duration),
+            "--out",
+            f"run-{method}",
+            cwd=folder,
+        )
+        entry = {
+            "exit": run.returncode,
+            "wall": time.perf_counter() - start,
+            "message": _last(run.stderr),
+        }
         if run.returncode == 0:
             entry.update(judge(folder / f"run-{method}", folder / "arm.toml"))
         result["runs"][method] = entry
@@ -86,9 +110,13 @@ def _last(text: str) -> str:
 
 
 def markdown(results: list[dict], duration: float) -> str:
-    rows = [f"# Every method on published arms ({duration:g} s runs)", "",
-            "Written by `tools/arm_matrix.py`. Tracks: RMSE < 1e-3 rad on every joint, every "
-            "joint inside its position limits, delivered torque within the effort limits.", ""]
+    rows = [
+        f"# Every method on published arms ({duration:g} s runs)",
+        "",
+        "Written by `tools/arm_matrix.py`. Tracks: RMSE < 1e-3 rad on every joint, every "
+        "joint inside its position limits, delivered torque within the effort limits.",
+        "",
+    ]
     for r in results:
         rows += [f"## {r['arm']}", ""]
         design = [x for x in r["arm_output"].splitlines() if "Hbar" in x or "why:" in x]
@@ -96,18 +124,23 @@ def markdown(results: list[dict], duration: float) -> str:
         if r["arm_exit"] != 0:
             rows += [f"`fara-drake arm` exit {r['arm_exit']}: {r['arm_error']}", ""]
             continue
-        rows += ["| method | exit | tracks | worst RMSE (rad) | RMSE per joint | beyond limits "
-                 "(rad) | delivered over effort (N m) | commanded over effort on joints | "
-                 "wall (s) |", "|---|---|---|---|---|---|---|---|---|"]
+        rows += [
+            "| method | exit | tracks | worst RMSE (rad) | RMSE per joint | beyond limits "
+            "(rad) | delivered over effort (N m) | commanded over effort on joints | "
+            "wall (s) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
         for method, e in r["runs"].items():
             if e["exit"] != 0:
                 rows.append(f"| {method} | {e['exit']} | refused | | | | | | {e['message']} |")
                 continue
-            rows.append(f"| {method} | 0 | {'yes' if e['tracks'] else 'no'} | "
-                        f"{max(e['rmse']):.2e} | {', '.join(f'{x:.1e}' for x in e['rmse'])} | "
-                        f"{max(e['outside']):.2g} | {max(e['over']):.2g} | "
-                        f"{', '.join(map(str, e['commanded_over'])) or 'none'} | "
-                        f"{e['wall']:.1f} |")
+            rows.append(
+                f"| {method} | 0 | {'yes' if e['tracks'] else 'no'} | "
+                f"{max(e['rmse']):.2e} | {', '.join(f'{x:.1e}' for x in e['rmse'])} | "
+                f"{max(e['outside']):.2g} | {max(e['over']):.2g} | "
+                f"{', '.join(map(str, e['commanded_over'])) or 'none'} | "
+                f"{e['wall']:.1f} |"
+            )
         rows.append("")
     return "\n".join(rows) + "\n"
 
@@ -118,8 +151,9 @@ def main() -> int:
     parser.add_argument("--out", default=str(ROOT / "docs" / "arm-matrix.md"))
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as work:
-        results = [one_arm(label, path, args.duration, Path(work))
-                   for label, path in arms().items()]
+        results = [
+            one_arm(label, path, args.duration, Path(work)) for label, path in arms().items()
+        ]
     Path(args.out).write_text(markdown(results, args.duration))
     Path(args.out).with_suffix(".json").write_text(json.dumps(results, indent=1))
     print(f"wrote {args.out}")

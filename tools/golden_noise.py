@@ -69,12 +69,15 @@ def main():
     print("|---|---|---|---|---|---|")
     for run, w in floors.items():
         print(f"| {run} | " + " | ".join(f"{w[k]:.1e}" for k in KEYS) + " |")
-    note = (f"largest change of each metric against paper_metrics.json when q0 moves by "
-            f"{', '.join(f'{s:g}' for s in SHIFTS)} rad, and for the runs moving by more than "
-            f"{CHAOTIC:g} also by {', '.join(f'{s:g}' for s in MORE_SHIFTS)} (relative; "
-            f"absolute s for convergence_time); written by tools/golden_noise.py")
-    atomic_write_text(GOLDEN_DIR / "noise_floor.json",
-                      json.dumps({"_note": note, **floors}, indent=1) + "\n")
+    note = (
+        f"largest change of each metric against paper_metrics.json when q0 moves by "
+        f"{', '.join(f'{s:g}' for s in SHIFTS)} rad, and for the runs moving by more than "
+        f"{CHAOTIC:g} also by {', '.join(f'{s:g}' for s in MORE_SHIFTS)} (relative; "
+        f"absolute s for convergence_time); written by tools/golden_noise.py"
+    )
+    atomic_write_text(
+        GOLDEN_DIR / "noise_floor.json", json.dumps({"_note": note, **floors}, indent=1) + "\n"
+    )
 
 
 if __name__ == "__main__":

@@ -18,9 +18,9 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from fara_drake.sim.metrics import compute
-from fara_drake.output.results import atomic_write_text
 from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.output.results import atomic_write_text
+from fara_drake.sim.metrics import compute
 from fara_drake.sim.simulation import simulate
 
 CASE = "sinusoidal"
@@ -31,11 +31,19 @@ def rate_settings(rate: float, method: str) -> list[str]:
     quarter period (the arm polls LCM once per step, so its deadline is T minus one
     step) and, for A5 and A5R, the TDE delay j = T (Table 1: j = T = 1 ms) and P = 2 j."""
     period = 1.0 / rate
-    out = ["--set", f"control_period={period!r}",
-           "--set", f"simulator.max_step_size={min(2.5e-4, period / 4)!r}"]
+    out = [
+        "--set",
+        f"control_period={period!r}",
+        "--set",
+        f"simulator.max_step_size={min(2.5e-4, period / 4)!r}",
+    ]
     if method in ("A5", "A5R") and period > 1e-3:
-        out += ["--set", f'params."{method}".j={period!r}',
-                "--set", f'params."{method}".P={2 * period!r}']
+        out += [
+            "--set",
+            f'params."{method}".j={period!r}',
+            "--set",
+            f'params."{method}".P={2 * period!r}',
+        ]
     return out
 
 
@@ -47,24 +55,46 @@ def _overrides(rate: float, method: str) -> dict:
 
 def session(method: str, rate: float, duration: float, port: int, folder: Path) -> dict:
     url = f"udpm://239.255.76.67:{port}?ttl=0"
-    common = ["--case", CASE, "--lcm", url, "--duration", str(duration)] + \
-        rate_settings(rate, method)
+    common = ["--case", CASE, "--lcm", url, "--duration", str(duration)] + rate_settings(
+        rate, method
+    )
     cli = [sys.executable, "-m", "fara_drake.cli"]
-    arm = subprocess.Popen(cli + ["plant", *common, "--watchdog", "1", "--out",
-                                  str(folder / "arm")], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.PIPE, text=True)
-    ctrl = subprocess.run(cli + ["serve", *common, "--controller", method, "--stale-periods",
-                                 str(int(rate)), "--out", str(folder / "ctrl")],
-                          capture_output=True, text=True)
+    arm = subprocess.Popen(
+        cli + ["plant", *common, "--watchdog", "1", "--out", str(folder / "arm")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    ctrl = subprocess.run(
+        cli
+        + [
+            "serve",
+            *common,
+            "--controller",
+            method,
+            "--stale-periods",
+            str(int(rate)),
+            "--out",
+            str(folder / "ctrl"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     _, arm_err = arm.communicate()
-    result = {"method": method, "rate_hz": rate, "serve_exit": ctrl.returncode,
-              "plant_exit": arm.returncode, "errors": (ctrl.stderr + arm_err).strip()}
+    result = {
+        "method": method,
+        "rate_hz": rate,
+        "serve_exit": ctrl.returncode,
+        "plant_exit": arm.returncode,
+        "errors": (ctrl.stderr + arm_err).strip(),
+    }
     for side in ("arm", "ctrl"):
         path = folder / side / "metrics.json"
         result[side] = json.loads(path.read_text()) if path.exists() else None
     rows = folder / "arm" / "timeseries.csv"
     if rows.exists() and result["arm"] and result["arm"].get("rmse"):
         import numpy as np
+
         ages = np.genfromtxt(rows, delimiter=",", names=True)["command_age"]
         result["replay"] = replay_rmse(method, rate, duration, ages)
     return result
@@ -73,17 +103,20 @@ def session(method: str, rate: float, duration: float, port: int, folder: Path) 
 def replay_rmse(method: str, rate: float, duration: float, ages) -> list[float]:
     """The session's loop in one Simulator with its measured command ages."""
     from fara_drake.hardware.replay import replay
+
     return compute(replay(_scenario(rate, duration, method), method, ages)).rmse
 
 
 def _scenario(rate: float, duration: float, method: str):
     from fara_drake.config.scenario import apply_overrides
+
     scenario = PAPER_CASES[CASE].replace(duration=duration)
     return apply_overrides(scenario, _overrides(rate, method))
 
 
 def in_process_rmse(method: str, rate: float, duration: float) -> list[float]:
     from fara_drake.errors import SimulationDiverged
+
     scenario = _scenario(rate, duration, method)
     scenario = scenario.replace(sensors=replace(scenario.sensors, delay=1))
     try:
@@ -99,6 +132,7 @@ def row(r: dict) -> str:
     def d(t, key):
         x = t.get(key) or {}
         return "-" if not x.get("count") else f"{x['p50']:.3f} / {x['p99']:.2f} / {x['max']:.1f}"
+
     m = at.get("deadline_misses") or {}
     miss = "-" if not m.get("total") else f"{100 * m['fraction']:.2f} %"
     rmse = arm.get("rmse")
@@ -107,10 +141,13 @@ def row(r: dict) -> str:
         if not rmse or not reference:
             return "-"
         return " ".join(f"{a / b:.2f}" for a, b in zip(rmse, reference))
-    return (f"| {r['method']} | {r['rate_hz']:g} | {r['plant_exit']}/{r['serve_exit']} | "
-            f"{d(ct, 'latency_ms')} | {d(at, 'latency_ms')} | {d(ct, 'compute_ms')} | "
-            f"{d(at, 'jitter_ms')} | {miss} | {ratio(r['in_process'])} | "
-            f"{ratio(r.get('replay'))} |")
+
+    return (
+        f"| {r['method']} | {r['rate_hz']:g} | {r['plant_exit']}/{r['serve_exit']} | "
+        f"{d(ct, 'latency_ms')} | {d(at, 'latency_ms')} | {d(ct, 'compute_ms')} | "
+        f"{d(at, 'jitter_ms')} | {miss} | {ratio(r['in_process'])} | "
+        f"{ratio(r.get('replay'))} |"
+    )
 
 
 def main() -> int:
@@ -130,14 +167,19 @@ def main() -> int:
             results.append(r)
             print(row(r), flush=True)
     load = os.getloadavg()
-    head = ["", f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
-            f"{os.cpu_count()} cores", "",
-            "| method | rate Hz | exit arm/serve | serve latency p50/p99/max ms | arm latency | "
-            "compute per step | arm period jitter | arm deadline misses | RMSE / in-process "
-            "(j1 j2 j3) | RMSE / replay |", "|---|---|---|---|---|---|---|---|---|---|"]
+    head = [
+        "",
+        f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores",
+        "",
+        "| method | rate Hz | exit arm/serve | serve latency p50/p99/max ms | arm latency | "
+        "compute per step | arm period jitter | arm deadline misses | RMSE / in-process "
+        "(j1 j2 j3) | RMSE / replay |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     print("\n".join(head + [row(r) for r in results]))
-    atomic_write_text(args.out, json.dumps({"load": load, "sessions": results}, indent=1,
-                                           default=float) + "\n")
+    atomic_write_text(
+        args.out, json.dumps({"load": load, "sessions": results}, indent=1, default=float) + "\n"
+    )
     return 0
 
 

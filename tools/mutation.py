@@ -33,42 +33,90 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-MODULES = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "fara_drake" / "controllers").glob("*.py")) + [
-    "fara_drake/paper/fixed_time.py", "fara_drake/plant/forces.py", "fara_drake/sim/metrics.py",
-    "fara_drake/plant/nominal.py", "fara_drake/plant/references.py"]
+MODULES = sorted(
+    str(p.relative_to(ROOT)) for p in (ROOT / "fara_drake" / "controllers").glob("*.py")
+) + [
+    "fara_drake/paper/fixed_time.py",
+    "fara_drake/plant/forces.py",
+    "fara_drake/sim/metrics.py",
+    "fara_drake/plant/nominal.py",
+    "fara_drake/plant/references.py",
+]
 
 # The fast suite: unit tests only (seconds). Not test_golden.py, not the paper runs.
 FAST_TESTS = [
-    "tests/controllers/test_laws_by_hand.py", "tests/controllers/test_tde_and_observer.py", "tests/controllers/test_laws_at_known_points.py",
-    "tests/plant/test_nominal_by_hand.py", "tests/controllers/test_table1.py", "tests/controllers/test_params.py",
-    "tests/sim/test_metric_edges.py", "tests/sim/test_metrics.py", "tests/paper/test_fixed_time.py",
-    "tests/plant/test_forces_and_references.py"]
+    "tests/controllers/test_laws_by_hand.py",
+    "tests/controllers/test_tde_and_observer.py",
+    "tests/controllers/test_laws_at_known_points.py",
+    "tests/plant/test_nominal_by_hand.py",
+    "tests/controllers/test_table1.py",
+    "tests/controllers/test_params.py",
+    "tests/sim/test_metric_edges.py",
+    "tests/sim/test_metrics.py",
+    "tests/paper/test_fixed_time.py",
+    "tests/plant/test_forces_and_references.py",
+]
 
 # Tests most likely to kill a module's mutants run first (all fast tests run in any case).
-FIRST = {"metrics": ["tests/sim/test_metric_edges.py", "tests/sim/test_metrics.py"],
-         "fixed_time": ["tests/paper/test_fixed_time.py"],
-         "forces": ["tests/plant/test_forces_and_references.py"],
-         "references": ["tests/plant/test_forces_and_references.py"],
-         "nominal": ["tests/plant/test_nominal_by_hand.py"],
-         "params": ["tests/controllers/test_table1.py", "tests/controllers/test_params.py"]}
+FIRST = {
+    "metrics": ["tests/sim/test_metric_edges.py", "tests/sim/test_metrics.py"],
+    "fixed_time": ["tests/paper/test_fixed_time.py"],
+    "forces": ["tests/plant/test_forces_and_references.py"],
+    "references": ["tests/plant/test_forces_and_references.py"],
+    "nominal": ["tests/plant/test_nominal_by_hand.py"],
+    "params": ["tests/controllers/test_table1.py", "tests/controllers/test_params.py"],
+}
 
 COPY = ["fara_drake", "tests", "models", "scenarios", "pyproject.toml"]
 
-BINOPS = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult,
-          ast.Pow: ast.Mult, ast.FloorDiv: ast.Div, ast.Mod: ast.Mult}
-CMPOPS = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt,
-          ast.Eq: ast.NotEq, ast.NotEq: ast.Eq, ast.Is: ast.IsNot, ast.IsNot: ast.Is,
-          ast.In: ast.NotIn, ast.NotIn: ast.In}
-SYMBOLS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**",
-           ast.FloorDiv: "//", ast.Mod: "%", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">",
-           ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!=", ast.Is: "is", ast.IsNot: "is not",
-           ast.In: "in", ast.NotIn: "not in", ast.And: "and", ast.Or: "or"}
+BINOPS = {
+    ast.Add: ast.Sub,
+    ast.Sub: ast.Add,
+    ast.Mult: ast.Div,
+    ast.Div: ast.Mult,
+    ast.Pow: ast.Mult,
+    ast.FloorDiv: ast.Div,
+    ast.Mod: ast.Mult,
+}
+CMPOPS = {
+    ast.Lt: ast.LtE,
+    ast.LtE: ast.Lt,
+    ast.Gt: ast.GtE,
+    ast.GtE: ast.Gt,
+    ast.Eq: ast.NotEq,
+    ast.NotEq: ast.Eq,
+    ast.Is: ast.IsNot,
+    ast.IsNot: ast.Is,
+    ast.In: ast.NotIn,
+    ast.NotIn: ast.In,
+}
+SYMBOLS = {
+    ast.Add: "+",
+    ast.Sub: "-",
+    ast.Mult: "*",
+    ast.Div: "/",
+    ast.Pow: "**",
+    ast.FloorDiv: "//",
+    ast.Mod: "%",
+    ast.Lt: "<",
+    ast.LtE: "<=",
+    ast.Gt: ">",
+    ast.GtE: ">=",
+    ast.Eq: "==",
+    ast.NotEq: "!=",
+    ast.Is: "is",
+    ast.IsNot: "is not",
+    ast.In: "in",
+    ast.NotIn: "not in",
+    ast.And: "and",
+    ast.Or: "or",
+}
 
 
 @dataclass
 class Mutant:
     module: str
-    index: int          # the site's number in the module's walk order
+    index: int  # the site's number in the module's walk order
     line: int
     col: int
     kind: str
@@ -81,6 +129,7 @@ class Mutant:
 
 # ---------------------------------------------------------------- finding and applying
 
+
 def _skipped(tree: ast.AST) -> set[int]:
     """ids of nodes not to mutate: f-strings, raise statements (their messages), annotations
     and decorators. Strings are never mutated; lines marked `# pragma: no mutate` are
@@ -92,8 +141,9 @@ def _skipped(tree: ast.AST) -> set[int]:
         elif isinstance(node, (ast.AnnAssign, ast.arg)) and node.annotation is not None:
             skip.update(id(n) for n in ast.walk(node.annotation))
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
-            for part in node.decorator_list + ([node.returns] if getattr(node, "returns", None)
-                                               else []):
+            for part in node.decorator_list + (
+                [node.returns] if getattr(node, "returns", None) else []
+            ):
                 skip.update(id(n) for n in ast.walk(part))
     return skip
 
@@ -102,36 +152,62 @@ def _sites(node: ast.AST):
     """(kind, description, apply) for each mutation of this node; apply mutates in place."""
     if isinstance(node, ast.BinOp) and type(node.op) in BINOPS:
         new = BINOPS[type(node.op)]
-        yield ("operator", f"{SYMBOLS[type(node.op)]} -> {SYMBOLS[new]}",
-               lambda n, new=new: setattr(n, "op", new()))
+        yield (
+            "operator",
+            f"{SYMBOLS[type(node.op)]} -> {SYMBOLS[new]}",
+            lambda n, new=new: setattr(n, "op", new()),
+        )
     elif isinstance(node, ast.AugAssign) and type(node.op) in BINOPS:
         new = BINOPS[type(node.op)]
-        yield ("operator", f"{SYMBOLS[type(node.op)]}= -> {SYMBOLS[new]}=",
-               lambda n, new=new: setattr(n, "op", new()))
+        yield (
+            "operator",
+            f"{SYMBOLS[type(node.op)]}= -> {SYMBOLS[new]}=",
+            lambda n, new=new: setattr(n, "op", new()),
+        )
     elif isinstance(node, ast.Compare):
         for i, op in enumerate(node.ops):
             new = CMPOPS[type(op)]
-            yield ("comparison", f"{SYMBOLS[type(op)]} -> {SYMBOLS[new]}",
-                   lambda n, i=i, new=new: n.ops.__setitem__(i, new()))
+            yield (
+                "comparison",
+                f"{SYMBOLS[type(op)]} -> {SYMBOLS[new]}",
+                lambda n, i=i, new=new: n.ops.__setitem__(i, new()),
+            )
     elif isinstance(node, ast.BoolOp):
         new = ast.Or if isinstance(node.op, ast.And) else ast.And
-        yield ("boolean", f"{SYMBOLS[type(node.op)]} -> {SYMBOLS[new]}",
-               lambda n, new=new: setattr(n, "op", new()))
+        yield (
+            "boolean",
+            f"{SYMBOLS[type(node.op)]} -> {SYMBOLS[new]}",
+            lambda n, new=new: setattr(n, "op", new()),
+        )
     elif isinstance(node, ast.Constant) and type(node.value) in (int, float):
         value = node.value
-        yield ("constant", f"{value!r} -> {value + 1!r}",
-               lambda n, v=value: setattr(n, "value", v + 1))
+        yield (
+            "constant",
+            f"{value!r} -> {value + 1!r}",
+            lambda n, v=value: setattr(n, "value", v + 1),
+        )
     elif isinstance(node, ast.Constant) and isinstance(node.value, bool):
-        yield ("constant", f"{node.value} -> {not node.value}",
-               lambda n: setattr(n, "value", not n.value))
+        yield (
+            "constant",
+            f"{node.value} -> {not node.value}",
+            lambda n: setattr(n, "value", not n.value),
+        )
     elif isinstance(node, ast.Slice):
         for part in ("lower", "upper"):
             if getattr(node, part) is not None:
-                yield ("slice", f"slice {part} + 1", lambda n, part=part: setattr(
-                    n, part, ast.BinOp(getattr(n, part), ast.Add(), ast.Constant(1))))
+                yield (
+                    "slice",
+                    f"slice {part} + 1",
+                    lambda n, part=part: setattr(
+                        n, part, ast.BinOp(getattr(n, part), ast.Add(), ast.Constant(1))
+                    ),
+                )
     elif isinstance(node, ast.Subscript) and _int_like(node.slice):
-        yield ("index", "index + 1", lambda n: setattr(
-            n, "slice", ast.BinOp(n.slice, ast.Add(), ast.Constant(1))))
+        yield (
+            "index",
+            "index + 1",
+            lambda n: setattr(n, "slice", ast.BinOp(n.slice, ast.Add(), ast.Constant(1))),
+        )
 
 
 def _int_like(index: ast.AST) -> bool:
@@ -145,24 +221,29 @@ def _int_like(index: ast.AST) -> bool:
 def _unary_sites(parent: ast.AST):
     """Dropping a unary minus or a `not`: the child replaces the UnaryOp in its parent."""
     for field, value in ast.iter_fields(parent):
-        items = value if isinstance(value, list) else [value]
+        is_list = isinstance(value, list)
+        items = value if is_list else [value]
         for i, child in enumerate(items):
             if isinstance(child, ast.UnaryOp) and isinstance(child.op, (ast.USub, ast.Not)):
                 what = "-x -> x" if isinstance(child.op, ast.USub) else "not x -> x"
 
-                def apply(p, field=field, i=i, is_list=isinstance(value, list)):
+                def apply(p, field=field, i=i, is_list=is_list):
                     if is_list:
                         getattr(p, field)[i] = getattr(p, field)[i].operand
                     else:
                         setattr(p, field, getattr(p, field).operand)
+
                 yield child, ("unary", what, apply)
 
 
 def _node_sites(node: ast.AST, skip: set[int]):
     """[(kind, change, apply, reported node)]; apply(node) mutates `node` in place."""
     sites = [(kind, change, apply, node) for kind, change, apply in _sites(node)]
-    sites += [(kind, change, apply, child) for child, (kind, change, apply)
-              in _unary_sites(node) if id(child) not in skip]
+    sites += [
+        (kind, change, apply, child)
+        for child, (kind, change, apply) in _unary_sites(node)
+        if id(child) not in skip
+    ]
     return sites
 
 
@@ -185,7 +266,7 @@ def mutants_of(module: str) -> list[tuple[Mutant, str]]:
             if line in no_mutate:
                 continue
             mutated = copy.deepcopy(tree)
-            twin = list(ast.walk(mutated))[k]      # deepcopy keeps the walk order
+            twin = list(ast.walk(mutated))[k]  # deepcopy keeps the walk order
             _node_sites(twin, set())[j][2](twin)
             ast.fix_missing_locations(mutated)
             source = ast.unparse(mutated)
@@ -195,13 +276,26 @@ def mutants_of(module: str) -> list[tuple[Mutant, str]]:
                 compile(source, module, "exec")
             except SyntaxError:
                 continue
-            out.append((Mutant(module, number, line, getattr(reported, "col_offset", 0), kind,
-                               change, lines[line - 1].strip() if line else ""), source))
+            out.append(
+                (
+                    Mutant(
+                        module,
+                        number,
+                        line,
+                        getattr(reported, "col_offset", 0),
+                        kind,
+                        change,
+                        lines[line - 1].strip() if line else "",
+                    ),
+                    source,
+                )
+            )
             number += 1
     return out
 
 
 # ---------------------------------------------------------------- running
+
 
 def _tests_for(module: str) -> list[str]:
     stem = Path(module).stem
@@ -212,12 +306,23 @@ def _tests_for(module: str) -> list[str]:
 def run_tests(workdir: Path, tests: list[str], timeout: float) -> tuple[str, float, str]:
     shutil.rmtree(workdir / ".hypothesis", ignore_errors=True)
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", PYTHONPATH=str(workdir))
-    command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-               "--hypothesis-seed=0", "--no-header", *tests]
+    command = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-x",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "--hypothesis-seed=0",
+        "--no-header",
+        *tests,
+    ]
     start = time.perf_counter()
     try:
-        proc = subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True,
-                              timeout=timeout)
+        proc = subprocess.run(
+            command, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout
+        )
     except subprocess.TimeoutExpired:
         return "timeout", time.perf_counter() - start, ""
     seconds = time.perf_counter() - start
@@ -235,8 +340,13 @@ def make_workdir() -> Path:
     for name in COPY:
         src = ROOT / name
         if src.is_dir():
-            shutil.copytree(src, workdir / name, ignore=shutil.ignore_patterns(
-                "__pycache__", "*.pyc", ".hypothesis", ".pytest_cache"))
+            shutil.copytree(
+                src,
+                workdir / name,
+                ignore=shutil.ignore_patterns(
+                    "__pycache__", "*.pyc", ".hypothesis", ".pytest_cache"
+                ),
+            )
         elif src.exists():
             shutil.copy2(src, workdir / name)
     return workdir
@@ -245,45 +355,70 @@ def make_workdir() -> Path:
 def summarise(mutants: list[Mutant]) -> dict:
     by_module = {}
     for m in mutants:
-        row = by_module.setdefault(m.module, {"killed": 0, "timeout": 0, "survived": 0,
-                                              "error": 0})
+        row = by_module.setdefault(
+            m.module, {"killed": 0, "timeout": 0, "survived": 0, "error": 0}
+        )
         row[m.status] = row.get(m.status, 0) + 1
     total = sum(1 for m in mutants if m.status != "error")
     detected = sum(1 for m in mutants if m.status in ("killed", "timeout"))
-    return {"mutants": total, "detected": detected,
-            "score": detected / total if total else float("nan"), "by_module": by_module}
+    return {
+        "mutants": total,
+        "detected": detected,
+        "score": detected / total if total else float("nan"),
+        "by_module": by_module,
+    }
 
 
 def write_report(out: Path, mutants: list[Mutant], seconds: float) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     summary = summarise(mutants)
     summary["wall_seconds"] = round(seconds, 1)
-    (out / "report.json").write_text(json.dumps(
-        {"summary": summary, "mutants": [asdict(m) for m in mutants]}, indent=1) + "\n")
-    lines = [f"# Mutation check: {summary['detected']} of {summary['mutants']} mutants killed "
-             f"({100 * summary['score']:.1f} %), {seconds / 60:.1f} min", "",
-             "| module | killed | timeout | survived |", "|---|---|---|---|"]
+    (out / "report.json").write_text(
+        json.dumps({"summary": summary, "mutants": [asdict(m) for m in mutants]}, indent=1) + "\n"
+    )
+    lines = [
+        f"# Mutation check: {summary['detected']} of {summary['mutants']} mutants killed "
+        f"({100 * summary['score']:.1f} %), {seconds / 60:.1f} min",
+        "",
+        "| module | killed | timeout | survived |",
+        "|---|---|---|---|",
+    ]
     for module, row in summary["by_module"].items():
         lines.append(f"| {module} | {row['killed']} | {row['timeout']} | {row['survived']} |")
     lines += ["", "## Survivors", ""]
-    lines += [f"- `{m.module}:{m.line}:{m.col}` {m.kind} `{m.change}` in `{m.source_line}`"
-              for m in mutants if m.status == "survived"]
+    lines += [
+        f"- `{m.module}:{m.line}:{m.col}` {m.kind} `{m.change}` in `{m.source_line}`"
+        for m in mutants
+        if m.status == "survived"
+    ]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return summary
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--module", action="append", default=[],
-                        help="only modules whose path contains this text (repeatable)")
+    parser.add_argument(
+        "--module",
+        action="append",
+        default=[],
+        help="only modules whose path contains this text (repeatable)",
+    )
     parser.add_argument("--list", action="store_true", help="list the mutants and stop")
-    parser.add_argument("--rerun", type=Path,
-                        help="a report.json: run its survivors again, keep its other results")
-    parser.add_argument("--resume", type=Path,
-                        help="a report.json of an interrupted run: keep its results, run the rest")
+    parser.add_argument(
+        "--rerun", type=Path, help="a report.json: run its survivors again, keep its other results"
+    )
+    parser.add_argument(
+        "--resume",
+        type=Path,
+        help="a report.json of an interrupted run: keep its results, run the rest",
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "mutation")
-    parser.add_argument("--timeout-factor", type=float, default=4.0,
-                        help="a mutant's time limit in multiples of the clean run (plus 5 s)")
+    parser.add_argument(
+        "--timeout-factor",
+        type=float,
+        default=4.0,
+        help="a mutant's time limit in multiples of the clean run (plus 5 s)",
+    )
     args = parser.parse_args(argv)
 
     modules = [m for m in MODULES if not args.module or any(k in m for k in args.module)]
@@ -293,8 +428,11 @@ def main(argv=None) -> int:
     if previous and previous.exists():
         earlier_seconds = json.loads(previous.read_text())["summary"].get("wall_seconds", 0.0)
         # --resume keeps every result; --rerun keeps all but the survivors, which run again
-        keep = [m for m in json.loads(previous.read_text())["mutants"]
-                if not (args.rerun and m["status"] == "survived")]
+        keep = [
+            m
+            for m in json.loads(previous.read_text())["mutants"]
+            if not (args.rerun and m["status"] == "survived")
+        ]
         done = [Mutant(**m) for m in keep]
         seen = {(m.module, m.index, m.change) for m in done}
         plan = [(m, s) for m, s in plan if (m.module, m.index, m.change) not in seen]
@@ -322,19 +460,25 @@ def main(argv=None) -> int:
             target.write_text(source)
             try:
                 mutant.status, mutant.seconds, mutant.detail = run_tests(
-                    workdir, _tests_for(mutant.module), limits[mutant.module])
+                    workdir, _tests_for(mutant.module), limits[mutant.module]
+                )
             finally:
                 target.write_text(original)
             mutants.append(mutant)
-            print(f"[{i}/{len(plan)}] {mutant.status:8s} {mutant.seconds:5.1f} s "
-                  f"{mutant.module}:{mutant.line} {mutant.change}", flush=True)
+            print(
+                f"[{i}/{len(plan)}] {mutant.status:8s} {mutant.seconds:5.1f} s "
+                f"{mutant.module}:{mutant.line} {mutant.change}",
+                flush=True,
+            )
             if i % 10 == 0:  # an interrupted run resumes from here (--resume)
                 write_report(args.out, mutants, time.perf_counter() - start)
         summary = write_report(args.out, mutants, time.perf_counter() - start)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
-    print(f"{summary['detected']} of {summary['mutants']} killed "
-          f"({100 * summary['score']:.1f} %); report in {args.out}")
+    print(
+        f"{summary['detected']} of {summary['mutants']} killed "
+        f"({100 * summary['score']:.1f} %); report in {args.out}"
+    )
     return 0
 
 

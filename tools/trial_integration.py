@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from fara_drake.sim import metrics
-from fara_drake.controllers import PAPER_METHODS
 from fara_drake.config.scenario import PAPER_CASES
-from fara_drake.sim.simulation import simulate
+from fara_drake.controllers import PAPER_METHODS
 from fara_drake.optimize.tune.trial import fast
+from fara_drake.sim import metrics
+from fara_drake.sim.simulation import simulate
 
 KEYS = ("iae", "rmse", "chattering")
 
@@ -24,8 +24,9 @@ def change(case: str, method: str) -> dict[str, float]:
     scenario = PAPER_CASES[case]
     faithful = metrics.compute(simulate(scenario, method)).as_dict()
     trial = metrics.compute(simulate(fast(scenario), method)).as_dict()
-    return {k: float(np.max(np.abs(np.asarray(trial[k]) / np.asarray(faithful[k]) - 1)))
-            for k in KEYS}
+    return {
+        k: float(np.max(np.abs(np.asarray(trial[k]) / np.asarray(faithful[k]) - 1))) for k in KEYS
+    }
 
 
 def main():
@@ -35,8 +36,10 @@ def main():
         for method in PAPER_METHODS:
             c = change(case, method)
             worst = {k: max(worst[k], c[k]) for k in KEYS}
-            print(f"| {case} | {method} | " + " | ".join(f"{100 * c[k]:.3g} %" for k in KEYS) + " |",
-                  flush=True)
+            print(
+                f"| {case} | {method} | " + " | ".join(f"{100 * c[k]:.3g} %" for k in KEYS) + " |",
+                flush=True,
+            )
     print("| worst | | " + " | ".join(f"{100 * worst[k]:.3g} %" for k in KEYS) + " |")
 
 

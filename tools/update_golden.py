@@ -18,20 +18,24 @@ import platform
 from importlib.metadata import version
 from pathlib import Path
 
-from fara_drake.sim import metrics
+from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.controllers import PAPER_METHODS
 from fara_drake.output.results import atomic_write_text, json_safe
-from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim import metrics
 from fara_drake.sim.simulation import simulate
 
 GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "paper_metrics.json"
 
 
 def main():
-    table = {"_environment": {
-        "drake": version("drake"), "machine": platform.machine(),
-        "note": "recorded by tools/update_golden.py; tests/sim/test_golden.py allows each "
-                "metric three times its noise floor (noise_floor.json), at least 1e-6"}}
+    table = {
+        "_environment": {
+            "drake": version("drake"),
+            "machine": platform.machine(),
+            "note": "recorded by tools/update_golden.py; tests/sim/test_golden.py allows each "
+            "metric three times its noise floor (noise_floor.json), at least 1e-6",
+        }
+    }
     for case in PAPER_CASES:
         for method in PAPER_METHODS:
             m = metrics.compute(simulate(PAPER_CASES[case], method))

@@ -15,20 +15,37 @@ TDE_METHODS = ("A5", "A5R")
 
 
 def add_arm_parser(sub) -> None:
-    arm = sub.add_parser("arm", help="a first look at an arm (URDF, SDFormat, MJCF), and a "
-                                     "scenario on which every method runs")
+    arm = sub.add_parser(
+        "arm",
+        help="a first look at an arm (URDF, SDFormat, MJCF), and a "
+        "scenario on which every method runs",
+    )
     arm.add_argument("model", help="the arm's file (or a package:// URL)")
-    arm.add_argument("--write-scenario", metavar="FILE",
-                     help="write a scenario sized to the arm (TOML, every choice commented)")
-    arm.add_argument("--package-path", action="append", default=[], metavar="NAME=DIR",
-                     help="a package of package:// URLs (repeatable); also [arm] packages, "
-                          "ROS_PACKAGE_PATH")
-    arm.add_argument("--hold", action="append", default=[], metavar="JOINT=ANGLE",
-                     help="hold a URDF joint fixed at ANGLE rad (repeatable); the methods "
-                          "control the others")
-    arm.add_argument("--base-link", default="", metavar="LINK",
-                     help="the link to weld to the world (default: the model's own weld, "
-                          "or its one root link)")
+    arm.add_argument(
+        "--write-scenario",
+        metavar="FILE",
+        help="write a scenario sized to the arm (TOML, every choice commented)",
+    )
+    arm.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="NAME=DIR",
+        help="a package of package:// URLs (repeatable); also [arm] packages, ROS_PACKAGE_PATH",
+    )
+    arm.add_argument(
+        "--hold",
+        action="append",
+        default=[],
+        metavar="JOINT=ANGLE",
+        help="hold a URDF joint fixed at ANGLE rad (repeatable); the methods control the others",
+    )
+    arm.add_argument(
+        "--base-link",
+        default="",
+        metavar="LINK",
+        help="the link to weld to the world (default: the model's own weld, or its one root link)",
+    )
 
 
 def cmd_arm(args) -> int:
@@ -36,10 +53,10 @@ def cmd_arm(args) -> int:
     from ..output.results import atomic_write_text, check_output_dir
     from ..plant.arm_inspect import inspect_arm
     from ..plant.model import ArmSpec
+
     packages = tuple(_package_arg(p) for p in args.package_path)
     model = args.model if "://" in args.model else str(Path(args.model).resolve())
-    arm = ArmSpec(urdf=model, base_link=args.base_link, packages=packages,
-                  hold=tuple(args.hold))
+    arm = ArmSpec(urdf=model, base_link=args.base_link, packages=packages, hold=tuple(args.hold))
     if args.write_scenario:
         check_output_dir(Path(args.write_scenario).resolve().parent, "--write-scenario")
     report = inspect_arm(arm)
@@ -55,6 +72,7 @@ def cmd_arm(args) -> int:
         import tomllib
 
         from ..config.scenario import from_dict
+
         from_dict(tomllib.loads(text), source="the written scenario")  # it loads back
         atomic_write_text(args.write_scenario, text)
         print(f"wrote {args.write_scenario}")
@@ -69,33 +87,44 @@ def _package_arg(text: str) -> str:
 
 
 def report_lines(report) -> list[str]:
-    rows = [f"arm {report.source}: {len(report.joints)} moving joints"
-            + (f", welds {', '.join(report.fixed)}" if report.fixed else ""),
-            f"{'joint':<24} {'type':<9} {'lower':>8} {'upper':>8} {'vel':>7} {'effort':>8} "
-            f"{'rotor':>9} {'gear':>6} {'damping':>8} {'|g| max':>9}"]
+    rows = [
+        f"arm {report.source}: {len(report.joints)} moving joints"
+        + (f", welds {', '.join(report.fixed)}" if report.fixed else ""),
+        f"{'joint':<24} {'type':<9} {'lower':>8} {'upper':>8} {'vel':>7} {'effort':>8} "
+        f"{'rotor':>9} {'gear':>6} {'damping':>8} {'|g| max':>9}",
+    ]
     for j, g in zip(report.joints, report.gravity_peak, strict=True):
-        rows.append(f"{j.name[:24]:<24} {j.kind:<9} {_n(j.lower):>8} {_n(j.upper):>8} "
-                    f"{_n(j.velocity):>7} {_n(j.effort) if j.actuated else 'none':>8} "
-                    f"{j.rotor_inertia:>9.3g} {j.gear_ratio:>6.3g} {j.damping:>8.3g} "
-                    f"{g:>9.3g}" + ("  > effort!" if j.actuated and g > j.effort else ""))
+        rows.append(
+            f"{j.name[:24]:<24} {j.kind:<9} {_n(j.lower):>8} {_n(j.upper):>8} "
+            f"{_n(j.velocity):>7} {_n(j.effort) if j.actuated else 'none':>8} "
+            f"{j.rotor_inertia:>9.3g} {j.gear_ratio:>6.3g} {j.damping:>8.3g} "
+            f"{g:>9.3g}" + ("  > effort!" if j.actuated and g > j.effort else "")
+        )
     low, high = report.eigenvalues
-    rows.append(f"H(q) eigenvalues over the joint-limit box: {low:.3g} to {high:.3g} kg m^2 "
-                f"(ratio {high / low:.3g})")
+    rows.append(
+        f"H(q) eigenvalues over the joint-limit box: {low:.3g} to {high:.3g} kg m^2 "
+        f"(ratio {high / low:.3g})"
+    )
     if report.fully_actuated:
         rows.append("fully actuated: yes")
     else:
-        rows.append(f"fully actuated: no ({', '.join(report.unactuated)} without an actuator): "
-                    f"the methods cannot drive this arm")
+        rows.append(
+            f"fully actuated: no ({', '.join(report.unactuated)} without an actuator): "
+            f"the methods cannot drive this arm"
+        )
     return rows
 
 
 def design_lines(built) -> list[str]:
     from ..plant.tde_design import TDE_MARGIN
+
     d = built.design
-    rows = [f"TDE design (Remark 5) on the written scenario's motion: Hbar = "
-            f"({', '.join(f'{x:.4g}' for x in d.hbar)})",
-            f"  worst ||I - H(q)^-1 Hbar||_2 = {d.check.worst:.4f} at {d.check.where()}; "
-            f"margin <= {TDE_MARGIN}: {'met' if d.check.meets_margin else 'NOT met'}"]
+    rows = [
+        f"TDE design (Remark 5) on the written scenario's motion: Hbar = "
+        f"({', '.join(f'{x:.4g}' for x in d.hbar)})",
+        f"  worst ||I - H(q)^-1 Hbar||_2 = {d.check.worst:.4f} at {d.check.where()}; "
+        f"margin <= {TDE_MARGIN}: {'met' if d.check.meets_margin else 'NOT met'}",
+    ]
     if built.shortfall is not None:
         rows.append(f"  why: {built.shortfall.text()}")
     return rows
@@ -107,16 +136,20 @@ def tde_gate(scenario, controller: str, params) -> list[str]:
     if controller not in TDE_METHODS or params is None:
         return []
     from ..plant.tde_design import TDE_MARGIN, check_hbar, visited_dynamics
-    check = check_hbar(visited_dynamics(scenario),
-                       params.per_joint("Hbar", scenario.num_joints))
-    line = (f"TDE condition (Remark 5): worst ||I - H(q)^-1 Hbar||_2 = {check.worst:.4f} at "
-            f"{check.where()} (margin: <= {TDE_MARGIN})")
+
+    check = check_hbar(visited_dynamics(scenario), params.per_joint("Hbar", scenario.num_joints))
+    line = (
+        f"TDE condition (Remark 5): worst ||I - H(q)^-1 Hbar||_2 = {check.worst:.4f} at "
+        f"{check.where()} (margin: <= {TDE_MARGIN})"
+    )
     if check.meets_margin:
         return [line]
-    fix = (f"{controller}: the TDE condition of Remark 5 misses its margin: max ||I - "
-           f"H(q)^-1 Hbar||_2 = {check.worst:.4f} > {TDE_MARGIN} at {check.where()}; fix: "
-           f"Hbar from `fara-drake arm {scenario.arm.urdf}`, or the gearboxes' reflected "
-           f"inertia as [arm] reflected_inertia (tde_check = \"warn\" runs anyway)")
+    fix = (
+        f"{controller}: the TDE condition of Remark 5 misses its margin: max ||I - "
+        f"H(q)^-1 Hbar||_2 = {check.worst:.4f} > {TDE_MARGIN} at {check.where()}; fix: "
+        f"Hbar from `fara-drake arm {scenario.arm.urdf}`, or the gearboxes' reflected "
+        f'inertia as [arm] reflected_inertia (tde_check = "warn" runs anyway)'
+    )
     if scenario.tde_check == "warn":
         return [line, f"warning: {fix}"]
     raise ScenarioError(fix)
@@ -127,6 +160,7 @@ def bound_applies(scenario, controller: str, params, metrics, limits) -> str:
     condition with its margin, no torque clipped (effort or actuator limits) and no
     perturbation the proof leaves out (measurement noise, actuator or sensor dynamics)."""
     from ..plant.tde_design import check_hbar, visited_dynamics
+
     check = check_hbar(visited_dynamics(scenario), params.per_joint("Hbar", scenario.num_joints))
     if not check.meets_margin:
         return f"the TDE condition misses its margin ({check.worst:.4f})"
@@ -135,8 +169,11 @@ def bound_applies(scenario, controller: str, params, metrics, limits) -> str:
     caps = np.asarray(scenario.perturbations.torque_limit, dtype=float)
     if caps.size and np.any(np.asarray(metrics.max_abs_torque) > caps):
         return "the actuators clipped the commanded torque"
-    if scenario.perturbations.noisy or scenario.actuators != type(scenario.actuators)() \
-            or scenario.sensors != type(scenario.sensors)():
+    if (
+        scenario.perturbations.noisy
+        or scenario.actuators != type(scenario.actuators)()
+        or scenario.sensors != type(scenario.sensors)()
+    ):
         return "measurement noise or actuator/sensor dynamics are on"
     return ""
 

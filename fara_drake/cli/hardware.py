@@ -12,32 +12,53 @@ from ..hardware.link import COMMAND_CHANNEL, DEFAULT_URL, STATUS_CHANNEL, LinkSp
 
 def add_hardware_commands(sub) -> None:
     """The two commands' parsers, on the `fara-drake` subparsers `sub`."""
-    from .main import _positive_int, add_perturbation_options
-    from ..controllers import available
     from ..config.scenario import PAPER_CASES
-    serve = sub.add_parser("serve", help="run a controller against an arm over LCM, paced by "
-                                         "the arm's status (real time)")
-    plant = sub.add_parser("plant", help="a simulated arm behind an LCM driver, at real-time "
-                                         "rate 1 (a stand-in for hardware)")
+    from ..controllers import available
+    from .main import _positive_int, add_perturbation_options
+
+    serve = sub.add_parser(
+        "serve",
+        help="run a controller against an arm over LCM, paced by the arm's status (real time)",
+    )
+    plant = sub.add_parser(
+        "plant",
+        help="a simulated arm behind an LCM driver, at real-time rate 1 (a stand-in for hardware)",
+    )
     for parser in (serve, plant):
         parser.add_argument("--case", required=True, help=f"{' | '.join(PAPER_CASES)} | PATH")
-        parser.add_argument("--lcm", default=DEFAULT_URL, help=f"LCM URL (default {DEFAULT_URL}"
-                            "; give each session on one machine its own port)")
+        parser.add_argument(
+            "--lcm",
+            default=DEFAULT_URL,
+            help=f"LCM URL (default {DEFAULT_URL}; give each session on one machine its own port)",
+        )
         parser.add_argument("--status-channel", default=STATUS_CHANNEL)
         parser.add_argument("--command-channel", default=COMMAND_CHANNEL)
         parser.add_argument("--duration", type=float, help="seconds (default: the case's)")
         parser.add_argument("--out", help="output folder (default results/hardware/...)")
-        parser.add_argument("--wait", type=float, default=30.0,
-                            help="seconds to wait for the other side's first message")
+        parser.add_argument(
+            "--wait",
+            type=float,
+            default=30.0,
+            help="seconds to wait for the other side's first message",
+        )
         parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
         add_perturbation_options(parser)
-    serve.add_argument("--controller", required=True,
-                       help=f"{' | '.join(available())} | module.path:factory")
+    serve.add_argument(
+        "--controller", required=True, help=f"{' | '.join(available())} | module.path:factory"
+    )
     serve.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
-    serve.add_argument("--stale-periods", type=_positive_int, default=100,
-                       help="periods without a new status that make it stale (default 100)")
-    plant.add_argument("--watchdog", type=float, default=0.1,
-                       help="seconds without a new command before the driver stops (0.1)")
+    serve.add_argument(
+        "--stale-periods",
+        type=_positive_int,
+        default=100,
+        help="periods without a new status that make it stale (default 100)",
+    )
+    plant.add_argument(
+        "--watchdog",
+        type=float,
+        default=0.1,
+        help="seconds without a new command before the driver stops (0.1)",
+    )
 
 
 def _link(args) -> LinkSpec:
@@ -46,32 +67,40 @@ def _link(args) -> LinkSpec:
 
 def _check_seconds(flag: str, value: float) -> None:
     from ..errors import UsageError
+
     if not (value == value and 0 < value < float("inf")):
         raise UsageError(f"{flag} {value!r}: must be a positive number of seconds")
 
 
 def _resolve(args, controller: str | None):
     """(scenario, params, out) with every input checked before any message is sent."""
-    from .main import (UsageError, check_options_apply, drake_warnings_held, option_overrides,
-                      resolve_run)
+    from ..config.scenario import apply_overrides, load_scenario
     from ..hardware.files import SESSION_FILES
+    from ..output.results import check_output_dir, output_path
     from ..sim.metrics import RMSE_START
     from ..sim.preflight import check_buildable, check_inputs
-    from ..output.results import check_output_dir, output_path
-    from ..config.scenario import apply_overrides, load_scenario
+    from .main import (
+        UsageError,
+        check_options_apply,
+        drake_warnings_held,
+        option_overrides,
+        resolve_run,
+    )
+
     _check_seconds("--wait", args.wait)
     with drake_warnings_held():
         if controller is not None:
-            scenario, params = resolve_run(args.case, controller, args.duration, args.param,
-                                           args)
+            scenario, params = resolve_run(args.case, controller, args.duration, args.param, args)
         else:
             overrides = option_overrides(args)
             if args.duration is not None:
                 overrides["duration"] = args.duration
             scenario, params = apply_overrides(load_scenario(args.case), overrides), None
         if scenario.duration <= RMSE_START:
-            raise UsageError(f"duration = {scenario.duration:g}: the RMSE window starts at "
-                             f"{RMSE_START:g} s, so a session must be longer")
+            raise UsageError(
+                f"duration = {scenario.duration:g}: the RMSE window starts at "
+                f"{RMSE_START:g} s, so a session must be longer"
+            )
         check_inputs(scenario, params)
         if controller is not None:
             check_options_apply(args, scenario, params)
@@ -85,27 +114,37 @@ def _resolve(args, controller: str | None):
 def cmd_serve(args) -> int:
     from ..hardware.serve import build_controller_side
     from ..hardware.serve_loop import ControllerLoop
+
     link = _link(args)
     scenario, params, out = _resolve(args, args.controller)
     parts = build_controller_side(scenario, args.controller, params, link)
-    print(f"serving {args.controller} on {link.url} ({link.status_channel} -> "
-          f"{link.command_channel}) for {scenario.duration:g} s ...", flush=True)
+    print(
+        f"serving {args.controller} on {link.url} ({link.status_channel} -> "
+        f"{link.command_channel}) for {scenario.duration:g} s ...",
+        flush=True,
+    )
     session = ControllerLoop(parts, scenario, link, args.stale_periods, args.wait).run()
     return serve_report(session, scenario, args.controller, params, out)
 
 
 def cmd_plant(args) -> int:
     from ..hardware.arm import run_arm
+
     link = _link(args)
     _check_seconds("--watchdog", args.watchdog)
     scenario, _, out = _resolve(args, None)
     if args.watchdog < scenario.control_period:
         from ..errors import UsageError
-        raise UsageError(f"--watchdog {args.watchdog:g}: must be at least one control period "
-                         f"({scenario.control_period:g} s)")
-    print(f"arm {scenario.name} on {link.url} ({link.command_channel} -> "
-          f"{link.status_channel}), watchdog {args.watchdog:g} s; waiting for a command ...",
-          flush=True)
+
+        raise UsageError(
+            f"--watchdog {args.watchdog:g}: must be at least one control period "
+            f"({scenario.control_period:g} s)"
+        )
+    print(
+        f"arm {scenario.name} on {link.url} ({link.command_channel} -> "
+        f"{link.status_channel}), watchdog {args.watchdog:g} s; waiting for a command ...",
+        flush=True,
+    )
     start = time.perf_counter()
     session = run_arm(scenario, link, args.watchdog, args.wait)
     return plant_report(session, out, time.perf_counter() - start)
@@ -113,57 +152,92 @@ def cmd_plant(args) -> int:
 
 def serve_report(session, scenario, controller: str, params, out) -> int:
     """Writes the controller side's folder, prints its table and timing; 1 if it stopped."""
-    from .main import effort_check, format_table, settling_bounds
     from ..hardware.files import timing_figure, write_session
+    from .main import effort_check, format_table, settling_bounds
+
     trajectory, timing = session.trajectory, session.timing
     metrics = _metrics(trajectory)
-    extra = {"params": params.as_dict() if params is not None else {},
-             "wall_time": timing["wall_s"], "timing": timing, "stopped": session.stop,
-             "seen_by": "controller (measured status)"}
+    extra = {
+        "params": params.as_dict() if params is not None else {},
+        "wall_time": timing["wall_s"],
+        "timing": timing,
+        "stopped": session.stop,
+        "seen_by": "controller (measured status)",
+    }
     bounds = settling_bounds(controller, params, scenario.num_joints)
     limits = effort_check(scenario, metrics) if metrics is not None else None
     if bounds is not None:
         extra["settling_time_bound"] = bounds
     extra.update(limits or {})
-    figure = timing_figure(f"serve {controller}: timing", {
-        "status to command": session.latency, "compute per step": session.compute},
-        timing["budget_ms"])
-    write_session(out, trajectory, metrics, extra, {
-        "wall": session.wall, "latency_ms": 1e3 * session.latency,
-        "compute_ms": 1e3 * session.compute}, figure)
+    figure = timing_figure(
+        f"serve {controller}: timing",
+        {"status to command": session.latency, "compute per step": session.compute},
+        timing["budget_ms"],
+    )
+    write_session(
+        out,
+        trajectory,
+        metrics,
+        extra,
+        {
+            "wall": session.wall,
+            "latency_ms": 1e3 * session.latency,
+            "compute_ms": 1e3 * session.compute,
+        },
+        figure,
+    )
     if metrics is not None:
         print(format_table(metrics, bounds, limits))
-    _print_timing("controller", timing, ("latency_ms", "status to command"),
-                  ("compute_ms", "compute per step"), ("jitter_ms", "status period jitter"))
-    print(f"skipped statuses {timing['skipped_statuses']}, overruns {timing['overruns']}; "
-          f"wrote {out}/metrics.json, timeseries.csv, timing.png")
+    _print_timing(
+        "controller",
+        timing,
+        ("latency_ms", "status to command"),
+        ("compute_ms", "compute per step"),
+        ("jitter_ms", "status period jitter"),
+    )
+    print(
+        f"skipped statuses {timing['skipped_statuses']}, overruns {timing['overruns']}; "
+        f"wrote {out}/metrics.json, timeseries.csv, timing.png"
+    )
     return report_stop(session.stop)
 
 
 def plant_report(session, out, wall: float) -> int:
     """Writes the arm side's folder, prints its table and timing; 1 if the driver stopped."""
-    from .main import format_table
     from ..hardware.files import timing_figure, write_session
+    from .main import format_table
+
     trajectory, timing = session.trajectory, session.timing
     metrics = _metrics(trajectory)
-    extra = {"wall_time": wall, "timing": timing, "stopped": session.stop,
-             "seen_by": "arm (true state)"}
-    figure = timing_figure("plant: timing", {"status to command": session.latency,
-                                             "status period jitter": session.jitter},
-                           1e3 * trajectory.scenario.control_period)
-    write_session(out, trajectory, metrics, extra, {
-        "wall": session.wall, "command_age": session.age}, figure)
+    extra = {
+        "wall_time": wall,
+        "timing": timing,
+        "stopped": session.stop,
+        "seen_by": "arm (true state)",
+    }
+    figure = timing_figure(
+        "plant: timing",
+        {"status to command": session.latency, "status period jitter": session.jitter},
+        1e3 * trajectory.scenario.control_period,
+    )
+    write_session(
+        out, trajectory, metrics, extra, {"wall": session.wall, "command_age": session.age}, figure
+    )
     if metrics is not None:
         print(format_table(metrics))
-    _print_timing("arm", timing, ("latency_ms", "status to command"),
-                  ("jitter_ms", "status period jitter"))
-    print(f"clamped periods {timing['clamped_periods']}; wrote {out}/metrics.json, "
-          f"timeseries.csv, timing.png")
+    _print_timing(
+        "arm", timing, ("latency_ms", "status to command"), ("jitter_ms", "status period jitter")
+    )
+    print(
+        f"clamped periods {timing['clamped_periods']}; wrote {out}/metrics.json, "
+        f"timeseries.csv, timing.png"
+    )
     return report_stop(session.stop)
 
 
 def _metrics(trajectory):
     from ..sim.metrics import RMSE_START, compute
+
     if len(trajectory.t) < 2 or trajectory.t[-1] < RMSE_START + trajectory.scenario.control_period:
         return None
     return compute(trajectory)
@@ -171,12 +245,14 @@ def _metrics(trajectory):
 
 def _print_timing(side: str, timing: dict, *items) -> None:
     from ..hardware.timing import describe
+
     for key, label in items:
         print(describe(f"{side} {label}", timing[key]))
     m = timing["deadline_misses"]
     if m["total"]:
-        print(f"{side} deadline misses: {m['count']} of {m['total']} "
-              f"({100 * m['fraction']:.2f} %)")
+        print(
+            f"{side} deadline misses: {m['count']} of {m['total']} ({100 * m['fraction']:.2f} %)"
+        )
 
 
 def report_stop(stop: str | None) -> int:

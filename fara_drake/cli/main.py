@@ -13,21 +13,27 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim import metrics as metrics_lib
+from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
 from ..controllers import METHODS, available, get_method
 from ..controllers.params import parse_override
-from ..errors import (ControllerFailure, InputError, RunTimedOut, SimulationDiverged,
-                      UsageError)
-from ..runtime.deadline import MIN_SECONDS, check_timeout, deadline, default_timeout
-from ..sim.preflight import MAX_CPU_SECONDS, check_buildable, check_cost, describe, run_cost
-from ..sim.isolation import ProcessDied, call_isolated, died_error
-from ..runtime.progress import MessageProgress
+from ..errors import ControllerFailure, InputError, RunTimedOut, SimulationDiverged, UsageError
 from ..output.ownership import check_owned
 from ..output.results import RUN_FILES, check_output_dir, output_path, write_run
-from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
+from ..runtime.deadline import MIN_SECONDS, check_timeout, deadline, default_timeout
+from ..runtime.progress import MessageProgress
+from ..sim import metrics as metrics_lib
+from ..sim.isolation import ProcessDied, call_isolated, died_error
+from ..sim.preflight import MAX_CPU_SECONDS, check_buildable, check_cost, describe, run_cost
 from ..sim.simulation import resolve_params, simulate
-from .run import (add_visual_options, limit_cells, limit_header, limit_warning, serve,
-                  start_meshcat, visual_files)
+from .run import (
+    add_visual_options,
+    limit_cells,
+    limit_header,
+    limit_warning,
+    serve,
+    start_meshcat,
+    visual_files,
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,84 +45,139 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="fara-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="simulate one case under one controller")
-    run.add_argument("--case", required=True,
-                     help=f"{' | '.join(PAPER_CASES)} | PATH.toml")
-    run.add_argument("--controller", required=True,
-                     help=f"{' | '.join(available())} | module.path:factory")
+    run.add_argument("--case", required=True, help=f"{' | '.join(PAPER_CASES)} | PATH.toml")
+    run.add_argument(
+        "--controller", required=True, help=f"{' | '.join(available())} | module.path:factory"
+    )
     run.add_argument("--duration", type=float, help="seconds (default: the case's, 15)")
     run.add_argument("--out", help="output folder (default results/runs/CASE-CONTROLLER)")
-    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                     help="override a controller parameter, e.g. --param a=4 (repeatable)")
-    run.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
-                     help="override any scenario field, e.g. --set simulator.max_step_size=1e-4 "
-                          "or --set 'q0[1]=0.2' (a TOML value; repeatable)")
+    run.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a controller parameter, e.g. --param a=4 (repeatable)",
+    )
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="override any scenario field, e.g. --set simulator.max_step_size=1e-4 "
+        "or --set 'q0[1]=0.2' (a TOML value; repeatable)",
+    )
     add_perturbation_options(run)
     add_visual_options(run)
     add_yes_option(run)
     rep = sub.add_parser("reproduce", help="every table and figure of the paper, into DIR")
-    rep.add_argument("--out", help="output folder (default results/paper/, with --model "
-                                   "results/paper-MODEL/); only what reproduce made there is "
-                                   "ever replaced")
-    rep.add_argument("--model", default="representative",
-                     help="representative (the default: models/README.md) | calibrated (the "
-                          "values identified from the paper's tables, docs/calibrate/) | "
-                          "PATH to a calibrated.toml of fara-drake calibrate")
-    rep.add_argument("--quick", action="store_true",
-                     help="3 s horizon instead of 15 s, for smoke tests (the report says so)")
+    rep.add_argument(
+        "--out",
+        help="output folder (default results/paper/, with --model "
+        "results/paper-MODEL/); only what reproduce made there is "
+        "ever replaced",
+    )
+    rep.add_argument(
+        "--model",
+        default="representative",
+        help="representative (the default: models/README.md) | calibrated (the "
+        "values identified from the paper's tables, docs/calibrate/) | "
+        "PATH to a calibrated.toml of fara-drake calibrate",
+    )
+    rep.add_argument(
+        "--quick",
+        action="store_true",
+        help="3 s horizon instead of 15 s, for smoke tests (the report says so)",
+    )
     rep.add_argument("--jobs", type=_jobs, help="parallel processes (default: all cores)")
     rep.add_argument("--no-recordings", action="store_true", help="skip the Meshcat HTML files")
-    rep.add_argument("--update-readme", metavar="README",
-                     help="also refresh the README's headline table and figures")
+    rep.add_argument(
+        "--update-readme",
+        metavar="README",
+        help="also refresh the README's headline table and figures",
+    )
     sweep = sub.add_parser("sweep", help="many runs from a sweep spec (TOML)")
     sweep.add_argument("spec", help="the sweep spec, see fara_drake/studies/sweep.py")
     sweep.add_argument("--out", help="output folder (default results/sweeps/NAME)")
     sweep.add_argument("--jobs", type=_jobs, help="local processes (default: all cores)")
-    sweep.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on a Dask cluster, e.g. tcp://host:8786")
-    sweep.add_argument("--case", help="the base scenario (a paper case or PATH.toml), in "
-                       "place of the spec's base")
+    sweep.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786"
+    )
+    sweep.add_argument(
+        "--case", help="the base scenario (a paper case or PATH.toml), in place of the spec's base"
+    )
     add_yes_option(sweep)
     study = sub.add_parser("study", help="a robustness study shipped in scenarios/studies/")
-    study.add_argument("name", help="initial-conditions | initial-conditions-6dof | noise | "
-                       "saturation | payload | realworld")
+    study.add_argument(
+        "name",
+        help="initial-conditions | initial-conditions-6dof | noise | "
+        "saturation | payload | realworld",
+    )
     add_yes_option(study)
     study.add_argument("--out", help="output folder (default results/studies/NAME)")
     study.add_argument("--jobs", type=_jobs)
     study.add_argument("--scheduler", metavar="ADDRESS")
-    study.add_argument("--samples", type=_positive_int, help="override the number of random samples")
-    study.add_argument("--case", help="run the study on this scenario (a paper case or "
-                       "PATH.toml, any arm) instead of its own base")
+    study.add_argument(
+        "--samples", type=_positive_int, help="override the number of random samples"
+    )
+    study.add_argument(
+        "--case",
+        help="run the study on this scenario (a paper case or "
+        "PATH.toml, any arm) instead of its own base",
+    )
     tune = sub.add_parser("tune", help="tune every method's gains with an equal budget (Optuna)")
     tune.add_argument("spec", help="the tuning spec, see fara_drake/optimize/tune/run.py")
     add_study_options(tune, "tune", "trials per method")
     add_yes_option(tune)
-    cal = sub.add_parser("calibrate", help="identify the model's unknowns from the paper's "
-                                           "tables (Optuna); gains are never changed")
+    cal = sub.add_parser(
+        "calibrate",
+        help="identify the model's unknowns from the paper's "
+        "tables (Optuna); gains are never changed",
+    )
     cal.add_argument("spec", help="the calibration spec, see fara_drake/optimize/calibrate/run.py")
     add_study_options(cal, "calibrate", "counted trials")
     add_yes_option(cal)
     from .arm import add_arm_parser
+
     add_arm_parser(sub)
     from .hardware import add_hardware_commands
+
     add_hardware_commands(sub)
     return parser
 
 
 PERTURBATION_OPTIONS = (  # flag, scenario field, type, help
-    ("--preset", "preset", "preset", "realistic: actuators and sensors of models/README.md "
-                                     "(other flags then override its values)"),
+    (
+        "--preset",
+        "preset",
+        "preset",
+        "realistic: actuators and sensors of models/README.md "
+        "(other flags then override its values)",
+    ),
     ("--noise-q", "perturbations.noise_q", float, "std of Gaussian noise on measured q (rad)"),
     ("--noise-v", "perturbations.noise_v", float, "std of noise on measured qdot (rad/s)"),
     ("--seed", "perturbations.seed", int, "seed of the measurement noise"),
-    ("--torque-limit", "perturbations.torque_limit", "list", "actuator limits, N m (1 or n values)"),
+    (
+        "--torque-limit",
+        "perturbations.torque_limit",
+        "list",
+        "actuator limits, N m (1 or n values)",
+    ),
     ("--payload", "perturbations.payload", float, "unknown payload at the tip (kg)"),
     ("--tde-delay", "perturbations.tde_delay", float, "A5's TDE delay j (s)"),
     ("--disturbance-scale", "disturbance.scale", float, "scale factor on d(t)"),
     ("--uncertainty", "model_uncertainty", float, "model factor of A1-A4 and CTC (paper: 0.9)"),
-    ("--urdf", "arm.urdf", str, "another arm's URDF, SDFormat or MJCF file (fully actuated; "
-                                "see fara-drake arm)"),
-    ("--base-link", "arm.base_link", "link", "the link welded to the world (default: the "
-                                             "model's own weld, or its one root link)"),
+    (
+        "--urdf",
+        "arm.urdf",
+        str,
+        "another arm's URDF, SDFormat or MJCF file (fully actuated; see fara-drake arm)",
+    ),
+    (
+        "--base-link",
+        "arm.base_link",
+        "link",
+        "the link welded to the world (default: the model's own weld, or its one root link)",
+    ),
     ("--package-path", "arm.packages", "packages", "NAME=DIR of package:// URLs (repeatable)"),
     ("--hold", "arm.hold", "holds", "JOINT=ANGLE: a URDF joint held fixed (rad; repeatable)"),
     ("--joints", "arm.joints", "names", "the URDF's actuated joints, in order (comma list)"),
@@ -134,28 +195,42 @@ def add_study_options(parser, command: str, trials: str) -> None:
     parser.add_argument("--out", help=f"output folder (default results/{command}/NAME)")
     parser.add_argument("--trials", type=_positive_int, help=f"{trials} (default: the spec's)")
     parser.add_argument("--jobs", type=_jobs, help="local processes (default: all cores)")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
-                        help="run trials on a Dask cluster, e.g. tcp://host:8786")
-    parser.add_argument("--storage", metavar="URL", help="Optuna RDB storage, any SQLAlchemy "
-                        "URL (default sqlite:///DIR/study.db)")
+    parser.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run trials on a Dask cluster, e.g. tcp://host:8786"
+    )
+    parser.add_argument(
+        "--storage",
+        metavar="URL",
+        help="Optuna RDB storage, any SQLAlchemy URL (default sqlite:///DIR/study.db)",
+    )
 
 
 def add_yes_option(parser) -> None:
-    parser.add_argument("--yes", action="store_true",
-                        help="start work estimated to take more than "
-                             f"{MAX_CPU_SECONDS / 3600:.2g} CPU-hours without asking")
-    parser.add_argument("--timeout", type=_timeout, metavar="SECONDS",
-                        help="wall-clock limit of each run, point or trial (default "
-                             f"{MIN_SECONDS:g} s plus 50 times its cost estimate)")
+    parser.add_argument(
+        "--yes",
+        action="store_true",
+        help="start work estimated to take more than "
+        f"{MAX_CPU_SECONDS / 3600:.2g} CPU-hours without asking",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=_timeout,
+        metavar="SECONDS",
+        help="wall-clock limit of each run, point or trial (default "
+        f"{MIN_SECONDS:g} s plus 50 times its cost estimate)",
+    )
 
 
 def add_perturbation_options(parser) -> None:
     for flag, field, kind, text in PERTURBATION_OPTIONS:
-        parser.add_argument(flag, dest=field,
-                            type=str if kind in ("list", "names", "preset", "link",
-                                                 "packages", "holds") else kind,
-                            help=text, default=None,
-                            action="append" if kind in ("packages", "holds") else "store")
+        parser.add_argument(
+            flag,
+            dest=field,
+            type=str if kind in ("list", "names", "preset", "link", "packages", "holds") else kind,
+            help=text,
+            default=None,
+            action="append" if kind in ("packages", "holds") else "store",
+        )
 
 
 def option_overrides(args) -> dict:
@@ -167,12 +242,14 @@ def option_overrides(args) -> dict:
             continue
         if kind == "preset":  # first: the flags after it override the preset
             from ..config.presets import preset_overrides
+
             overrides = {**preset_overrides(value), **overrides}
             continue
         if kind == "holds":
             value = list(value)
         elif kind == "packages":
             from .arm import _package_arg
+
             value = [_package_arg(v) for v in value]
         elif kind in ("list", "names"):
             value = _split(flag, value)
@@ -190,8 +267,9 @@ def parse_setting(text: str):
     and a bare word as a string."""
     path, sep, raw = text.partition("=")
     if not sep or not path.strip() or not raw.strip():
-        raise UsageError(f"--set {text!r}: expected PATH=VALUE, for example "
-                         f"simulator.max_step_size=1e-4")
+        raise UsageError(
+            f"--set {text!r}: expected PATH=VALUE, for example simulator.max_step_size=1e-4"
+        )
     try:
         value = tomllib.loads(f"value = {raw.strip()}")["value"]
     except tomllib.TOMLDecodeError:
@@ -234,8 +312,9 @@ def _jobs(text):
     value = _positive_int(text)
     limit = max(16, 4 * (os.cpu_count() or 1))
     if value > limit:
-        raise argparse.ArgumentTypeError(f"{value} is more than {limit} processes "
-                                         f"(4 per core of this machine)")
+        raise argparse.ArgumentTypeError(
+            f"{value} is more than {limit} processes (4 per core of this machine)"
+        )
     return value
 
 
@@ -270,8 +349,11 @@ def main(argv=None) -> int:
         if os.environ.get("FARA_DRAKE_DEBUG"):
             raise
         text = str(err).strip().splitlines()[0] if str(err).strip() else ""
-        print(f"fara-drake: internal error, a bug in fara-drake ({type(err).__name__}: {text}); "
-              f"FARA_DRAKE_DEBUG=1 shows where", file=sys.stderr)
+        print(
+            f"fara-drake: internal error, a bug in fara-drake ({type(err).__name__}: {text}); "
+            f"FARA_DRAKE_DEBUG=1 shows where",
+            file=sys.stderr,
+        )
         return 4
 
 
@@ -292,6 +374,7 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
         overrides["arm.packages"] = list(scenario.arm.packages) + overrides["arm.packages"]
     if getattr(args, "preset", None):
         from ..config.presets import check_preset_size
+
         check_preset_size(args.preset, overrides, scenario.num_joints)
     scenario = apply_overrides(scenario, overrides)
     return scenario, resolve_params(scenario, controller)
@@ -299,8 +382,11 @@ def resolve_run(case: str, controller: str, duration, param_texts, args=None):
 
 def cmd_run(args) -> int:
     from .arm import bound_applies
-    with drake_warnings_held(), deadline(args.timeout or MIN_SECONDS, "checking the input",
-                                         announce=True):
+
+    with (
+        drake_warnings_held(),
+        deadline(args.timeout or MIN_SECONDS, "checking the input", announce=True),
+    ):
         scenario, params, out = check_run(args)
     meshcat = start_meshcat(args)
     start = time.perf_counter()
@@ -312,8 +398,11 @@ def cmd_run(args) -> int:
     extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
     bounds = settling_bounds(args.controller, params, scenario.num_joints)
     limits = effort_check(scenario, metrics)
-    why_not = bound_applies(scenario, args.controller, params, metrics, limits) \
-        if bounds is not None else ""
+    why_not = (
+        bound_applies(scenario, args.controller, params, metrics, limits)
+        if bounds is not None
+        else ""
+    )
     if why_not:
         bounds, extra["settling_time_bound_withheld"] = None, why_not
     if bounds is not None:
@@ -334,10 +423,15 @@ def check_run(args):
     """(scenario, params, output folder) of `run`, every input checked before it starts."""
     scenario, params = resolve_run(args.case, args.controller, args.duration, args.param, args)
     if scenario.duration <= metrics_lib.RMSE_START:
-        raise UsageError(f"duration = {scenario.duration:g}: the RMSE window starts at "
-                         f"{metrics_lib.RMSE_START:g} s, so a run must be longer")
-    out = out_arg(args.out) if args.out else output_path(
-        "results/runs", f"{scenario.name}-{controller_label(args.controller)}")
+        raise UsageError(
+            f"duration = {scenario.duration:g}: the RMSE window starts at "
+            f"{metrics_lib.RMSE_START:g} s, so a run must be longer"
+        )
+    out = (
+        out_arg(args.out)
+        if args.out
+        else output_path("results/runs", f"{scenario.name}-{controller_label(args.controller)}")
+    )
     check_output_dir(out, "--out", own_files=RUN_FILES)
     check_options_apply(args, scenario, params)
     check_cost(run_cost(scenario), describe(scenario), args.yes)
@@ -350,8 +444,9 @@ def run_closed_loop(scenario, controller: str, params, meshcat=None):
     if meshcat is not None:
         return checked_simulation(scenario, controller, params, meshcat)
     try:
-        return call_isolated(checked_simulation, scenario, controller, params,
-                             controller=controller)
+        return call_isolated(
+            checked_simulation, scenario, controller, params, controller=controller
+        )
     except ProcessDied as died:
         raise died_error(died, controller, controller not in METHODS) from None
 
@@ -361,13 +456,15 @@ def checked_simulation(scenario, controller: str, params, meshcat=None):
     (arm.tde_gate, on a scenario known to build), then the run, announced once it starts
     (in a child, stdout is the caller's)."""
     from .arm import tde_gate
+
     with drake_warnings_held():
         check_buildable(scenario, controller, params)
         tde_lines = tde_gate(scenario, controller, params)  # needs a buildable scenario
     for line in tde_lines:
         print(line, flush=True)
-    print(f"simulating {scenario.name} with {controller} for {scenario.duration:g} s ...",
-          flush=True)
+    print(
+        f"simulating {scenario.name} with {controller} for {scenario.duration:g} s ...", flush=True
+    )
     return simulate(scenario, controller, params, meshcat=meshcat)
 
 
@@ -391,12 +488,16 @@ def check_options_apply(args, scenario, params) -> None:
     """An option the chosen controller would ignore is an error, never a silent no-op."""
     method = get_method(args.controller)
     if getattr(args, "model_uncertainty", None) is not None and not method.model_based:
-        raise UsageError(f"--uncertainty {args.model_uncertainty:g}: controller "
-                         f"{args.controller} is model-free and has no model to scale")
+        raise UsageError(
+            f"--uncertainty {args.model_uncertainty:g}: controller "
+            f"{args.controller} is model-free and has no model to scale"
+        )
     delay = getattr(args, "perturbations.tde_delay", None)
     if delay is not None and "j" not in (params.as_dict() if params is not None else {}):
-        raise UsageError(f"--tde-delay {delay:g}: controller {args.controller} has no TDE "
-                         f"delay (A5 has, as its parameter j)")
+        raise UsageError(
+            f"--tde-delay {delay:g}: controller {args.controller} has no TDE "
+            f"delay (A5 has, as its parameter j)"
+        )
 
 
 def out_arg(text: str) -> Path:
@@ -418,6 +519,7 @@ def effort_check(scenario, m) -> dict:
     """The arm's effort limits and, per joint, whether the commanded torque went beyond
     them (Drake clamps the actuation to the limits, so the arm got less than commanded)."""
     from ..plant.model import effort_limits, make_plant
+
     limits = effort_limits(make_plant(scenario.arm))
     exceeded = [bool(peak > limit) for peak, limit in zip(m.max_abs_torque, limits)]
     return {"effort_limit": [float(x) for x in limits], "effort_limit_exceeded": exceeded}
@@ -427,9 +529,11 @@ def joint_limits(trajectory) -> dict:
     """metrics.json's `joint_limits`: the arm's limits and the run's excursions beyond them."""
     from ..plant.limits import JointLimits, limits_record
     from ..plant.model import make_plant
+
     scenario = trajectory.scenario
-    return limits_record(trajectory, JointLimits.of_plant(make_plant(scenario.arm)),
-                         scenario.limits)
+    return limits_record(
+        trajectory, JointLimits.of_plant(make_plant(scenario.arm)), scenario.limits
+    )
 
 
 def settling_bounds(controller: str, params, n: int):
@@ -437,14 +541,21 @@ def settling_bounds(controller: str, params, n: int):
     if controller != "A5":
         return None
     from ..paper.fixed_time import a5_settling_bounds
+
     b = a5_settling_bounds(params, n)
-    return {"sliding": list(map(float, b.sliding)), "reaching": list(map(float, b.reaching)),
-            "total": list(map(float, b.total)), "t_max": float(b.t_max)}
+    return {
+        "sliding": list(map(float, b.sliding)),
+        "reaching": list(map(float, b.reaching)),
+        "total": list(map(float, b.total)),
+        "t_max": float(b.t_max),
+    }
 
 
 def format_table(m, bounds=None, limits=None, ranges=None) -> str:
-    head = f"{'joint':>5} {'RMSE rad':>11} {'IAE rad s':>11} {'conv s':>8} " \
-           f"{'chatter Nm':>11} {'peak Nm':>9} {'at s':>7}"
+    head = (
+        f"{'joint':>5} {'RMSE rad':>11} {'IAE rad s':>11} {'conv s':>8} "
+        f"{'chatter Nm':>11} {'peak Nm':>9} {'at s':>7}"
+    )
     if limits:
         head += f" {'limit Nm':>9}"
     if ranges:
@@ -453,9 +564,11 @@ def format_table(m, bounds=None, limits=None, ranges=None) -> str:
         head += f" {'bound s':>8}"
     rows = [head]
     for i in range(len(m.rmse)):
-        row = (f"{i + 1:>5} {m.rmse[i]:>11.4e} {m.iae[i]:>11.4e} "
-               f"{_num(m.convergence_time[i]):>8} {m.chattering[i]:>11.4e} "
-               f"{_torque(m.max_abs_torque[i]):>9} {m.max_torque_time[i]:>7.3f}")
+        row = (
+            f"{i + 1:>5} {m.rmse[i]:>11.4e} {m.iae[i]:>11.4e} "
+            f"{_num(m.convergence_time[i]):>8} {m.chattering[i]:>11.4e} "
+            f"{_torque(m.max_abs_torque[i]):>9} {m.max_torque_time[i]:>7.3f}"
+        )
         if limits:
             over = limits["effort_limit_exceeded"][i]
             row += f" {limits['effort_limit'][i]:>8.0f}{'!' if over else ' '}"
@@ -467,13 +580,17 @@ def format_table(m, bounds=None, limits=None, ranges=None) -> str:
     if bounds:
         times = np.array(m.convergence_time, dtype=float)
         worst = _num(np.nan if np.isnan(times).any() else times.max())
-        rows.append(f"T_max (eq 44) = {bounds['t_max']:.3f} s; measured convergence "
-                    f"(|e| < 1e-3 rad), slowest joint: {worst}" + ("" if worst == "never" else " s"))
+        rows.append(
+            f"T_max (eq 44) = {bounds['t_max']:.3f} s; measured convergence "
+            f"(|e| < 1e-3 rad), slowest joint: {worst}" + ("" if worst == "never" else " s")
+        )
     if limits and any(limits["effort_limit_exceeded"]):
         joints = [str(i + 1) for i, x in enumerate(limits["effort_limit_exceeded"]) if x]
-        rows.append(f"warning: the commanded torque exceeds the arm's effort limit on joint(s) "
-                    f"{', '.join(joints)} (marked !); Drake clamps the actuation to the limit, so "
-                    f"the arm received less torque than the controller commanded")
+        rows.append(
+            f"warning: the commanded torque exceeds the arm's effort limit on joint(s) "
+            f"{', '.join(joints)} (marked !); Drake clamps the actuation to the limit, so "
+            f"the arm received less torque than the controller commanded"
+        )
     if ranges:
         rows += limit_warning(ranges)
     return "\n".join(rows)
@@ -489,19 +606,28 @@ def _num(x) -> str:
 
 def cmd_reproduce(args) -> int:
     from ..reproduce import check_reproduce_dir, load_reproduce_model, reproduce
+
     model = load_reproduce_model(args.model)
     out = reproduce_out(args)
     check_reproduce_dir(out)
     if args.update_readme:
         if model is not None:
-            raise UsageError(f"--update-readme with --model {args.model}: the README's table "
-                             f"is the representative model's; run without --model")
+            raise UsageError(
+                f"--update-readme with --model {args.model}: the README's table "
+                f"is the representative model's; run without --model"
+            )
         check_writable_file(args.update_readme, "--update-readme")
     logging.getLogger("drake").setLevel(logging.WARNING)  # Meshcat's "listening on port" line
     from ..reproduce.readme import headline_table, update_readme
-    done = reproduce(out, quick=args.quick, jobs=args.jobs,
-                     progress=MessageProgress(),
-                     recordings=not args.no_recordings, model=model)
+
+    done = reproduce(
+        out,
+        quick=args.quick,
+        jobs=args.jobs,
+        progress=MessageProgress(),
+        recordings=not args.no_recordings,
+        model=model,
+    )
     print()
     print(headline_table(done["results"]))
     if args.update_readme:
@@ -529,34 +655,50 @@ def check_writable_file(path, field: str) -> None:
     try:
         file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
-        raise UsageError(f"{field} {path!r}: cannot be read as text "
-                         f"({getattr(err, 'strerror', None) or type(err).__name__})") from None
+        raise UsageError(
+            f"{field} {path!r}: cannot be read as text "
+            f"({getattr(err, 'strerror', None) or type(err).__name__})"
+        ) from None
     check_output_dir(file.parent, field)
 
 
 def cmd_sweep(args) -> int:
-    from ..studies.sweep import count_points, estimated_cost, load_spec, run_sweep
     from ..studies.plots import write_plots
+    from ..studies.sweep import count_points, estimated_cost, load_spec, run_sweep
+
     with drake_warnings_held():
         spec = load_spec(args.spec, base=args.case, yes=args.yes)
         out = out_arg(args.out) if args.out else output_path("results/sweeps", spec.name)
         check_output_dir(out, "--out")
         check_owned(out, "sweep")
-        check_cost(estimated_cost(spec), f"sweep {spec.name!r}: {count_points(spec)} points "
-                   f"(base: {describe(spec.base)})", args.yes)
+        check_cost(
+            estimated_cost(spec),
+            f"sweep {spec.name!r}: {count_points(spec)} points (base: {describe(spec.base)})",
+            args.yes,
+        )
     start = time.perf_counter()
-    rows = run_sweep(spec, out, args.jobs or os.cpu_count(), args.scheduler,
-                     progress=MessageProgress(), timeout=args.timeout)
+    rows = run_sweep(
+        spec,
+        out,
+        args.jobs or os.cpu_count(),
+        args.scheduler,
+        progress=MessageProgress(),
+        timeout=args.timeout,
+    )
     plots = write_plots(spec, rows, out)
     failed = sum(r["status"] != "ok" for r in rows)
-    print(f"{len(rows)} points ({failed} failed or diverged) in {time.perf_counter() - start:.1f} s; "
-          f"wrote {out}/results.csv and {len(plots)} plots")
+    print(
+        f"{len(rows)} points ({failed} failed or diverged) "
+        f"in {time.perf_counter() - start:.1f} s; "
+        f"wrote {out}/results.csv and {len(plots)} plots"
+    )
     return 0
 
 
 def cmd_study(args) -> int:
     from ..studies.on_case import case_label, study_specs
     from ..studies.shipped import STUDIES, run_study
+
     if args.name not in STUDIES:
         raise UsageError(f"study = {args.name!r}: must be one of {', '.join(STUDIES)}")
     with drake_warnings_held():
@@ -565,12 +707,23 @@ def cmd_study(args) -> int:
     out = out_arg(args.out) if args.out else output_path("results/studies", name)
     check_output_dir(out, "--out")
     check_owned(out, "study")
-    check_cost(_total_cost(specs), f"study {args.name!r}: {sum(map(_points, specs))} points "
-               f"(base: {describe(specs[0].base)})", args.yes)
+    check_cost(
+        _total_cost(specs),
+        f"study {args.name!r}: {sum(map(_points, specs))} points "
+        f"(base: {describe(specs[0].base)})",
+        args.yes,
+    )
     start = time.perf_counter()
-    summary = run_study(args.name, out=out, jobs=args.jobs or os.cpu_count(),
-                        scheduler=args.scheduler, samples=args.samples,
-                        progress=MessageProgress(), case=args.case, timeout=args.timeout)
+    summary = run_study(
+        args.name,
+        out=out,
+        jobs=args.jobs or os.cpu_count(),
+        scheduler=args.scheduler,
+        samples=args.samples,
+        progress=MessageProgress(),
+        case=args.case,
+        timeout=args.timeout,
+    )
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
@@ -580,11 +733,14 @@ def _study_samples(spec, args):
     import dataclasses
 
     from ..studies.sweep import check_size
+
     if not args.samples:
         return spec
     if not any(a.random for a in spec.axes):
-        raise UsageError(f"--samples {args.samples}: study {args.name!r} has no random "
-                         f"axes, so it takes no samples")
+        raise UsageError(
+            f"--samples {args.samples}: study {args.name!r} has no random "
+            f"axes, so it takes no samples"
+        )
     spec = dataclasses.replace(spec, samples=args.samples)
     check_size(spec, f"study {args.name!r}")
     return spec
@@ -592,31 +748,44 @@ def _study_samples(spec, args):
 
 def _points(spec) -> int:
     from ..studies.sweep import count_points
+
     return count_points(spec)
 
 
 def _total_cost(specs):
     from ..sim.preflight import Cost
     from ..studies.sweep import estimated_cost
+
     costs = [estimated_cost(spec) for spec in specs]
-    return Cost(sum(c.steps for c in costs), sum(c.seconds for c in costs),
-                max(c.bytes for c in costs))
+    return Cost(
+        sum(c.steps for c in costs), sum(c.seconds for c in costs), max(c.bytes for c in costs)
+    )
 
 
 def cmd_tune(args) -> int:
-    from ..optimize.tune.run import load_spec
     from ..optimize.tune.report import tune_command
+    from ..optimize.tune.run import load_spec
+
     spec = load_spec(args.spec)
     out = out_arg(args.out) if args.out else output_path("results/tune", spec.name)
     check_output_dir(out, "--out")
     check_owned(out, "tune")
-    check_cost(tune_cost(spec, args.trials or spec.trials),
-               f"tune {spec.name!r}: {len(spec.methods)} methods x "
-               f"{args.trials or spec.trials} trials on {len(spec.train)} train scenario(s)",
-               args.yes)
+    check_cost(
+        tune_cost(spec, args.trials or spec.trials),
+        f"tune {spec.name!r}: {len(spec.methods)} methods x "
+        f"{args.trials or spec.trials} trials on {len(spec.train)} train scenario(s)",
+        args.yes,
+    )
     start = time.perf_counter()
-    summary = tune_command(args.spec, out, args.trials, args.jobs or os.cpu_count(),
-                           args.scheduler, args.storage, timeout=args.timeout)
+    summary = tune_command(
+        args.spec,
+        out,
+        args.trials,
+        args.jobs or os.cpu_count(),
+        args.scheduler,
+        args.storage,
+        timeout=args.timeout,
+    )
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
@@ -624,41 +793,65 @@ def cmd_tune(args) -> int:
 def tune_cost(spec, trials: int):
     """Every trial runs every train scenario (at the trial integration setting), plus a few
     faithful re-runs per method: a bound on the work a tuning starts."""
-    from ..sim.preflight import Cost
     from ..optimize.tune.trial import fast
+    from ..sim.preflight import Cost
+
     runs = [run_cost(fast(s) if spec.fast_trials else s) for s in spec.train]
     faithful = [run_cost(s) for s in spec.train + spec.validate]
     per_method = trials * sum(c.seconds for c in runs) + 5 * sum(c.seconds for c in faithful)
     steps = trials * sum(c.steps for c in runs) + 5 * sum(c.steps for c in faithful)
-    return Cost(steps=len(spec.methods) * steps, seconds=len(spec.methods) * per_method,
-                bytes=max(c.bytes for c in faithful))
+    return Cost(
+        steps=len(spec.methods) * steps,
+        seconds=len(spec.methods) * per_method,
+        bytes=max(c.bytes for c in faithful),
+    )
 
 
 def cmd_calibrate(args) -> int:
-    from ..optimize.calibrate.run import load_spec
     from ..optimize.calibrate.report import calibrate_command, estimated_cost
+    from ..optimize.calibrate.run import load_spec
+
     with drake_warnings_held():
         spec = load_spec(args.spec)
     out = out_arg(args.out) if args.out else output_path("results/calibrate", spec.name)
     check_output_dir(out, "--out")
     check_owned(out, "calibrate")
     trials = args.trials or spec.trials
-    check_cost(estimated_cost(spec, trials), f"calibrate {spec.name!r}: {trials} trials of "
-               f"{sum(len(spec.methods(spec.fit, c)) for c in spec.cases(spec.fit))} runs each",
-               args.yes)
+    check_cost(
+        estimated_cost(spec, trials),
+        f"calibrate {spec.name!r}: {trials} trials of "
+        f"{sum(len(spec.methods(spec.fit, c)) for c in spec.cases(spec.fit))} runs each",
+        args.yes,
+    )
     start = time.perf_counter()
-    summary = calibrate_command(spec, out, args.trials, args.jobs or os.cpu_count(),
-                                args.scheduler, args.storage, timeout=args.timeout)
+    summary = calibrate_command(
+        spec,
+        out,
+        args.trials,
+        args.jobs or os.cpu_count(),
+        args.scheduler,
+        args.storage,
+        timeout=args.timeout,
+    )
     print(f"finished in {time.perf_counter() - start:.1f} s; summary: {summary}")
     return 0
 
 
 def cmd_arm(args) -> int:
     from .arm import cmd_arm as command
+
     return command(args)
 
 
-COMMANDS = {"run": cmd_run, "reproduce": cmd_reproduce, "sweep": cmd_sweep, "study": cmd_study,
-            "tune": cmd_tune, "calibrate": cmd_calibrate, "arm": cmd_arm}
+COMMANDS = {
+    "run": cmd_run,
+    "reproduce": cmd_reproduce,
+    "sweep": cmd_sweep,
+    "study": cmd_study,
+    "tune": cmd_tune,
+    "calibrate": cmd_calibrate,
+    "arm": cmd_arm,
+}
 from .hardware import HARDWARE_COMMANDS  # noqa: E402  (serve, plant: fara_drake/hardware/)
+
 COMMANDS.update(HARDWARE_COMMANDS)

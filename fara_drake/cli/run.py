@@ -25,13 +25,22 @@ import numpy as np
 
 
 def add_visual_options(parser) -> None:
-    parser.add_argument("--record", action="store_true",
-                        help="also write DIR/recording.html (the run replayed in Meshcat)")
-    parser.add_argument("--meshcat", action="store_true",
-                        help="serve a live Meshcat (its URL is printed) and keep it, with "
-                             "the run's recording, until Ctrl-C")
-    parser.add_argument("--no-figure", action="store_true",
-                        help="skip DIR/tracking.png (tracking error and torque per joint)")
+    parser.add_argument(
+        "--record",
+        action="store_true",
+        help="also write DIR/recording.html (the run replayed in Meshcat)",
+    )
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="serve a live Meshcat (its URL is printed) and keep it, with "
+        "the run's recording, until Ctrl-C",
+    )
+    parser.add_argument(
+        "--no-figure",
+        action="store_true",
+        help="skip DIR/tracking.png (tracking error and torque per joint)",
+    )
 
 
 def start_meshcat(args):
@@ -39,6 +48,7 @@ def start_meshcat(args):
     if not args.meshcat:
         return None
     from pydrake.geometry import Meshcat
+
     meshcat = Meshcat()
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
     return meshcat
@@ -51,9 +61,11 @@ def visual_files(args, trajectory, effort_limits, meshcat=None) -> dict[str, byt
     if not args.no_figure:
         from ..output.run_figure import tracking_png
         from ..sim.metrics import RMSE_START
+
         files["tracking.png"] = tracking_png(trajectory, RMSE_START, effort_limits)
     if args.record or meshcat is not None:
         from ..output.recording import recording_html
+
         with _quiet_meshcat(meshcat is None):  # no "listening at" line for a file
             html = recording_html(trajectory, meshcat=meshcat)
         if args.record:
@@ -79,8 +91,10 @@ def serve(meshcat) -> int:
     """Keeps the live Meshcat until Ctrl-C; the run is already written, so status 0. The
     prompt is inside the try: a Ctrl-C the moment it is read still ends with 0."""
     try:
-        print(f"Meshcat at {meshcat.web_url()} holds the run's recording; press Ctrl-C to "
-              f"stop", flush=True)
+        print(
+            f"Meshcat at {meshcat.web_url()} holds the run's recording; press Ctrl-C to stop",
+            flush=True,
+        )
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
@@ -89,6 +103,7 @@ def serve(meshcat) -> int:
 
 
 # ---- joint limits in the table ------------------------------------------------------
+
 
 def limit_header() -> str:
     return f" {'q out rad':>10} {'v out r/s':>10}"
@@ -106,11 +121,15 @@ def _amount(x) -> str:
 def limit_warning(record: dict) -> list[str]:
     """A line per kind of limit that some joint went beyond, naming the joints."""
     lines = []
-    for key, what, unit in (("position_excursion", "position range", "rad"),
-                            ("velocity_excursion", "velocity limit", "rad/s")):
+    for key, what, unit in (
+        ("position_excursion", "position range", "rad"),
+        ("velocity_excursion", "velocity limit", "rad/s"),
+    ):
         values = np.asarray(record[key], float)
         joints = [str(i + 1) for i in np.flatnonzero(values > 0)]
         if joints:
-            lines.append(f"warning: joint(s) {', '.join(joints)} went beyond the arm's {what} "
-                         f"(column 'q out' / 'v out', largest {values.max():.3g} {unit})")
+            lines.append(
+                f"warning: joint(s) {', '.join(joints)} went beyond the arm's {what} "
+                f"(column 'q out' / 'v out', largest {values.max():.3g} {unit})"
+            )
     return lines

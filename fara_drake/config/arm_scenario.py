@@ -51,15 +51,21 @@ def reference_of(joints) -> tuple[list[float], list[float], list[str]]:
         by_speed = 0.5 * j.velocity if math.isfinite(j.velocity) else math.inf
         a = min(MAX_AMPLITUDE, by_speed, room)
         if a < MIN_AMPLITUDE:
-            raise ScenarioError(f"joint {j.name!r}: its range [{j.lower:.3g}, {j.upper:.3g}] "
-                                f"and velocity limit {j.velocity:.3g} rad/s leave an amplitude "
-                                f"of {a:.3g} rad (< {MIN_AMPLITUDE:g}) for a reference")
+            raise ScenarioError(
+                f"joint {j.name!r}: its range [{j.lower:.3g}, {j.upper:.3g}] "
+                f"and velocity limit {j.velocity:.3g} rad/s leave an amplitude "
+                f"of {a:.3g} rad (< {MIN_AMPLITUDE:g}) for a reference"
+            )
         offset.append(float(0.5 * (low[i] + high[i])))
         amplitude.append(float(a if i % 2 == 0 else -a))
-        why = {MAX_AMPLITUDE: "the paper's 0.2 rad", by_speed: "half the velocity limit",
-               room: "the range less its margin"}[a]
-        notes.append(f"{j.name}: centre of [{low[i]:.3g}, {high[i]:.3g}], amplitude {a:.3g} "
-                     f"rad ({why})")
+        why = {
+            MAX_AMPLITUDE: "the paper's 0.2 rad",
+            by_speed: "half the velocity limit",
+            room: "the range less its margin",
+        }[a]
+        notes.append(
+            f"{j.name}: centre of [{low[i]:.3g}, {high[i]:.3g}], amplitude {a:.3g} rad ({why})"
+        )
     return offset, amplitude, notes
 
 
@@ -68,25 +74,44 @@ def draft(arm, joints, sizes=None):
     from ..plant.forces import DisturbanceSpec, FrictionSpec
     from ..plant.references import ReferenceSpec
     from .scenario import Scenario
+
     offset, amplitude, _ = reference_of(joints)
     q0 = tuple(c - INITIAL_ERROR for c in offset)
     reference = ReferenceSpec("sinusoidal", tuple(offset), tuple(amplitude))
     if sizes is None:
-        return Scenario("arm", reference, q0, duration=DURATION, arm=arm,
-                        disturbance=DisturbanceSpec(enabled=False),
-                        friction=FrictionSpec(enabled=False))
+        return Scenario(
+            "arm",
+            reference,
+            q0,
+            duration=DURATION,
+            arm=arm,
+            disturbance=DisturbanceSpec(enabled=False),
+            friction=FrictionSpec(enabled=False),
+        )
     disturbance, friction = sized_forces(sizes)
-    return Scenario("arm", reference, q0, duration=DURATION, arm=arm,
-                    disturbance=disturbance, friction=friction)
+    return Scenario(
+        "arm",
+        reference,
+        q0,
+        duration=DURATION,
+        arm=arm,
+        disturbance=disturbance,
+        friction=friction,
+    )
 
 
 def sized_forces(J):
     """d(t) and f(qdot) sized by each joint's largest inertia J_i (module docstring)."""
     from ..plant.forces import DisturbanceSpec, FrictionSpec
+
     rows = tuple(tuple(float(J_i * a) for a in DISTURBANCE_SHAPE) for J_i in J)
-    return (DisturbanceSpec(amplitudes=rows),
-            FrictionSpec(viscous=tuple(float(VISCOUS_RATE * J_i) for J_i in J),
-                         coulomb=tuple(float(COULOMB_RATE * J_i) for J_i in J)))
+    return (
+        DisturbanceSpec(amplitudes=rows),
+        FrictionSpec(
+            viscous=tuple(float(VISCOUS_RATE * J_i) for J_i in J),
+            coulomb=tuple(float(COULOMB_RATE * J_i) for J_i in J),
+        ),
+    )
 
 
 A1_M0, CTC_KP, CTC_OFFSET, CTC_KP_MAX = 10.0, 900.0, 2e-4, 1e5
@@ -103,16 +128,19 @@ def uncertainty(scenario, plant) -> np.ndarray:
         plant.SetVelocities(context, v)
         bias = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
         torque = (1 - c) * bias - scenario.disturbance.value(t) + scenario.friction.value(v)
-        rho = np.maximum(rho, np.abs(np.linalg.solve(plant.CalcMassMatrix(context), torque)
-                                     - (1 - c) * a))
+        rho = np.maximum(
+            rho, np.abs(np.linalg.solve(plant.CalcMassMatrix(context), torque) - (1 - c) * a)
+        )
     return rho
 
 
 def sized_gains(rho, c: float) -> dict:
     """{method: {gain: per-joint values}} for A1 and CTC (module docstring)."""
     kp = np.clip(np.maximum(CTC_KP, rho / CTC_OFFSET), None, CTC_KP_MAX)
-    return {"A1": {"M0": np.maximum(A1_M0, 2.0 * rho / c)},
-            "CTC": {"kp": kp, "kd": 2.0 * np.sqrt(kp)}}
+    return {
+        "A1": {"M0": np.maximum(A1_M0, 2.0 * rho / c)},
+        "CTC": {"kp": kp, "kd": 2.0 * np.sqrt(kp)},
+    }
 
 
 class ArmScenario:
@@ -120,23 +148,27 @@ class ArmScenario:
 
     def __init__(self, arm):
         from ..plant.tde_design import design_hbar, explain_shortfall, visited_dynamics
+
         self.report = inspect_arm(arm)
         if not self.report.fully_actuated:
-            raise ScenarioError(f"arm.urdf = {arm.urdf!r}: joint {self.report.unactuated[0]!r} "
-                                f"has no actuator ({len(self.report.unactuated)} of "
-                                f"{len(self.report.joints)} joints unactuated); no scenario "
-                                f"for the methods, which need every joint actuated")
+            raise ScenarioError(
+                f"arm.urdf = {arm.urdf!r}: joint {self.report.unactuated[0]!r} "
+                f"has no actuator ({len(self.report.unactuated)} of "
+                f"{len(self.report.joints)} joints unactuated); no scenario "
+                f"for the methods, which need every joint actuated"
+            )
         joints = self.report.joints
         dynamics = visited_dynamics(draft(arm, joints))
         self.inertia = np.max(np.diagonal(dynamics.H, axis1=1, axis2=2), axis=0)
         self.scenario = draft(arm, joints, self.inertia)
         from ..plant.arm_inspect import build_plant
+
         self.rho = uncertainty(self.scenario, build_plant(arm))
         self.gains = sized_gains(self.rho, self.scenario.model_uncertainty)
         self.design = design_hbar(dynamics)
         self.shortfall = None
         if not self.design.check.meets_margin:
-            reflected = [j.rotor_inertia * j.gear_ratio ** 2 for j in joints]
+            reflected = [j.rotor_inertia * j.gear_ratio**2 for j in joints]
             self.shortfall = explain_shortfall(dynamics, reflected)
         self.notes = reference_of(joints)[2]
 
@@ -151,15 +183,20 @@ def _fmt(values) -> str:
 
 def _toml_lines(s: ArmScenario) -> list[str]:
     from ..plant.tde_design import TDE_MARGIN
+
     sc, joints, d = s.scenario, s.report.joints, s.design
     effort = [j.effort for j in joints]
-    lines = [f"# Written by `fara-drake arm {s.report.source}`",
-             "# (fara_drake/config/arm_scenario.py).",
-             f'name = "{_name(s.report.source)}"',
-             f"duration = {DURATION}",
-             f"# q0 = q_d(0) - {INITIAL_ERROR} rad on every joint: the initial error.",
-             f"q0 = {_fmt(sc.q0)}", "", "[arm]",
-             f"urdf = {_quote(sc.arm.path)}"]
+    lines = [
+        f"# Written by `fara-drake arm {s.report.source}`",
+        "# (fara_drake/config/arm_scenario.py).",
+        f'name = "{_name(s.report.source)}"',
+        f"duration = {DURATION}",
+        f"# q0 = q_d(0) - {INITIAL_ERROR} rad on every joint: the initial error.",
+        f"q0 = {_fmt(sc.q0)}",
+        "",
+        "[arm]",
+        f"urdf = {_quote(sc.arm.path)}",
+    ]
     if sc.arm.base_link:
         lines.append(f"base_link = {_quote(sc.arm.base_link)}")
     if sc.arm.hold:
@@ -168,35 +205,58 @@ def _toml_lines(s: ArmScenario) -> list[str]:
         lines.append("packages = [" + ", ".join(_quote(p) for p in sc.arm.packages) + "]")
     lines += ["", "# q_d = offset + amplitude sin(t), per joint:"]
     lines += [f"#   {note}" for note in s.notes]
-    lines += ["[reference]", 'kind = "sinusoidal"', f"offset = {_fmt(sc.reference.offset)}",
-              f"amplitude = {_fmt(sc.reference.amplitude)}", "frequency = 1.0", "",
-              f"# J = largest H_ii over the visited q: {_fmt(s.inertia)} kg m^2.",
-              "# d_i(t) = J_i (2 sin t + sin 2t): a peak of 3 rad/s^2 on each joint's inertia.",
-              "[disturbance]", "amplitudes = [" + ", ".join(
-                  _fmt(row) for row in sc.disturbance.amplitudes) + "]", "",
-              "# f_i = 2 J_i qdot + 0.01 J_i sign(qdot), added to the model's own damping.",
-              "[friction]", f"viscous = {_fmt(sc.friction.viscous)}",
-              f"coulomb = {_fmt(sc.friction.coulomb)}", ""]
+    lines += [
+        "[reference]",
+        'kind = "sinusoidal"',
+        f"offset = {_fmt(sc.reference.offset)}",
+        f"amplitude = {_fmt(sc.reference.amplitude)}",
+        "frequency = 1.0",
+        "",
+        f"# J = largest H_ii over the visited q: {_fmt(s.inertia)} kg m^2.",
+        "# d_i(t) = J_i (2 sin t + sin 2t): a peak of 3 rad/s^2 on each joint's inertia.",
+        "[disturbance]",
+        "amplitudes = [" + ", ".join(_fmt(row) for row in sc.disturbance.amplitudes) + "]",
+        "",
+        "# f_i = 2 J_i qdot + 0.01 J_i sign(qdot), added to the model's own damping.",
+        "[friction]",
+        f"viscous = {_fmt(sc.friction.viscous)}",
+        f"coulomb = {_fmt(sc.friction.coulomb)}",
+        "",
+    ]
     if all(math.isfinite(e) and e > 0 for e in effort):
-        lines += ["# The model's effort limits (N m) as actuator limits.", "[perturbations]",
-                  f"torque_limit = {_fmt(effort)}", ""]
+        lines += [
+            "# The model's effort limits (N m) as actuator limits.",
+            "[perturbations]",
+            f"torque_limit = {_fmt(effort)}",
+            "",
+        ]
     else:
         lines += ["# The model gives no effort limit on some joint: no actuator limits.", ""]
-    lines += ["# Hbar: the diagonal that minimises max ||I - H(q)^-1 Hbar||_2 over the visited "
-              "q (Remark 5):", f"# worst {d.check.worst:.4f} at {d.check.where()}; the margin "
-              f"asks <= {TDE_MARGIN} ({'met' if d.check.meets_margin else 'NOT met'})."]
+    lines += [
+        "# Hbar: the diagonal that minimises max ||I - H(q)^-1 Hbar||_2 over the visited "
+        "q (Remark 5):",
+        f"# worst {d.check.worst:.4f} at {d.check.where()}; the margin "
+        f"asks <= {TDE_MARGIN} ({'met' if d.check.meets_margin else 'NOT met'}).",
+    ]
     if s.shortfall is not None:
-        lines += [f"# Why: {s.shortfall.text()}.",
-                  "# `fara-drake run` refuses A5 and A5R on this file until that is fixed."]
+        lines += [
+            f"# Why: {s.shortfall.text()}.",
+            "# `fara-drake run` refuses A5 and A5R on this file until that is fixed.",
+        ]
     for method in ("A5", "A5R"):
         lines += [f"[params.{method}]", f"Hbar = {_fmt(d.hbar)}"]
-    lines += ["", f"# Uncertainty rho = {_fmt(s.rho)} rad/s^2 along the reference (what Hhat = "
-              f"{sc.model_uncertainty:g} H leaves, with d and f).",
-              "# A1: M0_i = max(10, 2 rho_i / c), its reaching condition c M0 > rho_i with a "
-              "factor 2.", "[params.A1]", f"M0 = {_fmt(s.gains['A1']['M0'])}",
-              "# CTC: offset rho_i / kp_i <= 2e-4 rad, kp >= 900 and <= 1e5, kd = 2 sqrt(kp).",
-              "[params.CTC]", f"kp = {_fmt(s.gains['CTC']['kp'])}",
-              f"kd = {_fmt(s.gains['CTC']['kd'])}"]
+    lines += [
+        "",
+        f"# Uncertainty rho = {_fmt(s.rho)} rad/s^2 along the reference (what Hhat = "
+        f"{sc.model_uncertainty:g} H leaves, with d and f).",
+        "# A1: M0_i = max(10, 2 rho_i / c), its reaching condition c M0 > rho_i with a factor 2.",
+        "[params.A1]",
+        f"M0 = {_fmt(s.gains['A1']['M0'])}",
+        "# CTC: offset rho_i / kp_i <= 2e-4 rad, kp >= 900 and <= 1e5, kd = 2 sqrt(kp).",
+        "[params.CTC]",
+        f"kp = {_fmt(s.gains['CTC']['kp'])}",
+        f"kd = {_fmt(s.gains['CTC']['kd'])}",
+    ]
     return lines
 
 
@@ -206,5 +266,6 @@ def _quote(text: str) -> str:
 
 def _name(source: str) -> str:
     from pathlib import Path
+
     stem = Path(str(source).split("://")[-1]).stem
     return "".join(c if c.isalnum() or c in "-_" else "-" for c in stem) or "arm"

@@ -23,8 +23,10 @@ MAX_ALIAS_GROWTH = 10
 def check_size(raw: bytes, path, error) -> None:
     """Raises `error` for a document above MAX_BYTES."""
     if len(raw) > MAX_BYTES:
-        raise error(f"{path}: {len(raw) / 1e6:.3g} MB; a scenario or spec file may have at "
-                    f"most {MAX_BYTES / 1e6:.3g} MB")
+        raise error(
+            f"{path}: {len(raw) / 1e6:.3g} MB; a scenario or spec file may have at "
+            f"most {MAX_BYTES / 1e6:.3g} MB"
+        )
 
 
 def check_yaml(text: str, path, error) -> None:
@@ -32,6 +34,7 @@ def check_yaml(text: str, path, error) -> None:
     is nested deeper than MAX_DEPTH (module docstring). Syntax errors are left to the
     loader that follows, which names them."""
     import yaml
+
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.YAMLError:
@@ -45,12 +48,16 @@ def check_yaml(text: str, path, error) -> None:
     if depth > MAX_DEPTH:
         raise error(f"{path}: nested {depth} levels deep; at most {MAX_DEPTH} are read")
     if nodes > max(MAX_ALIAS_GROWTH * len(seen), 10_000):
-        raise error(f"{path}: its aliases expand its {len(seen)} values to {_count(nodes)}; "
-                    f"at most {MAX_ALIAS_GROWTH} times the document's own are read (a YAML "
-                    f"alias bomb?)")
+        raise error(
+            f"{path}: its aliases expand its {len(seen)} values to {_count(nodes)}; "
+            f"at most {MAX_ALIAS_GROWTH} times the document's own are read (a YAML "
+            f"alias bomb?)"
+        )
     if nodes > MAX_NODES:
-        raise error(f"{path}: its aliases expand to {_count(nodes)} values; at most "
-                    f"{MAX_NODES:g} are read (a YAML alias bomb?)")
+        raise error(
+            f"{path}: its aliases expand to {_count(nodes)} values; at most "
+            f"{MAX_NODES:g} are read (a YAML alias bomb?)"
+        )
 
 
 def _expanded(node, seen: dict) -> tuple[int, int]:

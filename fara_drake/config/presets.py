@@ -32,8 +32,9 @@ def load_preset(name: str) -> dict:
         raise PresetError(f"{path}: not valid TOML ({err})") from None
     unknown = sorted(set(data) - set(PRESET_TABLES))
     if unknown:
-        raise PresetError(f"{path}: {unknown[0]!r} is not a preset table (allowed: "
-                          f"{', '.join(PRESET_TABLES)})")
+        raise PresetError(
+            f"{path}: {unknown[0]!r} is not a preset table (allowed: {', '.join(PRESET_TABLES)})"
+        )
     for key, table in data.items():
         if not isinstance(table, dict):
             raise PresetError(f"{path}: {key} must be a table, e.g. [{key}]")
@@ -43,8 +44,11 @@ def load_preset(name: str) -> dict:
 def preset_overrides(name: str) -> dict:
     """The preset as override paths of `scenario.apply_overrides` ({"actuators.lag": ...});
     the fields it does not name keep the scenario's values."""
-    return {f"{table}.{key}": value for table, values in load_preset(name).items()
-            for key, value in values.items()}
+    return {
+        f"{table}.{key}": value
+        for table, values in load_preset(name).items()
+        for key, value in values.items()
+    }
 
 
 @dataclass(frozen=True)
@@ -67,12 +71,14 @@ def arm_loads(scenarios, grid_step: float = np.deg2rad(1.0)) -> ArmLoads:
     `grid_step` over every joint's limits except the first (a vertical axis), dynamics
     sampled every control period of each scenario's reference."""
     from ..plant.model import make_plant
+
     plant = make_plant(scenarios[0].arm)
     context = plant.CreateDefaultContext()
     n = plant.num_positions()
     if n > 4:
-        raise ValueError(f"arm_loads searches a grid over every joint; the arm has {n} "
-                         f"joints (at most 4)")
+        raise ValueError(
+            f"arm_loads searches a grid over every joint; the arm has {n} joints (at most 4)"
+        )
     low, high = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     axes = [np.array([0.0])] + [np.arange(low[i], high[i] + 1e-12, grid_step) for i in range(1, n)]
     gravity, where = np.zeros(n), [None] * n
@@ -88,8 +94,12 @@ def arm_loads(scenarios, grid_step: float = np.deg2rad(1.0)) -> ArmLoads:
             q, v, a = scenario.reference.evaluate(t)
             plant.SetPositions(context, q)
             plant.SetVelocities(context, v)
-            tau = (plant.CalcMassMatrix(context) @ a + plant.CalcBiasTerm(context)
-                   + scenario.friction.value(v) - scenario.disturbance.value(t))
+            tau = (
+                plant.CalcMassMatrix(context) @ a
+                + plant.CalcBiasTerm(context)
+                + scenario.friction.value(v)
+                - scenario.disturbance.value(t)
+            )
             dynamic = np.maximum(dynamic, np.abs(tau))
     return ArmLoads(gravity, where, dynamic)
 
@@ -99,6 +109,8 @@ def check_preset_size(name: str, overrides: dict, n: int) -> None:
     count, a list the command line did not replace is refused naming its field."""
     for path, value in preset_overrides(name).items():
         if isinstance(value, list) and len(value) not in (1, n) and overrides.get(path) == value:
-            raise PresetError(f"--preset {name}: {path} = {value} is the three-joint FARA "
-                              f"AT2's; this arm has {n} joints: give its own (--set "
-                              f"{path}=[...] or its flag), or leave the preset out")
+            raise PresetError(
+                f"--preset {name}: {path} = {value} is the three-joint FARA "
+                f"AT2's; this arm has {n} joints: give its own (--set "
+                f"{path}=[...] or its flag), or leave the preset out"
+            )

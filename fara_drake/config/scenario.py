@@ -32,66 +32,95 @@ from ..plant.actuators import ActuatorSpec
 from ..plant.forces import DisturbanceSpec, FrictionSpec
 from ..plant.limits import LimitSpec
 from ..plant.model import ArmSpec
-from ..resources import scenarios_dir
 from ..plant.references import EXPONENTIAL_CASE, SINUSOIDAL_CASE, ReferenceSpec
 from ..plant.sensors import SensorSpec
+from ..resources import scenarios_dir
 
-__all__ = ["Scenario", "PerturbationSpec", "ScenarioError", "PAPER_CASES", "load_scenario",
-           "from_dict", "to_dict", "to_toml", "apply_overrides", "parse_path",
-           "default_simulator_config"]
+__all__ = [
+    "Scenario",
+    "PerturbationSpec",
+    "ScenarioError",
+    "PAPER_CASES",
+    "load_scenario",
+    "from_dict",
+    "to_dict",
+    "to_toml",
+    "apply_overrides",
+    "parse_path",
+    "default_simulator_config",
+]
 
 # Accuracy below this only makes error control take ever smaller steps (it would hang).
 MIN_ACCURACY = 1e-12
 # Drake's schemes without an error estimate: with them it ignores use_error_control.
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 # Whole numbers in a scenario stay below this (Drake's integers are at most 64 bits).
-MAX_WHOLE = 2 ** 63
+MAX_WHOLE = 2**63
 # The noise generator (Drake's RandomGenerator, an mt19937) keeps 32 bits of a seed: 0 and
 # 2^32 give the same noise, so a seed must be below this.
-SEED_LIMIT = 2 ** 32
+SEED_LIMIT = 2**32
 # A run records one row per control sample; more than this (1e9 rows, 24 GB of state
 # alone) is no run a machine finishes, and duration / control_period would overflow first.
-MAX_SAMPLES = 10 ** 9
+MAX_SAMPLES = 10**9
 
 
 def default_simulator_config() -> SimulatorConfig:
     """RK3 at a fixed 0.25 ms step, four steps per control period (docs/integration.md)."""
-    return SimulatorConfig(integration_scheme="runge_kutta3", max_step_size=2.5e-4,
-                           accuracy=1e-8, use_error_control=False)
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3",
+        max_step_size=2.5e-4,
+        accuracy=1e-8,
+        use_error_control=False,
+    )
 
 
 def _require_positive(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-            math.isfinite(value) and value > 0):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not (math.isfinite(value) and value > 0)
+    ):
         raise ScenarioError(f"{name} = {value!r}: must be a positive number")
 
 
 def check_simulator_config(config: SimulatorConfig, min_step_size: float) -> None:
     """The settings of Drake's SimulatorConfig that this project's runs support."""
     if config.integration_scheme not in GetIntegrationSchemes():
-        raise ScenarioError(f"simulator.integration_scheme = {config.integration_scheme!r}: must "
-                            f"be one of {', '.join(GetIntegrationSchemes())}")
+        raise ScenarioError(
+            f"simulator.integration_scheme = {config.integration_scheme!r}: must "
+            f"be one of {', '.join(GetIntegrationSchemes())}"
+        )
     _require_positive("simulator.max_step_size", config.max_step_size)
     _require_positive("simulator.accuracy", config.accuracy)
     if config.use_error_control and config.accuracy < MIN_ACCURACY:
-        raise ScenarioError(f"simulator.accuracy = {config.accuracy!r}: must be >= "
-                            f"{MIN_ACCURACY:g} with error control (tighter never finishes)")
+        raise ScenarioError(
+            f"simulator.accuracy = {config.accuracy!r}: must be >= "
+            f"{MIN_ACCURACY:g} with error control (tighter never finishes)"
+        )
     if config.use_error_control and config.integration_scheme in FIXED_STEP_SCHEMES:
-        raise ScenarioError(f"simulator.use_error_control = true: integration_scheme = "
-                            f"{config.integration_scheme!r} has no error estimate (Drake would "
-                            f"run it at a fixed step); use runge_kutta3 or another scheme")
+        raise ScenarioError(
+            f"simulator.use_error_control = true: integration_scheme = "
+            f"{config.integration_scheme!r} has no error estimate (Drake would "
+            f"run it at a fixed step); use runge_kutta3 or another scheme"
+        )
     if config.publish_every_time_step:
-        raise ScenarioError("simulator.publish_every_time_step = true: the logs sample every "
-                            "control period, so it must be false")
+        raise ScenarioError(
+            "simulator.publish_every_time_step = true: the logs sample every "
+            "control period, so it must be false"
+        )
     if config.start_time != 0.0:
         raise ScenarioError(f"simulator.start_time = {config.start_time!r}: runs start at t = 0")
     if not (math.isfinite(config.target_realtime_rate) and config.target_realtime_rate >= 0):
-        raise ScenarioError(f"simulator.target_realtime_rate = {config.target_realtime_rate!r}: "
-                            f"must be a number >= 0")
+        raise ScenarioError(
+            f"simulator.target_realtime_rate = {config.target_realtime_rate!r}: "
+            f"must be a number >= 0"
+        )
     _require_positive("min_step_size", min_step_size)
     if min_step_size > config.max_step_size:
-        raise ScenarioError(f"min_step_size = {min_step_size!r}: must not exceed "
-                            f"simulator.max_step_size = {config.max_step_size!r}")
+        raise ScenarioError(
+            f"min_step_size = {min_step_size!r}: must not exceed "
+            f"simulator.max_step_size = {config.max_step_size!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -118,16 +147,24 @@ class PerturbationSpec:
     def __post_init__(self):
         for name in ("noise_q", "noise_v", "payload", "tde_delay"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    math.isfinite(value) and value >= 0):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not (math.isfinite(value) and value >= 0)
+            ):
                 raise ScenarioError(f"perturbations.{name} = {value!r}: must be a number >= 0")
         for limit in self.torque_limit:
             _require_positive("perturbations.torque_limit", limit)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not (
-                0 <= self.seed < SEED_LIMIT):
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not (0 <= self.seed < SEED_LIMIT)
+        ):
             shown = self.seed if len(str(self.seed)) <= 30 else f"{str(self.seed)[:12]}..."
-            raise ScenarioError(f"perturbations.seed = {shown}: must be a whole number from 0 "
-                                f"to {SEED_LIMIT - 1} (the noise generator keeps 32 bits)")
+            raise ScenarioError(
+                f"perturbations.seed = {shown}: must be a whole number from 0 "
+                f"to {SEED_LIMIT - 1} (the noise generator keeps 32 bits)"
+            )
 
     @property
     def noisy(self) -> bool:
@@ -172,8 +209,10 @@ class Scenario:
     def __post_init__(self):
         n = self.reference.num_joints
         if self.tde_check not in TDE_CHECKS:
-            raise ScenarioError(f"tde_check = {self.tde_check!r}: must be one of "
-                                f"{', '.join(repr(x) for x in TDE_CHECKS)}")
+            raise ScenarioError(
+                f"tde_check = {self.tde_check!r}: must be one of "
+                f"{', '.join(repr(x) for x in TDE_CHECKS)}"
+            )
         if not isinstance(self.name, str) or not self.name:
             raise ScenarioError(f"name = {self.name!r}: expected a non-empty string")
         if len(self.q0) != n:
@@ -190,12 +229,15 @@ class Scenario:
         _require_positive("control_period", self.control_period)
         _require_positive("model_uncertainty", self.model_uncertainty)
         if self.control_period > self.duration:
-            raise ScenarioError(f"control_period = {self.control_period} exceeds "
-                                f"duration = {self.duration}")
+            raise ScenarioError(
+                f"control_period = {self.control_period} exceeds duration = {self.duration}"
+            )
         _check_samples(self)
         if len(self.perturbations.torque_limit) not in (0, 1, n):
-            raise ScenarioError(f"perturbations.torque_limit has "
-                                f"{len(self.perturbations.torque_limit)} values; give 1 or {n}")
+            raise ScenarioError(
+                f"perturbations.torque_limit has "
+                f"{len(self.perturbations.torque_limit)} values; give 1 or {n}"
+            )
         if not isinstance(self.simulator, SimulatorConfig):
             raise ScenarioError(f"simulator = {self.simulator!r}: expected a SimulatorConfig")
         check_simulator_config(self.simulator, self.min_step_size)
@@ -205,7 +247,7 @@ class Scenario:
     def num_joints(self) -> int:
         return self.reference.num_joints
 
-    def replace(self, **changes) -> "Scenario":
+    def replace(self, **changes) -> Scenario:
         return dataclasses.replace(self, **changes)
 
     def params_for(self, method: str) -> ControllerParams | None:
@@ -243,16 +285,20 @@ def _check_samples(scenario: Scenario) -> None:
     every sample, and one as long as the run delivers no measurement (d = 1e6: hours)."""
     samples = scenario.duration / scenario.control_period
     if not samples <= MAX_SAMPLES:
-        raise ScenarioError(f"control_period = {scenario.control_period!r}: gives "
-                            f"{samples:.3g} samples over duration = {scenario.duration:g} s; "
-                            f"a run holds at most {MAX_SAMPLES:.0e}")
+        raise ScenarioError(
+            f"control_period = {scenario.control_period!r}: gives "
+            f"{samples:.3g} samples over duration = {scenario.duration:g} s; "
+            f"a run holds at most {MAX_SAMPLES:.0e}"
+        )
     delay = scenario.sensors.delay
     if delay and delay >= samples:  # an int against a float: exact, never an overflow
         digits = str(delay)
         shown = digits if len(digits) <= 20 else f"{digits[:4]}...e{len(digits) - 1}"
-        raise ScenarioError(f"sensors.delay = {shown} control periods: must be fewer than "
-                            f"duration / control_period = {samples:g} (a delay as long as the "
-                            f"run gives the controller no measurement of it)")
+        raise ScenarioError(
+            f"sensors.delay = {shown} control periods: must be fewer than "
+            f"duration / control_period = {samples:g} (a delay as long as the "
+            f"run gives the controller no measurement of it)"
+        )
 
 
 def _config_fields(config) -> dict:
@@ -300,9 +346,11 @@ def load_scenario(text_or_path: str | Path) -> Scenario:
     if not path.is_file() and key.isidentifier() and shipped.is_file():
         path = shipped
     if not path.is_file():
-        raise ScenarioError(f"case = {key!r}: not a paper case ({', '.join(PAPER_CASES)}), "
-                            f"not a shipped scenario ({', '.join(shipped_scenarios())}) "
-                            f"and no such file")
+        raise ScenarioError(
+            f"case = {key!r}: not a paper case ({', '.join(PAPER_CASES)}), "
+            f"not a shipped scenario ({', '.join(shipped_scenarios())}) "
+            f"and no such file"
+        )
     data = read_table_file(path, ScenarioError)
     arm = data.get("arm")
     if isinstance(arm, dict) and isinstance(arm.get("urdf"), str) and "://" not in arm["urdf"]:
@@ -310,8 +358,10 @@ def load_scenario(text_or_path: str | Path) -> Scenario:
         data["arm"] = {**arm, "urdf": str((path.parent / arm["urdf"]).resolve())}
     if isinstance(arm, dict) and isinstance(arm.get("packages"), list):
         # So is a package folder: NAME=DIR or DIR.
-        data["arm"] = {**data["arm"], "packages": [_relative_package(p, path.parent)
-                                                   for p in arm["packages"]]}
+        data["arm"] = {
+            **data["arm"],
+            "packages": [_relative_package(p, path.parent) for p in arm["packages"]],
+        }
     return from_dict(data, source=str(path))
 
 
@@ -335,6 +385,7 @@ def read_table_file(path: Path, error=ScenarioError) -> dict:
     except OSError as err:
         raise error(f"{path}: cannot be read ({err.strerror})") from None
     from .documents import check_size, check_yaml
+
     check_size(raw, path, error)
     try:
         text = raw.decode("utf-8")
@@ -342,6 +393,7 @@ def read_table_file(path: Path, error=ScenarioError) -> dict:
         raise error(f"{path}: not a text file (not UTF-8)") from None
     if path.suffix in (".yaml", ".yml"):
         from pydrake.common.yaml import yaml_load_data
+
         check_yaml(text, path, error)
         try:
             data = yaml_load_data(text)
@@ -415,9 +467,16 @@ def _build(cls, data, path: str):
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)
     if unknown:
-        raise ScenarioError(f"unknown field {path + unknown[0]!r} (known: {', '.join(sorted(names))})")
-    missing = [f.name for f in dataclasses.fields(cls) if f.name not in data
-               and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        raise ScenarioError(
+            f"unknown field {path + unknown[0]!r} (known: {', '.join(sorted(names))})"
+        )
+    missing = [
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.name not in data
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+    ]
     if missing:
         raise ScenarioError(f"missing field {path}{missing[0]}")
     values = {k: _convert(v, hints[k], f"{path}{k}") for k, v in data.items()}
@@ -476,13 +535,16 @@ def check_magnitude(value, hint, name: str) -> None:
         return
     digits = len(str(abs(value)))
     if hint is int:
-        raise ScenarioError(f"{name} = a {digits}-digit number: too large for a whole number "
-                            f"field (at most {MAX_WHOLE - 1})")
+        raise ScenarioError(
+            f"{name} = a {digits}-digit number: too large for a whole number "
+            f"field (at most {MAX_WHOLE - 1})"
+        )
     try:
         float(value)
     except OverflowError:
-        raise ScenarioError(f"{name} = a {digits}-digit number: too large for a float "
-                            f"(at most about 1.8e308)") from None
+        raise ScenarioError(
+            f"{name} = a {digits}-digit number: too large for a float (at most about 1.8e308)"
+        ) from None
 
 
 def _simulator_config(value, name: str) -> SimulatorConfig:
@@ -499,7 +561,9 @@ def _set_config_fields(config, values: dict, name: str) -> None:
     fields = {f.name: f.type for f in type(config).__fields__}
     for key, value in values.items():
         if key not in fields:
-            raise ScenarioError(f"unknown field {name + '.' + key!r} (known: {', '.join(sorted(fields))})")
+            raise ScenarioError(
+                f"unknown field {name + '.' + key!r} (known: {', '.join(sorted(fields))})"
+            )
         setattr(config, key, _convert(value, fields[key], f"{name}.{key}"))
 
 
@@ -510,20 +574,23 @@ def parse_path(text: str) -> list[str | int]:
     """`a.b[1]."c.d"` -> ["a", "b", 1, "c.d"] (quotes keep a key with dots whole)."""
     keys, i = [], 0
     if not isinstance(text, str) or not text:
-        raise ScenarioError(f"override path {text!r}: expected a field path such as "
-                            f"perturbations.noise_q or q0[1]")
+        raise ScenarioError(
+            f"override path {text!r}: expected a field path such as perturbations.noise_q or q0[1]"
+        )
     while i < len(text):
         if text[i] == '"':
             end = text.find('"', i + 1)
             if end < 0:
                 raise ScenarioError(f"override path {text!r}: unclosed quote")
-            keys.append(text[i + 1:end])
+            keys.append(text[i + 1 : end])
             i = end + 1
         elif text[i] == "[":
             end = text.find("]", i)
-            if end < 0 or not text[i + 1:end].isdigit():
-                raise ScenarioError(f"override path {text!r}: expected [index] with a whole number")
-            keys.append(int(text[i + 1:end]))
+            if end < 0 or not text[i + 1 : end].isdigit():
+                raise ScenarioError(
+                    f"override path {text!r}: expected [index] with a whole number"
+                )
+            keys.append(int(text[i + 1 : end]))
             i = end + 1
         elif text[i] == ".":
             i += 1
@@ -586,8 +653,9 @@ def _update(current, hint, items, where: str, n: int):
     if whole:  # the field itself is replaced; deeper changes to it make no sense together
         value, path = whole[-1]
         if len(items) > 1:
-            raise ScenarioError(f"override {path!r} replaces {where or 'the scenario'} that "
-                                f"other overrides change")
+            raise ScenarioError(
+                f"override {path!r} replaces {where or 'the scenario'} that other overrides change"
+            )
         return _convert(value, hint, where)
     if isinstance(current, ControllerParams):
         return _update_params(current, items, where, n)
@@ -610,8 +678,9 @@ def _update(current, hint, items, where: str, n: int):
             deeper = [item for item in rest if item[0]]
             base = start if tables else current.get(method, start)
             runs = _inherited(current, method, base)  # an element starts from what it runs with
-            out[method] = (_update_params(base, deeper, f"{where}.{method}", n, runs)
-                           if deeper else base)
+            out[method] = (
+                _update_params(base, deeper, f"{where}.{method}", n, runs) if deeper else base
+            )
         return out
     raise ScenarioError(f"override {items[0][2]!r}: {where} has no fields or elements")
 
@@ -622,11 +691,14 @@ def _update_dataclass(current, items, where: str, n: int):
     changes = {}
     for key, rest in _groups(items).items():
         if key not in names:
-            raise ScenarioError(f"override {rest[0][2]!r}: unknown field "
-                                f"{_join(where, key)!r} (known: {', '.join(sorted(names))})")
+            raise ScenarioError(
+                f"override {rest[0][2]!r}: unknown field "
+                f"{_join(where, key)!r} (known: {', '.join(sorted(names))})"
+            )
         value = getattr(current, key)
-        if hasattr(current, "per_joint") and any(keys and isinstance(keys[0], int)
-                                                 for keys, _, _ in rest):
+        if hasattr(current, "per_joint") and any(
+            keys and isinstance(keys[0], int) for keys, _, _ in rest
+        ):
             value = current.per_joint(key)  # an element of a field that may be empty or one value
         changes[key] = _update(value, hints[key], rest, _join(where, key), n)
     try:
@@ -655,14 +727,17 @@ def _inherited(current: Mapping, method: str, base: ControllerParams) -> Control
     return type(base).inheriting(current.get(parent), base) if parent else base
 
 
-def _update_params(params: ControllerParams, items, where: str, n: int,
-                   runs: ControllerParams | None = None):
+def _update_params(
+    params: ControllerParams, items, where: str, n: int, runs: ControllerParams | None = None
+):
     """`params` with the items applied; an element `NAME[i]` changes one value of what
     the method runs with (`runs`, default `params`)."""
     changes = {}
     for key, rest in _groups(items).items():
         if not isinstance(key, str):
-            raise ScenarioError(f"override {rest[0][2]!r}: expected a parameter name after {where}")
+            raise ScenarioError(
+                f"override {rest[0][2]!r}: expected a parameter name after {where}"
+            )
         name = params.aliases.get(key, key)
         if name not in {f.name for f in dataclasses.fields(params)}:
             params.with_overrides({key: None})  # raises the unknown-parameter error
@@ -671,14 +746,21 @@ def _update_params(params: ControllerParams, items, where: str, n: int,
             if not keys:
                 value = _plain_value(new)
             elif len(keys) == 1 and isinstance(keys[0], int):
-                vector = list(params.per_joint(name, n)) if not isinstance(value, tuple) \
+                vector = (
+                    list(params.per_joint(name, n))
+                    if not isinstance(value, tuple)
                     else list(value)
+                )
                 if keys[0] >= len(vector):
-                    raise ScenarioError(f"override {path!r}: {where}.{key} has {len(vector)} values")
+                    raise ScenarioError(
+                        f"override {path!r}: {where}.{key} has {len(vector)} values"
+                    )
                 vector[keys[0]] = new
                 value = tuple(vector)
             else:
-                raise ScenarioError(f"override {path!r}: expected {where}.{key} or {where}.{key}[i]")
+                raise ScenarioError(
+                    f"override {path!r}: expected {where}.{key} or {where}.{key}[i]"
+                )
         changes[key] = value
     return params.with_overrides(changes)
 
@@ -701,8 +783,9 @@ def to_dict(scenario: Scenario) -> dict:
     for f in dataclasses.fields(scenario):
         value = getattr(scenario, f.name)
         if f.name == "params":
-            out["params"] = {m: {k: _plain(v) for k, v in p.set_values().items()}
-                             for m, p in value.items()}
+            out["params"] = {
+                m: {k: _plain(v) for k, v in p.set_values().items()} for m, p in value.items()
+            }
         elif isinstance(value, SimulatorConfig):
             out[f.name] = _config_fields(value)
         else:

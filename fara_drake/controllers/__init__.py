@@ -19,11 +19,11 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from importlib import metadata
 from pathlib import Path
-from typing import Callable
 
 from ..errors import ControllerExit, ControllerFailure, InputError, ParameterError
 from ..plant.nominal import NominalModel
@@ -55,21 +55,41 @@ def _model_based(cls):
     return lambda *, params, nominal, period, **_: cls(params, nominal, period)
 
 
-METHODS = {m.name: m for m in (
-    Method("A1", "Conventional SMC", A1Params, _model_based(A1Controller)),
-    Method("A2", "Finite-time SMC", A2Params, _model_based(A2Controller)),
-    Method("A3", "Approximate fixed-time SMC", A3Params, _model_based(A3Controller)),
-    Method("A4", "Global fixed-time NTSMC", A4Params, _model_based(A4Controller)),
-    Method("A5", "Proposed MF-NFxTSMC", A5Params,
-           lambda *, params, num_joints, period, **_: A5Controller(params, num_joints, period),
-           model_based=False),
-    Method("A5R", "A5 robust to real actuators and sensors", A5RParams,
-           lambda *, params, num_joints, period, scenario, **_: A5RController(
-               params, num_joints, period, scenario.perturbations.torque_limit,
-               scenario.sensors.delay), model_based=False),
-    Method("CTC", "Computed torque on the nominal model (baseline)", CTCParams,
-           lambda *, params, nominal, period, **_: make_ctc(params, nominal, period)),
-)}
+METHODS = {
+    m.name: m
+    for m in (
+        Method("A1", "Conventional SMC", A1Params, _model_based(A1Controller)),
+        Method("A2", "Finite-time SMC", A2Params, _model_based(A2Controller)),
+        Method("A3", "Approximate fixed-time SMC", A3Params, _model_based(A3Controller)),
+        Method("A4", "Global fixed-time NTSMC", A4Params, _model_based(A4Controller)),
+        Method(
+            "A5",
+            "Proposed MF-NFxTSMC",
+            A5Params,
+            lambda *, params, num_joints, period, **_: A5Controller(params, num_joints, period),
+            model_based=False,
+        ),
+        Method(
+            "A5R",
+            "A5 robust to real actuators and sensors",
+            A5RParams,
+            lambda *, params, num_joints, period, scenario, **_: A5RController(
+                params,
+                num_joints,
+                period,
+                scenario.perturbations.torque_limit,
+                scenario.sensors.delay,
+            ),
+            model_based=False,
+        ),
+        Method(
+            "CTC",
+            "Computed torque on the nominal model (baseline)",
+            CTCParams,
+            lambda *, params, nominal, period, **_: make_ctc(params, nominal, period),
+        ),
+    )
+}
 PAPER_METHODS = ("A1", "A2", "A3", "A4", "A5")
 
 
@@ -83,15 +103,19 @@ def get_method(name: str) -> Method:
     return _plugin(name)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _plugin(name: str) -> Method:
     factory = _entry_point(name) if ":" not in name else _import_factory(name)
     if not callable(factory):
         raise InputError(f"controller = {name!r}: {factory!r} is not callable")
     params = getattr(factory, "params", None)
-    if params is not None and not (isinstance(params, type) and issubclass(params, ControllerParams)):
-        raise InputError(f"controller = {name!r}: its `params` attribute must be a "
-                         f"ControllerParams subclass, not {params!r}")
+    if params is not None and not (
+        isinstance(params, type) and issubclass(params, ControllerParams)
+    ):
+        raise InputError(
+            f"controller = {name!r}: its `params` attribute must be a "
+            f"ControllerParams subclass, not {params!r}"
+        )
     title = (factory.__doc__ or name).strip().splitlines()[0]
     return Method(name, title, params, _plugin_build(name, factory, params is not None))
 
@@ -99,29 +123,37 @@ def _plugin(name: str) -> Method:
 def _entry_point(name: str):
     found = [ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
     if not found:
-        raise InputError(f"controller = {name!r}: must be one of {', '.join(available())} "
-                         f"or module.path:factory")
+        raise InputError(
+            f"controller = {name!r}: must be one of {', '.join(available())} "
+            f"or module.path:factory"
+        )
     try:
         return found[0].load()
     except SystemExit as err:
         raise ControllerExit(name, exit_call(err), "its module was imported") from None
     except Exception as err:  # a broken plugin package: say which
-        raise InputError(f"controller = {name!r}: its entry point {found[0].value!r} failed to "
-                         f"load ({type(err).__name__}: {err})") from None
+        raise InputError(
+            f"controller = {name!r}: its entry point {found[0].value!r} failed to "
+            f"load ({type(err).__name__}: {err})"
+        ) from None
 
 
 def _import_factory(name: str):
     module_name, _, attribute = name.rpartition(":")
     try:
-        module = _load_file(module_name) if module_name.endswith(".py") else \
-            importlib.import_module(module_name)
+        module = (
+            _load_file(module_name)
+            if module_name.endswith(".py")
+            else importlib.import_module(module_name)
+        )
     except ImportError as err:
         raise InputError(f"controller = {name!r}: cannot import {module_name!r} ({err})") from None
     except SystemExit as err:
         raise ControllerExit(name, exit_call(err), "its module was imported") from None
     except Exception as err:  # the user's module failed while loading: say so, briefly
-        raise InputError(f"controller = {name!r}: cannot load {module_name!r} "
-                         f"({type(err).__name__}: {err})") from None
+        raise InputError(
+            f"controller = {name!r}: cannot load {module_name!r} ({type(err).__name__}: {err})"
+        ) from None
     try:
         factory = module
         for part in attribute.split("."):
@@ -160,6 +192,7 @@ def _plugin_build(name, factory, takes_params):
             raise ControllerExit(name, exit_call(err), "its factory ran") from None
         except Exception as err:  # the user's factory failed: its bug, said as such
             raise ControllerFailure(name, 0.0, err) from None
+
     return build
 
 
@@ -171,8 +204,9 @@ def exit_call(err: SystemExit) -> str:
 def available() -> list[str]:
     """The built-in names, then those installed packages register."""
     names = list(METHODS)
-    names += sorted(ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)
-                    if ep.name not in METHODS)
+    names += sorted(
+        ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name not in METHODS
+    )
     return names
 
 
@@ -183,12 +217,20 @@ def make_controller(name: str, params: ControllerParams | None = None, *, scenar
     if method.params is not None:
         params = params if params is not None else method.params()
         if not isinstance(params, method.params):
-            raise ParameterError(f"{name} needs {method.params.__name__}, not "
-                                 f"{type(params).__name__}")
+            raise ParameterError(
+                f"{name} needs {method.params.__name__}, not {type(params).__name__}"
+            )
     n = scenario.num_joints
-    nominal = NominalModel(scenario.arm, scenario.model_uncertainty) if method.model_based else None
-    system = method.build(params=params, num_joints=n, period=scenario.control_period,
-                          nominal=nominal, scenario=scenario)
+    nominal = (
+        NominalModel(scenario.arm, scenario.model_uncertainty) if method.model_based else None
+    )
+    system = method.build(
+        params=params,
+        num_joints=n,
+        period=scenario.control_period,
+        nominal=nominal,
+        scenario=scenario,
+    )
     check_ports(name, system, n)
     return system
 
@@ -196,19 +238,37 @@ def make_controller(name: str, params: ControllerParams | None = None, *, scenar
 def check_ports(name: str, system, n: int) -> None:
     """A controller's ports: `torque` out (n), `state` (2n) and `reference` (3n) in."""
     from pydrake.systems.framework import System
+
     if not isinstance(system, System):
-        raise InputError(f"controller = {name!r}: the factory returned {type(system).__name__}, "
-                         f"not a Drake System")
+        raise InputError(
+            f"controller = {name!r}: the factory returned {type(system).__name__}, "
+            f"not a Drake System"
+        )
     expected = (("output", "torque", n), ("input", "state", 2 * n), ("input", "reference", 3 * n))
     for kind, port, size in expected:
         has = system.HasOutputPort(port) if kind == "output" else system.HasInputPort(port)
         if not has:
-            raise InputError(f"controller = {name!r}: needs an {kind} port {port!r} of size {size}")
-        found = (system.GetOutputPort(port) if kind == "output" else system.GetInputPort(port)).size()
+            raise InputError(
+                f"controller = {name!r}: needs an {kind} port {port!r} of size {size}"
+            )
+        found = (
+            system.GetOutputPort(port) if kind == "output" else system.GetInputPort(port)
+        ).size()
         if found != size:
-            raise InputError(f"controller = {name!r}: {kind} port {port!r} has size {found}; "
-                             f"the arm has {n} joints, so it must be {size}")
+            raise InputError(
+                f"controller = {name!r}: {kind} port {port!r} has size {found}; "
+                f"the arm has {n} joints, so it must be {size}"
+            )
 
 
-__all__ = ["METHODS", "PAPER_METHODS", "ControllerParams", "ParameterError", "Method",
-           "available", "get_method", "make_controller", "check_ports"]
+__all__ = [
+    "METHODS",
+    "PAPER_METHODS",
+    "ControllerParams",
+    "ParameterError",
+    "Method",
+    "available",
+    "get_method",
+    "make_controller",
+    "check_ports",
+]

@@ -20,7 +20,8 @@ class A1Params(ControllerParams):
 
 
 class A1Controller(ModelBasedController):
-    """s = edot + C0 e (45); tau = Hhat(qddot_d + C0 edot + M0 sign(s) + M1 s) + Vhat qdot + ghat (46)."""
+    """s = edot + C0 e (45);
+    tau = Hhat(qddot_d + C0 edot + M0 sign(s) + M1 s) + Vhat qdot + ghat (46)."""
 
     name = "A1"
 

@@ -40,8 +40,13 @@ class A2Controller(ModelBasedController):
 
     def __init__(self, params: A2Params, nominal, period: float):
         super().__init__(nominal, period)
-        self.gains = list(zip(*per_joint(
-            params, ("C1", "C2", "theta1", "theta2", "M0", "M1"), nominal.num_joints)))
+        self.gains = list(
+            zip(
+                *per_joint(
+                    params, ("C1", "C2", "theta1", "theta2", "M0", "M1"), nominal.num_joints
+                )
+            )
+        )
 
     def virtual_acceleration(self, e, edot):
         w, s = [], []

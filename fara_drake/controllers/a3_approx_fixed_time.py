@@ -33,9 +33,15 @@ class A3Controller(ModelBasedController):
 
     def __init__(self, params: A3Params, nominal, period: float):
         super().__init__(nominal, period)
-        self.gains = list(zip(*per_joint(
-            params, ("C3", "C4", "theta3", "theta4", "zeta", "M0", "M2", "chi2"),
-            nominal.num_joints)))
+        self.gains = list(
+            zip(
+                *per_joint(
+                    params,
+                    ("C3", "C4", "theta3", "theta4", "zeta", "M0", "M2", "chi2"),
+                    nominal.num_joints,
+                )
+            )
+        )
 
     def virtual_acceleration(self, e, edot):
         w, s = [], []

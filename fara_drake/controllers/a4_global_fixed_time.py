@@ -62,19 +62,24 @@ class A4Params(ControllerParams):
         if np.any(np.asarray(self.C8) < 2.0 * np.sqrt(np.asarray(self.C9))):
             self.fail("C8", self.C8, f"C8 >= 2 sqrt(C9) = {2.0 * np.sqrt(np.max(self.C9)):.4g}")
         if self.observer_scaling not in OBSERVER_SCALINGS:
-            raise ValueError(f"A4: parameter observer_scaling = {self.observer_scaling!r} must be "
-                             f"one of {', '.join(OBSERVER_SCALINGS)}")
+            raise ValueError(
+                f"A4: parameter observer_scaling = {self.observer_scaling!r} must be "
+                f"one of {', '.join(OBSERVER_SCALINGS)}"
+            )
         steps = self.observer_max_substeps
         if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise ValueError(f"A4: parameter observer_max_substeps = {steps!r} must be a "
-                             f"whole number >= 1")
+            raise ValueError(
+                f"A4: parameter observer_max_substeps = {steps!r} must be a whole number >= 1"
+            )
 
 
 def iota(theta7, l):
     """The coefficients iota1..3 of eq (54), which make omega C^1 at |e| = l."""
-    return ((theta7 - 2.0) * (theta7 - 3.0) * l ** (theta7 - 1.0) / 2.0,
-            (1.0 - theta7) * (theta7 - 3.0) * l ** (theta7 - 2.0),
-            (theta7 - 1.0) * (theta7 - 2.0) * l ** (theta7 - 3.0) / 2.0)
+    return (
+        (theta7 - 2.0) * (theta7 - 3.0) * l ** (theta7 - 1.0) / 2.0,
+        (1.0 - theta7) * (theta7 - 3.0) * l ** (theta7 - 2.0),
+        (theta7 - 1.0) * (theta7 - 2.0) * l ** (theta7 - 3.0) / 2.0,
+    )
 
 
 class A4Controller(ModelBasedController):
@@ -90,18 +95,26 @@ class A4Controller(ModelBasedController):
         super().__init__(nominal, period, initial_memory=np.zeros(2 * n))
         theta7, l = params.per_joint("theta7", n), params.per_joint("l", n)
         iotas = np.transpose(iota(theta7, l)).tolist()
-        self.surface_gains = [tuple(g) + tuple(i) for g, i in zip(zip(*per_joint(
-            params, ("C5", "C6", "C7", "theta5", "theta7", "l"), n)), iotas)]
-        self.reaching_gains = list(zip(*per_joint(
-            params, ("M3", "M4", "M5", "M6", "chi4", "chi6"), n)))
+        self.surface_gains = [
+            tuple(g) + tuple(i)
+            for g, i in zip(
+                zip(*per_joint(params, ("C5", "C6", "C7", "theta5", "theta7", "l"), n)), iotas
+            )
+        ]
+        self.reaching_gains = list(
+            zip(*per_joint(params, ("M3", "M4", "M5", "M6", "chi4", "chi6"), n))
+        )
         C9 = params.per_joint("C9", n)
         o = params.per_joint("o", n)
         C9_rate = C9 / o if params.observer_scaling == "time_scaled" else C9
-        self.observer_gains = list(zip(*per_joint(params, ("C8", "theta8", "theta9", "o"), n),
-                                       C9_rate.tolist()))
+        self.observer_gains = list(
+            zip(*per_joint(params, ("C8", "theta8", "theta9", "o"), n), C9_rate.tolist())
+        )
         # |qdot - x2_hat| up to which one Euler step per sample keeps h * gain <= 1.
-        self.single_step_limit = [o * (o / (period * C8 * th9)) ** (1.0 / (th9 - 1.0))
-                                  for C8, _, th9, o, _ in self.observer_gains]
+        self.single_step_limit = [
+            o * (o / (period * C8 * th9)) ** (1.0 / (th9 - 1.0))
+            for C8, _, th9, o, _ in self.observer_gains
+        ]
         self.max_substeps = params.observer_max_substeps
 
     def sliding_terms(self, e, edot):
@@ -119,15 +132,18 @@ class A4Controller(ModelBasedController):
 
     def virtual_acceleration(self, e, edot):
         s, phi4 = self.sliding_terms(e, edot)
-        w = [p + M3 * sign(si) + M4 * sig(si, chi4) + M5 * si + M6 * sig(si, chi6)
-             for (M3, M4, M5, M6, chi4, chi6), si, p in zip(self.reaching_gains, s, phi4)]
+        w = [
+            p + M3 * sign(si) + M4 * sig(si, chi4) + M5 * si + M6 * sig(si, chi6)
+            for (M3, M4, M5, M6, chi4, chi6), si, p in zip(self.reaching_gains, s, phi4)
+        ]
         return w, s
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         n = self.num_joints
         x2_hat, xi_hat = memory[:n], memory[n:]
-        w, s = self.virtual_acceleration([a - b for a, b in zip(q_d, q)],
-                                         [a - b for a, b in zip(qdot_d, qdot)])
+        w, s = self.virtual_acceleration(
+            [a - b for a, b in zip(q_d, q)], [a - b for a, b in zip(qdot_d, qdot)]
+        )
         # Hhat^-1 (tau - Vhat qdot - ghat) of eq (52) is exactly qddot_d + w - Xi_hat.
         nominal_acceleration = [a + b - c for a, b, c in zip(qddot_d, w, xi_hat)]
         tau = self.nominal.inverse_dynamics(q, qdot, nominal_acceleration)
@@ -138,8 +154,8 @@ class A4Controller(ModelBasedController):
         (explicit Euler); returns [x2_hat; Xi_hat] at the next sample."""
         x2_next, xi_next = [], []
         for (C8, th8, th9, o, C9_rate), limit, v, x2, xi, a in zip(
-                self.observer_gains, self.single_step_limit, qdot, x2_hat, xi_hat,
-                nominal_acceleration):
+            self.observer_gains, self.single_step_limit, qdot, x2_hat, xi_hat, nominal_acceleration
+        ):
             substeps = 1 if abs(v - x2) <= limit else self.substeps_needed(v - x2, C8, th9, o)
             h = self.period / substeps
             for _ in range(substeps):

@@ -20,11 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import SampledController, per_joint
 from ..errors import ParameterError
+from .base import SampledController, per_joint
 from .params import ABOVE_ONE, AT_LEAST_ONE, UNIT_OPEN, ControllerParams, Rule, param
-from .shaping import (adaptive_exponent, gain_shape, gain_shape_rate, kappa, kappa_rate, sig,
-                      sign)
+from .shaping import adaptive_exponent, gain_shape, gain_shape_rate, kappa, kappa_rate, sig, sign
 
 
 @dataclass(frozen=True)
@@ -52,8 +51,10 @@ class A5Params(ControllerParams):
 
     def check_relations(self):
         if self.tde_torque not in TDE_TORQUES:
-            raise ParameterError(f"{self.method}: parameter tde_torque = {self.tde_torque!r} must be one "
-                                 f"of {', '.join(repr(x) for x in TDE_TORQUES)}")
+            raise ParameterError(
+                f"{self.method}: parameter tde_torque = {self.tde_torque!r} must be one "
+                f"of {', '.join(repr(x) for x in TDE_TORQUES)}"
+            )
         for name in ("j", "P"):
             if isinstance(getattr(self, name), tuple):
                 self.fail(name, getattr(self, name), f"{name} is one number for all joints")
@@ -62,8 +63,18 @@ class A5Params(ControllerParams):
 
 
 TDE_TORQUES = ("commanded", "applied")
-GAIN_NAMES = ("a", "vartheta", "varsigma", "alpha", "phi_bar", "b", "mu", "epsilon",
-              "lambda_", "Hbar")
+GAIN_NAMES = (
+    "a",
+    "vartheta",
+    "varsigma",
+    "alpha",
+    "phi_bar",
+    "b",
+    "mu",
+    "epsilon",
+    "lambda_",
+    "Hbar",
+)
 
 
 def a5_joint_law(g, e, edot, qddot_d, phi_hat):
@@ -72,15 +83,15 @@ def a5_joint_law(g, e, edot, qddot_d, phi_hat):
     `g` holds that joint's (a, vartheta, varsigma, alpha, phi_bar, b, mu, epsilon,
     lambda, Hbar)."""
     a, vartheta, varsigma, alpha, phi_bar, b, mu, epsilon, lam, hbar = g
-    p = adaptive_exponent(e, alpha)                          # p_i below (24)
-    z = gain_shape(e, vartheta, varsigma)                    # (24)
+    p = adaptive_exponent(e, alpha)  # p_i below (24)
+    z = gain_shape(e, vartheta, varsigma)  # (24)
     z_rate = gain_shape_rate(e, edot, vartheta, varsigma)
-    k, k_rate = kappa(e, p), kappa_rate(e, edot, p)          # (23), (31)
-    s = edot + 2.0 * a / z * k                               # (22)
-    psi = 2.0 * a / (z * z) * (k_rate * z - k * z_rate)      # (30)
-    K = 2.0 * b / gain_shape(s, mu, epsilon)                 # K below (38)
+    k, k_rate = kappa(e, p), kappa_rate(e, edot, p)  # (23), (31)
+    s = edot + 2.0 * a / z * k  # (22)
+    psi = 2.0 * a / (z * z) * (k_rate * z - k * z_rate)  # (30)
+    K = 2.0 * b / gain_shape(s, mu, epsilon)  # K below (38)
     reaching = phi_bar * sign(s) + K * sig(s, adaptive_exponent(s, lam))  # (38) / Hbar
-    return phi_hat + hbar * (qddot_d + psi + reaching), s, psi           # (36)-(38)
+    return phi_hat + hbar * (qddot_d + psi + reaching), s, psi  # (36)-(38)
 
 
 def a5_law(gains, e, edot, qddot_d, phi_hat):
@@ -93,8 +104,10 @@ def tde_estimate(tau_delayed, hbar, q, q_delayed, q_delayed2, j, started: bool):
     """phi_hat = tau(t-j) - Hbar qddot(t-j) (33), qddot(t-j) by eq (34) (0 until t > P)."""
     if not started:
         return list(tau_delayed)
-    return [tau - h * (x - 2.0 * x1 + x2) / (j * j)
-            for tau, h, x, x1, x2 in zip(tau_delayed, hbar, q, q_delayed, q_delayed2)]
+    return [
+        tau - h * (x - 2.0 * x1 + x2) / (j * j)
+        for tau, h, x, x1, x2 in zip(tau_delayed, hbar, q, q_delayed, q_delayed2)
+    ]
 
 
 class A5Controller(SampledController):
@@ -116,8 +129,10 @@ class A5Controller(SampledController):
     def __init__(self, params: A5Params, num_joints: int, period: float):
         k = round(params.j / period)
         if k < 1 or abs(k * period - params.j) > 1e-9 * period:
-            raise ValueError(f"A5: parameter j = {params.j:g} must be a whole number of "
-                             f"control periods ({period:g} s)")
+            raise ValueError(
+                f"A5: parameter j = {params.j:g} must be a whole number of "
+                f"control periods ({period:g} s)"
+            )
         n = num_joints
         super().__init__(n, period, initial_memory=np.zeros(3 * k * n))
         self.k = k
@@ -130,13 +145,19 @@ class A5Controller(SampledController):
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory, applied=None):
         n, k = self.num_joints, self.k
-        q_hist, tau_hist = memory[:2 * k * n], memory[2 * k * n:]
+        q_hist, tau_hist = memory[: 2 * k * n], memory[2 * k * n :]
         if self.applied:
             tau_hist = applied + tau_hist[:-n]
         started = t > self.P + 1e-9 * self.period
-        phi_hat = tde_estimate(tau_hist[(k - 1) * n:k * n], self.hbar, q,
-                               q_hist[(k - 1) * n:k * n], q_hist[(2 * k - 1) * n:], self.j,
-                               started)
+        phi_hat = tde_estimate(
+            tau_hist[(k - 1) * n : k * n],
+            self.hbar,
+            q,
+            q_hist[(k - 1) * n : k * n],
+            q_hist[(2 * k - 1) * n :],
+            self.j,
+            started,
+        )
         e = [a - b for a, b in zip(q_d, q)]
         edot = [a - b for a, b in zip(qdot_d, qdot)]
         tau, s, _ = a5_law(self.gains, e, edot, qddot_d, phi_hat)

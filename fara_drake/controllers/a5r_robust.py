@@ -42,10 +42,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
 from . import estimators as est
 from .a5_mf_nfxtsmc import GAIN_NAMES, A5Params, a5_law, tde_estimate
 from .base import SampledController, per_joint
-from ..errors import ParameterError
 from .params import POSITIVE, Rule, param
 
 NON_NEGATIVE = Rule(low=0.0, low_closed=True)
@@ -86,21 +86,28 @@ class A5RParams(A5Params):
     def check_relations(self):
         super().check_relations()
         if self.tde_torque != "commanded":  # A5's setting, inherited; A5R has anti_windup
-            raise ParameterError(f"A5R: parameter tde_torque = {self.tde_torque!r}: A5R feeds "
-                                 f"the TDE the torque it clamps to its actuators' limits "
-                                 f"(anti_windup); tde_torque is A5's")
+            raise ParameterError(
+                f"A5R: parameter tde_torque = {self.tde_torque!r}: A5R feeds "
+                f"the TDE the torque it clamps to its actuators' limits "
+                f"(anti_windup); tde_torque is A5's"
+            )
         for name in ("anti_windup", "bumpless_start", "delay_compensation"):
             if getattr(self, name) not in (0, 1) or isinstance(getattr(self, name), float):
-                raise ParameterError(f"A5R: parameter {name} = {getattr(self, name)!r} must "
-                                     f"be 0 (off) or 1 (on)")
+                raise ParameterError(
+                    f"A5R: parameter {name} = {getattr(self, name)!r} must be 0 (off) or 1 (on)"
+                )
         order = self.tde_filter_order
         if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 4:
-            raise ParameterError(f"A5R: parameter tde_filter_order = {order!r} must be a "
-                                 f"whole number from 1 to 4")
+            raise ParameterError(
+                f"A5R: parameter tde_filter_order = {order!r} must be a whole number from 1 to 4"
+            )
         limits = np.atleast_1d(self.torque_limit)
         if np.any(limits == 0) and np.any(limits > 0):
-            self.fail("torque_limit", self.torque_limit,
-                      "torque_limit > 0 on every joint, or 0 for the scenario's limits")
+            self.fail(
+                "torque_limit",
+                self.torque_limit,
+                "torque_limit > 0 on every joint, or 0 for the scenario's limits",
+            )
         est.check(self)
         for name in ("tde_filter", "velocity_filter", "noise_window"):
             if isinstance(getattr(self, name), tuple):
@@ -120,19 +127,29 @@ class A5RController(SampledController):
 
     name = "A5R"
 
-    def __init__(self, params: A5RParams, num_joints: int, period: float, torque_limit=(),
-                 sensor_delay: int = 0):
+    def __init__(
+        self,
+        params: A5RParams,
+        num_joints: int,
+        period: float,
+        torque_limit=(),
+        sensor_delay: int = 0,
+    ):
         k = round(params.j / period)
         if k < 1 or abs(k * period - params.j) > 1e-9 * period:
-            raise ValueError(f"A5R: parameter j = {params.j:g} must be a whole number of "
-                             f"control periods ({period:g} s)")
+            raise ValueError(
+                f"A5R: parameter j = {params.j:g} must be a whole number of "
+                f"control periods ({period:g} s)"
+            )
         n = num_joints
         self.beta_v = low_pass_gain(params.velocity_filter, period)
         self.beta_f = low_pass_gain(params.tde_filter, period)
         self.order = params.tde_filter_order if self.beta_f else 0
         if isinstance(sensor_delay, bool) or not isinstance(sensor_delay, int) or sensor_delay < 0:
-            raise ValueError(f"A5R: sensor_delay = {sensor_delay!r} must be a whole number of "
-                             f"control periods >= 0")
+            raise ValueError(
+                f"A5R: sensor_delay = {sensor_delay!r} must be a whole number of "
+                f"control periods >= 0"
+            )
         self.d = sensor_delay if params.delay_compensation else 0
         kind = params.tde_estimator
         self.estimator = "lowpass" if kind == "adaptive" and not self.order else kind
@@ -149,18 +166,26 @@ class A5RController(SampledController):
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
         n, k, d = self.num_joints, self.k, self.d
-        q_hist, tau_hist = memory[:2 * k * n], memory[2 * k * n:(3 * k + d) * n]
-        rest = memory[(3 * k + d) * n:]
+        q_hist, tau_hist = memory[: 2 * k * n], memory[2 * k * n : (3 * k + d) * n]
+        rest = memory[(3 * k + d) * n :]
         first = t < 0.5 * self.period
-        own, rest = rest[len(rest) - self.own:], rest[:len(rest) - self.own]
+        own, rest = rest[len(rest) - self.own :], rest[: len(rest) - self.own]
         if self.bumpless and first:  # the arm moved at its measured qdot before t = 0
-            q_hist = [x - (i // n + 1) * self.period * v
-                      for i, (x, v) in enumerate(zip(q * (2 * k), qdot * (2 * k)))]
+            q_hist = [
+                x - (i // n + 1) * self.period * v
+                for i, (x, v) in enumerate(zip(q * (2 * k), qdot * (2 * k)))
+            ]
         started = self.bumpless or t > self.P + 1e-9 * self.period
         # The measured acceleration is d periods old: pair it with the torque of its time.
-        phi_hat = tde_estimate(tau_hist[(k + d - 1) * n:(k + d) * n], self.hbar, q,
-                               q_hist[(k - 1) * n:k * n], q_hist[(2 * k - 1) * n:], self.j,
-                               started)
+        phi_hat = tde_estimate(
+            tau_hist[(k + d - 1) * n : (k + d) * n],
+            self.hbar,
+            q,
+            q_hist[(k - 1) * n : k * n],
+            q_hist[(2 * k - 1) * n :],
+            self.j,
+            started,
+        )
         betas = [self.beta_f] * n
         if self.own:  # (e) another phi_hat, or the filter's gains from the noise measured
             phi_hat, betas, own = self._own_estimate(first, q, qdot, q_hist, own, phi_hat, betas)
@@ -170,7 +195,7 @@ class A5RController(SampledController):
             edot = [a + self.beta_v * (x - a) for a, x in zip(previous, edot)]
             rest, extra = rest[n:], edot
         for m in range(self.order):  # cascade of equal first-order stages, eq (33) filtered
-            stage = rest[m * n:(m + 1) * n]
+            stage = rest[m * n : (m + 1) * n]
             phi_hat = [a + beta * (x - a) for a, x, beta in zip(stage, phi_hat, betas)]
             extra = extra + phi_hat
         # (d) q now, from the d-period-old measurement and its velocity.
@@ -180,7 +205,7 @@ class A5RController(SampledController):
         if self.limit is not None:
             tau = [min(max(x, -L), L) for x, L in zip(tau, self.limit)]
         if self.own:  # on to the next sample, under the torque held from the measurement on
-            own = self.phi.to_next(own, q, (tau + tau_hist)[d * n:(d + 1) * n])
+            own = self.phi.to_next(own, q, (tau + tau_hist)[d * n : (d + 1) * n])
         return tau, s, q + q_hist[:-n] + tau + tau_hist[:-n] + extra + own
 
     def _own_estimate(self, first, q, qdot, q_hist, own, phi_hat, betas):
@@ -190,7 +215,7 @@ class A5RController(SampledController):
         if first:
             own = self.phi.first(q, qdot)
             q_hist = [a - m * self.period * v for m in (1, 2) for a, v in zip(q, qdot)]
-        phi_own, betas_own, own = self.phi.at_sample(own, q, q_hist[:n], q_hist[n:2 * n])
+        phi_own, betas_own, own = self.phi.at_sample(own, q, q_hist[:n], q_hist[n : 2 * n])
         return phi_own or phi_hat, betas_own or betas, own
 
 
@@ -202,6 +227,7 @@ def _limits(params: A5RParams, scenario_limits, n: int):
     if not len(scenario_limits):
         return None
     if len(scenario_limits) not in (1, n):
-        raise ValueError(f"A5R: the scenario's torque limit has {len(scenario_limits)} "
-                         f"values; give 1 or {n}")
+        raise ValueError(
+            f"A5R: the scenario's torque limit has {len(scenario_limits)} values; give 1 or {n}"
+        )
     return np.broadcast_to(np.asarray(scenario_limits, dtype=float), (n,)).tolist()

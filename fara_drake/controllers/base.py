@@ -59,13 +59,17 @@ class SampledController(LeafSystem):
         t = context.get_time()
         extra = {} if self._applied is None else {"applied": self._applied.Eval(context).tolist()}
         try:
-            tau, s, memory = self.control(t, x[:n], x[n:], r[:n], r[n:2 * n], r[2 * n:], memory,
-                                          **extra)
+            tau, s, memory = self.control(
+                t, x[:n], x[n:], r[:n], r[n : 2 * n], r[2 * n :], memory, **extra
+            )
         except ArithmeticError as err:  # overflow, 0 ** -a: the state has run away
             errors = [abs(a - b) for a, b in zip(r[:n], x[:n])]
             joint = errors.index(max(errors)) + 1
-            raise SimulationDiverged(t, joint, f"{self.name}'s control law failed ({err}); "
-                                     f"largest tracking error on this joint") from None
+            raise SimulationDiverged(
+                t,
+                joint,
+                f"{self.name}'s control law failed ({err}); largest tracking error on this joint",
+            ) from None
         except SimulationDiverged:
             raise
         except Exception as err:  # anything else is a bug in the law, not a divergence
@@ -90,8 +94,9 @@ class ModelBasedController(SampledController):
         self.nominal = nominal
 
     def control(self, t, q, qdot, q_d, qdot_d, qddot_d, memory):
-        w, s = self.virtual_acceleration([a - b for a, b in zip(q_d, q)],
-                                         [a - b for a, b in zip(qdot_d, qdot)])
+        w, s = self.virtual_acceleration(
+            [a - b for a, b in zip(q_d, q)], [a - b for a, b in zip(qdot_d, qdot)]
+        )
         tau = self.nominal.inverse_dynamics(q, qdot, [a + b for a, b in zip(qddot_d, w)])
         return tau, s, memory
 

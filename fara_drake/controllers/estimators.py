@@ -63,8 +63,9 @@ def filter_noise_integral(order: int) -> float:
     return math.gamma(2.5) * math.gamma(order - 2.5) / math.gamma(order)
 
 
-def adaptive_time_constant(variance: float, period: float, order: int, target: float,
-                           ceiling: float) -> float:
+def adaptive_time_constant(
+    variance: float, period: float, order: int, target: float, ceiling: float
+) -> float:
     """tau with sigma^2 T B / (2 pi tau^5) = target^2 (module docstring), <= ceiling;
     0 for a variance of 0."""
     if variance <= 0.0:
@@ -85,20 +86,28 @@ def levant_step(z: tuple, f: float, u: float, L: float, period: float) -> tuple:
     v0 = z1 - l2 * L ** (1.0 / 3.0) * sig(e, 2.0 / 3.0)
     v1 = u + z2 - l1 * L ** (2.0 / 3.0) * sig(e, 1.0 / 3.0)
     v2 = -l0 * L * sign(e)
-    return (z0 + period * v0 + 0.5 * period * period * (u + z2), z1 + period * v1,
-            z2 + period * v2)
+    return (
+        z0 + period * v0 + 0.5 * period * period * (u + z2),
+        z1 + period * v1,
+        z2 + period * v2,
+    )
 
 
 def check(params) -> None:
     """A5RParams' rules for the estimator settings (its check_relations calls this)."""
     kind = params.tde_estimator
     if kind not in ESTIMATORS:
-        raise ParameterError(f"A5R: parameter tde_estimator = {kind!r} must be one of "
-                             f"{', '.join(repr(x) for x in ESTIMATORS)}")
+        raise ParameterError(
+            f"A5R: parameter tde_estimator = {kind!r} must be one of "
+            f"{', '.join(repr(x) for x in ESTIMATORS)}"
+        )
     if kind == "adaptive" and params.tde_filter > 0 and params.tde_filter_order < 3:
-        params.fail("tde_filter_order", params.tde_filter_order,
-                    "tde_filter_order >= 3 with tde_estimator = 'adaptive' (the noise of "
-                    "eq (34) falls with frequency only from order 3)")
+        params.fail(
+            "tde_filter_order",
+            params.tde_filter_order,
+            "tde_filter_order >= 3 with tde_estimator = 'adaptive' (the noise of "
+            "eq (34) falls with frequency only from order 3)",
+        )
 
 
 class PhiEstimator:
@@ -129,30 +138,41 @@ class PhiEstimator:
     def variance(self, tail: list, q: list, q1: list, q2: list) -> list:
         """[q_(k-2); variance] for the next sample from tail = [q_(k-3); variance]."""
         n = self.n
-        return list(q2) + [noise_variance(v, third_difference(a, b, c, d), self.gain)
-                           for v, a, b, c, d in zip(tail[n:], q, q1, q2, tail[:n])]
+        return list(q2) + [
+            noise_variance(v, third_difference(a, b, c, d), self.gain)
+            for v, a, b, c, d in zip(tail[n:], q, q1, q2, tail[:n])
+        ]
 
     def at_sample(self, state: list, q: list, q1: list, q2: list):
         """(phi_hat or None, filter gains or None, state): phi_hat replaces eq (33)'s,
         the gains the fixed filter's; q1, q2 are the previous two measured positions."""
         n = self.n
         if self.kind == "levant":
-            return [-h * z for h, z in zip(self.hbar, state[2 * n:])], None, state
-        tail = self.variance(state[-2 * n:], q, q1, q2)
+            return [-h * z for h, z in zip(self.hbar, state[2 * n :])], None, state
+        tail = self.variance(state[-2 * n :], q, q1, q2)
         if self.kind == "adaptive":
             order, ceiling = self.params.tde_filter_order, self.params.tde_filter
-            taus = [adaptive_time_constant(v, self.period, order, target, ceiling)
-                    for v, target in zip(tail[n:], self.targets)]
-            return None, [1.0 - math.exp(-self.period / tau) if tau > 0 else 1.0
-                          for tau in taus], tail
+            taus = [
+                adaptive_time_constant(v, self.period, order, target, ceiling)
+                for v, target in zip(tail[n:], self.targets)
+            ]
+            return (
+                None,
+                [1.0 - math.exp(-self.period / tau) if tau > 0 else 1.0 for tau in taus],
+                tail,
+            )
         xs, ps = [], []
         for i in range(n):
-            x, p = kalman.update(tuple(state[i::n][:3]), tuple(state[3 * n + i::n][:6]), q[i],
-                                 tail[n + i])
+            x, p = kalman.update(
+                tuple(state[i::n][:3]), tuple(state[3 * n + i :: n][:6]), q[i], tail[n + i]
+            )
             xs.append(x)
             ps.append(p)
-        return ([-h * x[2] for h, x in zip(self.hbar, xs)], None,
-                _columns(xs) + _columns(ps) + tail)
+        return (
+            [-h * x[2] for h, x in zip(self.hbar, xs)],
+            None,
+            _columns(xs) + _columns(ps) + tail,
+        )
 
     def to_next(self, state: list, q: list, tau_held: list) -> list:
         """The state at the next sample, under the torque held over the period that the
@@ -160,14 +180,21 @@ class PhiEstimator:
         n, T = self.n, self.period
         u = [t / h for t, h in zip(tau_held, self.hbar)]
         if self.kind == "levant":
-            return _columns([levant_step(tuple(state[i::n][:3]), q[i], u[i], self.levant_L[i], T)
-                             for i in range(n)])
+            return _columns(
+                [
+                    levant_step(tuple(state[i::n][:3]), q[i], u[i], self.levant_L[i], T)
+                    for i in range(n)
+                ]
+            )
         if self.kind == "kalman":
             jerk = self.params.per_joint("kalman_jerk", n).tolist()
-            out = [kalman.predict(tuple(state[i::n][:3]), tuple(state[3 * n + i::n][:6]), u[i],
-                                  jerk[i], T) for i in range(n)]
-            return (_columns([o[0] for o in out]) + _columns([o[1] for o in out])
-                    + state[9 * n:])
+            out = [
+                kalman.predict(
+                    tuple(state[i::n][:3]), tuple(state[3 * n + i :: n][:6]), u[i], jerk[i], T
+                )
+                for i in range(n)
+            ]
+            return _columns([o[0] for o in out]) + _columns([o[1] for o in out]) + state[9 * n :]
         return state
 
 

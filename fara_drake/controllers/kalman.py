@@ -29,8 +29,14 @@ def update(x: tuple, p: tuple, y: float, variance: float):
     k0, k1, k2 = p00 / s, p01 / s, p02 / s
     r = y - x[0]
     x = (x[0] + k0 * r, x[1] + k1 * r, x[2] + k2 * r)
-    p = (p00 - k0 * p00, p01 - k0 * p01, p02 - k0 * p02, p11 - k1 * p01, p12 - k1 * p02,
-         p22 - k2 * p02)
+    p = (
+        p00 - k0 * p00,
+        p01 - k0 * p01,
+        p02 - k0 * p02,
+        p11 - k1 * p01,
+        p12 - k1 * p02,
+        p22 - k2 * p02,
+    )
     return x, p
 
 
@@ -40,10 +46,15 @@ def predict(x: tuple, p: tuple, u: float, jerk: float, period: float):
     p00, p01, p02, p11, p12, p22 = p
     x = (x[0] + a * x[1] + b * (x[2] + u), x[1] + a * (x[2] + u), x[2])
     r0 = (p00 + a * p01 + b * p02, p01 + a * p11 + b * p12, p02 + a * p12 + b * p22)
-    r1 = (p01 + a * p02, p11 + a * p12, p12 + a * p22)   # rows of F P (symmetric P)
+    r1 = (p01 + a * p02, p11 + a * p12, p12 + a * p22)  # rows of F P (symmetric P)
     q = jerk * jerk
-    t2, t3, t4, t5 = period ** 2, period ** 3, period ** 4, period ** 5
-    p = (r0[0] + a * r0[1] + b * r0[2] + q * t5 / 20.0, r0[1] + a * r0[2] + q * t4 / 8.0,
-         r0[2] + q * t3 / 6.0, r1[1] + a * r1[2] + q * t3 / 3.0, r1[2] + q * t2 / 2.0,
-         p22 + q * period)
+    t2, t3, t4, t5 = period**2, period**3, period**4, period**5
+    p = (
+        r0[0] + a * r0[1] + b * r0[2] + q * t5 / 20.0,
+        r0[1] + a * r0[2] + q * t4 / 8.0,
+        r0[2] + q * t3 / 6.0,
+        r1[1] + a * r1[2] + q * t3 / 3.0,
+        r1[2] + q * t2 / 2.0,
+        p22 + q * period,
+    )
     return x, p

@@ -93,7 +93,8 @@ class ControllerParams:
     def fail(self, name: str, value, rule: str):
         raise ParameterError(
             f"{self.method}: parameter {self.symbol(name)} = {show_value(value)} is out of range "
-            f"(the paper requires {rule})")
+            f"(the paper requires {rule})"
+        )
 
     @classmethod
     def symbol(cls, name: str) -> str:
@@ -105,11 +106,13 @@ class ControllerParams:
         if value.ndim == 0:
             return np.full(n, float(value))
         if value.shape != (n,):
-            raise ParameterError(f"{self.method}: parameter {self.symbol(name)} = {show_value(value)} "
-                                 f"has {value.size} values; the arm has {n} joints")
+            raise ParameterError(
+                f"{self.method}: parameter {self.symbol(name)} = {show_value(value)} "
+                f"has {value.size} values; the arm has {n} joints"
+            )
         return value.copy()
 
-    def with_overrides(self, overrides: dict[str, object]) -> "ControllerParams":
+    def with_overrides(self, overrides: dict[str, object]) -> ControllerParams:
         """A copy with some parameters replaced, checked like the defaults."""
         names = {f.name for f in dataclasses.fields(self)}
         changes = {}
@@ -136,8 +139,9 @@ class ControllerParams:
         return {k: values[k] for k in values if k in self.given() or k in self.changed()}
 
     @classmethod
-    def inheriting(cls, parent: "ControllerParams | None",
-                   own: "ControllerParams | None" = None) -> "ControllerParams":
+    def inheriting(
+        cls, parent: ControllerParams | None, own: ControllerParams | None = None
+    ) -> ControllerParams:
         """This method's parameters in a scenario whose table for `cls.inherits` is
         `parent` (None: none) and whose own table is `own` (None: none): the parent's set
         values for the parameters both have (but `not_inherited`), then `own`'s set values
@@ -145,8 +149,11 @@ class ControllerParams:
         if parent is None:
             return own if own is not None else cls()
         names = {cls.symbol(f.name) for f in dataclasses.fields(cls)}
-        taken = {k: v for k, v in parent.set_values().items()
-                 if k in names and k not in cls.not_inherited}
+        taken = {
+            k: v
+            for k, v in parent.set_values().items()
+            if k in names and k not in cls.not_inherited
+        }
         mine = own.set_values() if own is not None else {}
         return cls().with_overrides({**taken, **mine})
 
@@ -165,17 +172,21 @@ def _as_numbers(params: ControllerParams, name: str, value):
     numbers = []
     for x in items:
         if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
-            raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = {x!r} "
-                                 f"is not a number")
+            raise ParameterError(
+                f"{params.method}: parameter {params.symbol(name)} = {x!r} is not a number"
+            )
         try:
             finite = math.isfinite(float(x))
         except OverflowError:  # a whole number beyond any float
-            raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = a "
-                                 f"{len(str(abs(int(x))))}-digit number is too large for a "
-                                 f"float") from None
+            raise ParameterError(
+                f"{params.method}: parameter {params.symbol(name)} = a "
+                f"{len(str(abs(int(x))))}-digit number is too large for a "
+                f"float"
+            ) from None
         if not finite:
-            raise ParameterError(f"{params.method}: parameter {params.symbol(name)} = {x!r} "
-                                 f"is not finite")
+            raise ParameterError(
+                f"{params.method}: parameter {params.symbol(name)} = {x!r} is not finite"
+            )
         numbers.append(float(x))
     if not isinstance(value, (list, tuple, np.ndarray)):
         return numbers[0]

@@ -30,12 +30,12 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput
 
+from ..config.scenario import Scenario
 from ..plant.actuators import add_actuators
+from ..plant.model import effort_limits
+from ..plant.sensors import add_sensors
 from ..sim.diagram import add_scenario_plant
 from ..sim.guard import DivergenceGuard
-from ..plant.model import effort_limits
-from ..config.scenario import Scenario
-from ..plant.sensors import add_sensors
 from ..sim.simulator import initial_simulator
 from .link import LinkError, LinkSpec, MessageHandler, open_lcm
 from .safety import STOP_NONE, DriverLatch
@@ -53,6 +53,7 @@ class CommandArrivals(MessageHandler):
 
     def __init__(self, n: int, channel: str, period: float, steps: int):
         from drake import lcmt_iiwa_command
+
         super().__init__(lcmt_iiwa_command, "num_torques", n, channel)
         self.period = period
         self.wall = np.full(steps + 3, np.nan)
@@ -93,8 +94,9 @@ class ArmParts:
     lcm: object
 
 
-def build_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHDOG,
-              lcm=None) -> ArmParts:
+def build_arm(
+    scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHDOG, lcm=None
+) -> ArmParts:
     """The simulated arm and its driver (module docstring) on `link`."""
     lcm = lcm if lcm is not None else open_lcm(link)
     n, period = scenario.num_joints, scenario.control_period
@@ -103,33 +105,51 @@ def build_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATC
     plant, _ = add_scenario_plant(builder, scenario)
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     from drake import lcmt_iiwa_command, lcmt_iiwa_status
-    sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
-        link.command_channel, lcmt_iiwa_command, lcm, use_cpp_serializer=True))
-    receiver = builder.AddNamedSystem("command_receiver",
-                                      IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly))
+
+    sub = builder.AddNamedSystem(
+        "command_subscriber",
+        LcmSubscriberSystem.Make(
+            link.command_channel, lcmt_iiwa_command, lcm, use_cpp_serializer=True
+        ),
+    )
+    receiver = builder.AddNamedSystem(
+        "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
+    )
     builder.Connect(sub.get_output_port(), receiver.GetInputPort("lcmt_iiwa_command"))
     true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
     builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
     builder.Connect(true_q.get_output_port(0), receiver.GetInputPort("position_measured"))
-    latch = builder.AddNamedSystem("driver", DriverLatch(
-        n, period, effort_limits(plant), plant.GetPositionLowerLimits(),
-        plant.GetPositionUpperLimits(), watchdog))
+    latch = builder.AddNamedSystem(
+        "driver",
+        DriverLatch(
+            n,
+            period,
+            effort_limits(plant),
+            plant.GetPositionLowerLimits(),
+            plant.GetPositionUpperLimits(),
+            watchdog,
+        ),
+    )
     builder.Connect(receiver.GetOutputPort("torque"), latch.GetInputPort("torque"))
     builder.Connect(receiver.GetOutputPort("time"), latch.GetInputPort("command_time"))
     builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
     p = scenario.perturbations
-    applied = add_actuators(builder, latch.GetOutputPort("torque"), scenario.actuators,
-                            p.torque_limit, n, period)
+    applied = add_actuators(
+        builder, latch.GetOutputPort("torque"), scenario.actuators, p.torque_limit, n, period
+    )
     builder.Connect(applied, plant.get_actuation_input_port())
-    measured = add_sensors(builder, plant.get_state_output_port(), scenario.sensors,
-                           p.noise_q, p.noise_v, n, period)
-    publisher = _add_status(builder, measured, latch, applied, n, period, link, lcm,
-                            lcmt_iiwa_status)
-    loggers = {"state": LogVectorOutput(plant.get_state_output_port(), builder, period),
-               "torque": LogVectorOutput(latch.GetOutputPort("torque"), builder, period),
-               "applied_torque": LogVectorOutput(applied, builder, period),
-               "command_age": LogVectorOutput(latch.GetOutputPort("command_age"), builder,
-                                              period)}
+    measured = add_sensors(
+        builder, plant.get_state_output_port(), scenario.sensors, p.noise_q, p.noise_v, n, period
+    )
+    publisher = _add_status(
+        builder, measured, latch, applied, n, period, link, lcm, lcmt_iiwa_status
+    )
+    loggers = {
+        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
+        "torque": LogVectorOutput(latch.GetOutputPort("torque"), builder, period),
+        "applied_torque": LogVectorOutput(applied, builder, period),
+        "command_age": LogVectorOutput(latch.GetOutputPort("command_age"), builder, period),
+    }
     clock = builder.AddNamedSystem("wall_clock", WallClock(period, steps))
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-arm")
@@ -151,9 +171,12 @@ def _add_status(builder, measured, latch, applied, n, period, link, lcm, message
     builder.Connect(applied, sender.GetInputPort("torque_measured"))
     zero = builder.AddNamedSystem("no_external_torque", ConstantVectorSource(np.zeros(n)))
     builder.Connect(zero.get_output_port(), sender.GetInputPort("torque_external"))
-    publisher = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
-        link.status_channel, message_type, lcm, publish_period=period,
-        use_cpp_serializer=True))
+    publisher = builder.AddNamedSystem(
+        "status_publisher",
+        LcmPublisherSystem.Make(
+            link.status_channel, message_type, lcm, publish_period=period, use_cpp_serializer=True
+        ),
+    )
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
     return publisher
 
@@ -172,20 +195,28 @@ class ArmMonitor:
         status = self.guard(root_context)
         if self.guard.diverged is not None:
             return status
-        if self._parts.arrivals.bad is not None or \
-                self._parts.latch.watch(root_context)[2] != STOP_NONE:
+        if (
+            self._parts.arrivals.bad is not None
+            or self._parts.latch.watch(root_context)[2] != STOP_NONE
+        ):
             self.stopped = True
             return self._done
         return status
 
 
-def run_arm(scenario: Scenario, link: LinkSpec, watchdog: float = DEFAULT_WATCHDOG,
-            wait: float = DEFAULT_WAIT, lcm=None):
+def run_arm(
+    scenario: Scenario,
+    link: LinkSpec,
+    watchdog: float = DEFAULT_WATCHDOG,
+    wait: float = DEFAULT_WAIT,
+    lcm=None,
+):
     """Runs the simulated arm at real-time rate 1 for the scenario's duration (module
     docstring); returns an ArmSession (fara_drake/hardware/arm_record.py). Raises
     LinkError (a bad command, no command within `wait` s) or SimulationDiverged; a driver
     stop ends the session early and is said in its `stop`."""
     from .arm_record import arm_session
+
     parts = build_arm(scenario, link, watchdog, lcm)
     simulator = initial_simulator(scenario, parts)
     context = simulator.get_mutable_context()
@@ -252,8 +283,10 @@ def wait_for_command(parts: ArmParts, context, link: LinkSpec, wait: float) -> N
         if parts.arrivals.bad is not None:
             raise parts.arrivals.bad
         if time.monotonic() > deadline:
-            raise LinkError(f"no command on {link.command_channel} at {link.url} within "
-                            f"{wait:g} s (is `fara-drake serve` running with the same --lcm "
-                            f"and channels?)")
+            raise LinkError(
+                f"no command on {link.command_channel} at {link.url} within "
+                f"{wait:g} s (is `fara-drake serve` running with the same --lcm "
+                f"and channels?)"
+            )
         parts.status_publisher.ForcedPublish(publisher)
         parts.lcm.HandleSubscriptions(period_ms)

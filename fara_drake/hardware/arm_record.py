@@ -36,16 +36,24 @@ def arm_session(parts, context, scenario, epoch: float, watchdog: float) -> ArmS
     trajectory, age = arm_trajectory(parts, context, scenario, max(steps, 1))
     stop = describe_stop(watch, watchdog)
     timing = arm_timing(parts, age, steps, period, epoch)
-    timing["stop"] = None if stop is None else {
-        "kind": {STOP_WATCHDOG: "watchdog", STOP_RANGE: "range"}[int(watch[2])],
-        "time": watch[3], "last_command_time": watch[0], "joint": int(watch[4]) or None,
-        "wall": float(parts.clock.wall[int(round(watch[3] / period))] - epoch),
-        "monotonic": float(parts.clock.wall[int(round(watch[3] / period))])}
+    timing["stop"] = (
+        None
+        if stop is None
+        else {
+            "kind": {STOP_WATCHDOG: "watchdog", STOP_RANGE: "range"}[int(watch[2])],
+            "time": watch[3],
+            "last_command_time": watch[0],
+            "joint": int(watch[4]) or None,
+            "wall": float(parts.clock.wall[int(round(watch[3] / period))] - epoch),
+            "monotonic": float(parts.clock.wall[int(round(watch[3] / period))]),
+        }
+    )
     timing["clamped_periods"] = int(watch[5])
     status = parts.clock.wall[: len(trajectory.t)]
-    latency = parts.arrivals.wall[1: len(trajectory.t) + 1] - status
-    return ArmSession(trajectory, status - epoch, latency, jitter(status, trajectory.t), age,
-                      stop, timing)
+    latency = parts.arrivals.wall[1 : len(trajectory.t) + 1] - status
+    return ArmSession(
+        trajectory, status - epoch, latency, jitter(status, trajectory.t), age, stop, timing
+    )
 
 
 def arm_trajectory(parts, context, scenario, steps: int):
@@ -55,13 +63,14 @@ def arm_trajectory(parts, context, scenario, steps: int):
     t = logs["state"].sample_times()[: steps + 1].copy()
     x = logs["state"].data()[:, : steps + 1].T.copy()
     # A logger at t_k sees the state before that instant's update: shift by one sample.
-    tau = logs["torque"].data()[:, 1: steps + 2].T.copy()
-    applied = logs["applied_torque"].data()[:, 1: steps + 2].T.copy()
-    age = logs["command_age"].data()[0, 1: steps + 2].copy()
+    tau = logs["torque"].data()[:, 1 : steps + 2].T.copy()
+    applied = logs["applied_torque"].data()[:, 1 : steps + 2].T.copy()
+    age = logs["command_age"].data()[0, 1 : steps + 2].copy()
     q_d, v_d, a_d = scenario.reference.evaluate(t[:, None])
     same = np.array_equal(applied, tau)
-    trajectory = Trajectory(scenario, "arm", t, x[:, :n], x[:, n:], q_d, v_d, a_d, tau, None,
-                            None if same else applied)
+    trajectory = Trajectory(
+        scenario, "arm", t, x[:, :n], x[:, n:], q_d, v_d, a_d, tau, None, None if same else applied
+    )
     return trajectory, age
 
 
@@ -69,12 +78,16 @@ def describe_stop(watch, watchdog: float) -> str | None:
     """One line for a driver stop, None when it did not stop."""
     stamp, fresh_at, kind, when = watch[:4]
     if kind == STOP_WATCHDOG:
-        return (f"watchdog: no new command for {watchdog:g} s (the last, for t = {stamp:.3f} s, "
-                f"latched at t = {fresh_at:.3f} s); torque zero and brakes on at "
-                f"t = {when:.3f} s")
+        return (
+            f"watchdog: no new command for {watchdog:g} s (the last, for t = {stamp:.3f} s, "
+            f"latched at t = {fresh_at:.3f} s); torque zero and brakes on at "
+            f"t = {when:.3f} s"
+        )
     if kind == STOP_RANGE:
-        return (f"range stop: joint {int(watch[4])} left its position range at "
-                f"t = {when:.3f} s; torque zero and brakes on")
+        return (
+            f"range stop: joint {int(watch[4])} left its position range at "
+            f"t = {when:.3f} s; torque zero and brakes on"
+        )
     return None
 
 
@@ -84,7 +97,7 @@ def arm_timing(parts, age, steps: int, period: float, epoch: float) -> dict:
     period jitter of the status, lag behind real time, deadline misses (latches that held
     an older command)."""
     status = parts.clock.wall[: steps + 1]
-    answer = parts.arrivals.wall[1: steps + 2]
+    answer = parts.arrivals.wall[1 : steps + 2]
     t = np.arange(steps + 1) * period
     late = status - epoch - t
     return {

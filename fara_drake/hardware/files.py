@@ -21,8 +21,10 @@ def session_csv(trajectory, columns: dict) -> str:
     lines = timeseries_csv(trajectory).rstrip("\n").split("\n")
     extra = np.column_stack([np.asarray(v, dtype=float) for v in columns.values()])
     rows = [lines[0] + "," + ",".join(columns)]
-    rows += [line + "," + ",".join(f"{x:.15g}" for x in values)
-             for line, values in zip(lines[1:], extra.tolist())]
+    rows += [
+        line + "," + ",".join(f"{x:.15g}" for x in values)
+        for line, values in zip(lines[1:], extra.tolist())
+    ]
     return "\n".join(rows) + "\n"
 
 
@@ -33,13 +35,25 @@ def write_session(out, trajectory, metrics, extra: dict, columns: dict, figure) 
         record = metrics_record(trajectory, metrics, extra)
     else:
         from ..output.results import json_safe
+
         scenario = trajectory.scenario
-        record = json_safe({"case": scenario.name, "controller": trajectory.controller,
-                            "duration": scenario.duration,
-                            "control_period": scenario.control_period, **extra})
-    replace_folder(out, {"metrics.json": (json.dumps(record, indent=2) + "\n").encode(),
-                         "timeseries.csv": session_csv(trajectory, columns).encode(),
-                         "timing.png": png_bytes(figure)})
+        record = json_safe(
+            {
+                "case": scenario.name,
+                "controller": trajectory.controller,
+                "duration": scenario.duration,
+                "control_period": scenario.control_period,
+                **extra,
+            }
+        )
+    replace_folder(
+        out,
+        {
+            "metrics.json": (json.dumps(record, indent=2) + "\n").encode(),
+            "timeseries.csv": session_csv(trajectory, columns).encode(),
+            "timing.png": png_bytes(figure),
+        },
+    )
     return record
 
 

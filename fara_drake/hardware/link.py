@@ -31,7 +31,7 @@ STATUS_CHANNEL = "IIWA_STATUS"
 COMMAND_CHANNEL = "IIWA_COMMAND"
 MAX_CHANNEL = 63  # LCM_MAX_CHANNEL_NAME_LENGTH
 _CHANNEL = re.compile(r"^[A-Za-z0-9_.\-/]+$")
-_UDPM_OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2 ** 31 - 1)}
+_UDPM_OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2**31 - 1)}
 
 
 class LinkError(InputError):
@@ -52,8 +52,10 @@ class LinkSpec:
         for name in ("status_channel", "command_channel"):
             check_channel(name.replace("_", "-"), getattr(self, name))
         if self.status_channel == self.command_channel:
-            raise LinkError(f"--command-channel {self.command_channel!r}: must differ from "
-                            f"--status-channel (both sides would read their own messages)")
+            raise LinkError(
+                f"--command-channel {self.command_channel!r}: must differ from "
+                f"--status-channel (both sides would read their own messages)"
+            )
 
 
 def check_url(url: str) -> None:
@@ -80,30 +82,36 @@ def check_url(url: str) -> None:
     except ValueError:
         multicast = False
     if not multicast:
-        raise LinkError(f"{show}: {group!r} is not an IPv4 multicast group "
-                        f"(224.0.0.0 to 239.255.255.255)")
+        raise LinkError(
+            f"{show}: {group!r} is not an IPv4 multicast group (224.0.0.0 to 239.255.255.255)"
+        )
     _check_options(show, parts.query)
 
 
 def _check_options(show: str, query: str) -> None:
     for key, value in parse_qsl(query, keep_blank_values=True, strict_parsing=False):
         if key not in _UDPM_OPTIONS:
-            raise LinkError(f"{show}: unknown option {key!r} (known: "
-                            f"{', '.join(_UDPM_OPTIONS)})")
+            raise LinkError(f"{show}: unknown option {key!r} (known: {', '.join(_UDPM_OPTIONS)})")
         low, high = _UDPM_OPTIONS[key]
         if not value.isdigit() or not low <= int(value) <= high:
-            raise LinkError(f"{show}: option {key} = {value!r} must be a whole number from "
-                            f"{low} to {high}")
+            raise LinkError(
+                f"{show}: option {key} = {value!r} must be a whole number from {low} to {high}"
+            )
 
 
 def check_channel(flag: str, channel: str) -> None:
-    if not isinstance(channel, str) or not 1 <= len(channel) <= MAX_CHANNEL \
-            or not _CHANNEL.match(channel):
-        raise LinkError(f"--{flag} {channel!r}: a channel name is 1 to {MAX_CHANNEL} letters, "
-                        f"digits or _ . - /")
+    if (
+        not isinstance(channel, str)
+        or not 1 <= len(channel) <= MAX_CHANNEL
+        or not _CHANNEL.match(channel)
+    ):
+        raise LinkError(
+            f"--{flag} {channel!r}: a channel name is 1 to {MAX_CHANNEL} letters, "
+            f"digits or _ . - /"
+        )
 
 
-RECEIVE_BUFFER = 4 * 2 ** 20  # bytes
+RECEIVE_BUFFER = 4 * 2**20  # bytes
 
 
 def lcm_url(url: str) -> str:
@@ -120,6 +128,7 @@ def lcm_url(url: str) -> str:
 def open_lcm(spec: LinkSpec):
     """A DrakeLcm on the checked URL (with `lcm_url`'s receive buffer)."""
     from pydrake.lcm import DrakeLcm
+
     return DrakeLcm(lcm_url(spec.url))
 
 
@@ -127,8 +136,9 @@ def joint_count_error(kind: str, channel: str, found: int, expected: int):
     """A LinkError when a message's joint count is not the arm's, else None."""
     if found == expected:
         return None
-    return LinkError(f"{kind} on {channel}: the message has {found} joints; the scenario's "
-                     f"arm has {expected}")
+    return LinkError(
+        f"{kind} on {channel}: the message has {found} joints; the scenario's arm has {expected}"
+    )
 
 
 def stamp(t: float) -> int:
@@ -152,8 +162,7 @@ class MessageHandler:
     def __call__(self, data: bytes) -> None:
         wall = time.monotonic()
         message = self._decode(data)
-        wrong = joint_count_error(self.kind, self.channel, getattr(message, self._joints),
-                                  self.n)
+        wrong = joint_count_error(self.kind, self.channel, getattr(message, self._joints), self.n)
         if wrong is not None:
             self.bad = self.bad or wrong
             return

@@ -17,12 +17,12 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from ..plant.actuators import add_actuators
-from ..controllers import make_controller
-from ..sim.diagram import add_scenario_plant
-from ..plant.references import ReferenceSource
 from ..config.scenario import Scenario
+from ..controllers import make_controller
+from ..plant.actuators import add_actuators
+from ..plant.references import ReferenceSource
 from ..plant.sensors import add_sensors
+from ..sim.diagram import add_scenario_plant
 from ..sim.simulation import Trajectory, resolve_params
 from ..sim.simulator import initial_simulator
 from .serve import controller_scenario
@@ -44,10 +44,15 @@ class ReplayLatch(LeafSystem):
         # instant's update (an integrator stage ends the period there) it is still a_k.
         self._current = self.DeclareDiscreteState(np.array([float(self.ages[0])]))
         self.DeclareVectorOutputPort(
-            "torque", n, self._calc,
-            prerequisites_of_calc={self.input_port_ticket(self._command.get_index()),
-                                   self.discrete_state_ticket(self._past),
-                                   self.discrete_state_ticket(self._current)})
+            "torque",
+            n,
+            self._calc,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._command.get_index()),
+                self.discrete_state_ticket(self._past),
+                self.discrete_state_ticket(self._current),
+            },
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _calc(self, context, output: BasicVector):
@@ -56,13 +61,14 @@ class ReplayLatch(LeafSystem):
             output.SetFromVector(self._command.Eval(context))
             return
         past = context.get_discrete_state(self._past).get_value()
-        output.SetFromVector(past[(age - 1) * self.n: age * self.n])
+        output.SetFromVector(past[(age - 1) * self.n : age * self.n])
 
     def _update(self, context, discrete_state):
         past = context.get_discrete_state(self._past).get_value()
         held = self._command.Eval(context)  # the command of the sample before this one
         discrete_state.get_mutable_vector(self._past).SetFromVector(
-            np.concatenate([held, past[: -self.n]]))
+            np.concatenate([held, past[: -self.n]])
+        )
         k = min(round(context.get_time() / self.period), len(self.ages) - 1)
         discrete_state.get_mutable_vector(self._current).SetFromVector([float(self.ages[k])])
 
@@ -75,17 +81,20 @@ def replay(scenario: Scenario, controller: str, ages, params=None) -> Trajectory
     n, period, p = scenario.num_joints, scenario.control_period, scenario.perturbations
     sensed = controller_scenario(scenario)
     params = params if params is not None else resolve_params(scenario, controller)
-    ctrl = builder.AddNamedSystem("controller", make_controller(controller, params,
-                                                                scenario=sensed))
+    ctrl = builder.AddNamedSystem(
+        "controller", make_controller(controller, params, scenario=sensed)
+    )
     reference = builder.AddNamedSystem("reference", ReferenceSource(scenario.reference))
-    measured = add_sensors(builder, plant.get_state_output_port(), sensed.sensors, p.noise_q,
-                           p.noise_v, n, period)
+    measured = add_sensors(
+        builder, plant.get_state_output_port(), sensed.sensors, p.noise_q, p.noise_v, n, period
+    )
     builder.Connect(measured, ctrl.GetInputPort("state"))
     builder.Connect(reference.get_output_port(), ctrl.GetInputPort("reference"))
     latch = builder.AddNamedSystem("latch", ReplayLatch(n, period, ages))
     builder.Connect(ctrl.GetOutputPort("torque"), latch.get_input_port())
-    applied = add_actuators(builder, latch.get_output_port(), scenario.actuators,
-                            p.torque_limit, n, period)
+    applied = add_actuators(
+        builder, latch.get_output_port(), scenario.actuators, p.torque_limit, n, period
+    )
     builder.Connect(applied, plant.get_actuation_input_port())
     state = LogVectorOutput(plant.get_state_output_port(), builder, period)
     torque = LogVectorOutput(latch.get_output_port(), builder, period)

@@ -40,8 +40,9 @@ class DriverLatch(LeafSystem):
     def __init__(self, n: int, period: float, effort_limit, lower, upper, watchdog: float):
         super().__init__()
         if not (math.isfinite(watchdog) and watchdog >= period):
-            raise ValueError(f"watchdog = {watchdog!r}: must be at least one control period "
-                             f"({period:g} s)")
+            raise ValueError(
+                f"watchdog = {watchdog!r}: must be at least one control period ({period:g} s)"
+            )
         self.n, self.period, self.watchdog = n, period, watchdog
         self._limit = np.asarray(effort_limit, dtype=float).tolist()
         self._lower = np.asarray(lower, dtype=float).tolist()
@@ -63,8 +64,11 @@ class DriverLatch(LeafSystem):
         if kind == STOP_NONE:
             if command_time != stamp:
                 stamp, fresh_at = command_time, t
-            out = [i for i, (a, lo, hi) in enumerate(zip(q, self._lower, self._upper))
-                   if not lo <= a <= hi]
+            out = [
+                i
+                for i, (a, lo, hi) in enumerate(zip(q, self._lower, self._upper))
+                if not lo <= a <= hi
+            ]
             if out:
                 kind, when, joint = STOP_RANGE, t, out[0] + 1
             elif t - fresh_at >= self.watchdog - 1e-9 * self.period:
@@ -80,8 +84,13 @@ class DriverLatch(LeafSystem):
     def _update(self, context, discrete_state):
         watch = context.get_discrete_state(self._watch).get_value().tolist()
         q = self._state_in.Eval(context).tolist()[: self.n]
-        tau, age, watch = self.step(context.get_time(), self._torque_in.Eval(context).tolist(),
-                                    float(self._time_in.Eval(context)[0]), q, watch)
+        tau, age, watch = self.step(
+            context.get_time(),
+            self._torque_in.Eval(context).tolist(),
+            float(self._time_in.Eval(context)[0]),
+            q,
+            watch,
+        )
         discrete_state.get_mutable_vector(self._tau).SetFromVector(tau)
         discrete_state.get_mutable_vector(self._age).SetFromVector(age)
         discrete_state.get_mutable_vector(self._watch).SetFromVector(watch)

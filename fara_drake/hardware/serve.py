@@ -32,9 +32,9 @@ from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
 from pydrake.systems.framework import DiagramBuilder, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem
 
+from ..config.scenario import Scenario
 from ..controllers import make_controller
 from ..plant.references import ReferenceSource
-from ..config.scenario import Scenario
 from .link import LinkSpec, MessageHandler, open_lcm
 
 LOOP_DELAY = 1  # control periods between a status and the arm applying its answer
@@ -51,12 +51,20 @@ class StatusInbox(MessageHandler):
 
     def __init__(self, n: int, channel: str):
         from drake import lcmt_iiwa_status
+
         super().__init__(lcmt_iiwa_status, "num_joints", n, channel)
         self.queue = []
 
     def accept(self, wall: float, m) -> None:
-        self.queue.append((wall, m.utime, m.joint_position_measured,
-                           m.joint_velocity_estimated, m.joint_torque_measured))
+        self.queue.append(
+            (
+                wall,
+                m.utime,
+                m.joint_position_measured,
+                m.joint_velocity_estimated,
+                m.joint_torque_measured,
+            )
+        )
 
     def take(self) -> list:
         """The statuses that arrived since the last call, oldest first."""
@@ -76,34 +84,47 @@ class ControllerParts:
 def controller_scenario(scenario: Scenario) -> Scenario:
     """The scenario the controller is built for: the loop adds LOOP_DELAY periods to the
     sensors' delay (the measurement it samples is that much older)."""
-    return scenario.replace(sensors=replace(scenario.sensors,
-                                            delay=scenario.sensors.delay + LOOP_DELAY))
+    return scenario.replace(
+        sensors=replace(scenario.sensors, delay=scenario.sensors.delay + LOOP_DELAY)
+    )
 
 
-def build_controller_side(scenario: Scenario, controller: str, params, link: LinkSpec,
-                          lcm=None) -> ControllerParts:
+def build_controller_side(
+    scenario: Scenario, controller: str, params, link: LinkSpec, lcm=None
+) -> ControllerParts:
     """The controller, its reference and the command sender (module docstring); inputs
     `state` ([q; qdot]), `command_time` and, if the controller reads it,
     `applied_torque` (the status's measured torque) are fixed by the loop."""
     lcm = lcm if lcm is not None else open_lcm(link)
     n = scenario.num_joints
     builder = DiagramBuilder()
-    ctrl = builder.AddNamedSystem("controller", make_controller(
-        controller, params, scenario=controller_scenario(scenario)))
+    ctrl = builder.AddNamedSystem(
+        "controller", make_controller(controller, params, scenario=controller_scenario(scenario))
+    )
     reference = builder.AddNamedSystem("reference", ReferenceSource(scenario.reference))
     builder.Connect(reference.get_output_port(), ctrl.GetInputPort("reference"))
     builder.ExportInput(ctrl.GetInputPort("state"), "state")
     if ctrl.HasInputPort("applied_torque"):
         builder.ExportInput(ctrl.GetInputPort("applied_torque"), "applied_torque")
-    sender = builder.AddNamedSystem("command_sender",
-                                    IiwaCommandSender(n, IiwaControlMode.kTorqueOnly))
+    sender = builder.AddNamedSystem(
+        "command_sender", IiwaCommandSender(n, IiwaControlMode.kTorqueOnly)
+    )
     builder.Connect(ctrl.GetOutputPort("torque"), sender.GetInputPort("torque"))
     builder.ExportInput(sender.GetInputPort("time"), "command_time")
     builder.ExportOutput(ctrl.GetOutputPort("torque"), "torque")
     from drake import lcmt_iiwa_command
-    publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
-        link.command_channel, lcmt_iiwa_command, lcm, publish_triggers={TriggerType.kForced},
-        publish_period=0.0, use_cpp_serializer=True))
+
+    publisher = builder.AddNamedSystem(
+        "command_publisher",
+        LcmPublisherSystem.Make(
+            link.command_channel,
+            lcmt_iiwa_command,
+            lcm,
+            publish_triggers={TriggerType.kForced},
+            publish_period=0.0,
+            use_cpp_serializer=True,
+        ),
+    )
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-{controller}-serve")

@@ -18,8 +18,14 @@ class ControllerLoop:
     """One session of `parts` (build_controller_side's) on `link`; `run()` returns a
     ServeSession (fara_drake/hardware/serve_record.py)."""
 
-    def __init__(self, parts: ControllerParts, scenario: Scenario, link: LinkSpec,
-                 stale_periods: int = DEFAULT_STALE_PERIODS, wait: float = DEFAULT_WAIT):
+    def __init__(
+        self,
+        parts: ControllerParts,
+        scenario: Scenario,
+        link: LinkSpec,
+        stale_periods: int = DEFAULT_STALE_PERIODS,
+        wait: float = DEFAULT_WAIT,
+    ):
         self.parts, self.scenario, self.link = parts, scenario, link
         n, self.period = scenario.num_joints, scenario.control_period
         self.steps = int(round(scenario.duration / self.period))
@@ -27,9 +33,11 @@ class ControllerLoop:
         self.simulator = Simulator(parts.diagram)
         self.context = self.simulator.get_mutable_context()
         self._publish_context = parts.publisher.GetMyContextFromRoot(self.context)
-        self._ports = {name: parts.diagram.GetInputPort(name) for name in
-                       ("state", "command_time", "applied_torque")
-                       if parts.diagram.HasInputPort(name)}
+        self._ports = {
+            name: parts.diagram.GetInputPort(name)
+            for name in ("state", "command_time", "applied_torque")
+            if parts.diagram.HasInputPort(name)
+        }
         self.inbox = StatusInbox(n, link.status_channel)
         parts.lcm.Subscribe(link.status_channel, self.inbox)
         size = self.steps + 2
@@ -58,6 +66,7 @@ class ControllerLoop:
         """Serves until the status at the scenario's end is answered, or the status is
         stale; on any exception (a controller's failure, Ctrl-C) sends zero torque first."""
         from .serve_record import serve_session
+
         try:
             batch = self._wait_first()
             self.answer(batch[0], first=True, publish=len(batch) == 1)
@@ -84,9 +93,11 @@ class ControllerLoop:
         deadline = time.monotonic() + self.wait
         while not self.inbox.queue:
             if time.monotonic() > deadline:
-                raise LinkError(f"no status on {self.link.status_channel} at {self.link.url} "
-                                f"within {self.wait:g} s (is the arm or `fara-drake plant` "
-                                f"running with the same --lcm and channels?)")
+                raise LinkError(
+                    f"no status on {self.link.status_channel} at {self.link.url} "
+                    f"within {self.wait:g} s (is the arm or `fara-drake plant` "
+                    f"running with the same --lcm and channels?)"
+                )
             self._receive()
         return self._fresh(self.inbox.take(), -1)
 
@@ -111,9 +122,11 @@ class ControllerLoop:
                 return batch
             if time.monotonic() - self.last_wall > self.stale_after:
                 t = self.last_k * self.period
-                self.stop = (f"stale status: no new status on {self.link.status_channel} for "
-                             f"{self.stale_after:g} s after the one of t = {t:.3f} s; sent "
-                             f"zero torque and stopped")
+                self.stop = (
+                    f"stale status: no new status on {self.link.status_channel} for "
+                    f"{self.stale_after:g} s after the one of t = {t:.3f} s; sent "
+                    f"zero torque and stopped"
+                )
                 self.send_zero()
                 return []
             self._receive()
@@ -153,6 +166,7 @@ class ControllerLoop:
     def send_zero(self) -> None:
         """One zero-torque command, stamped for the next period (torque-only message)."""
         from drake import lcmt_iiwa_command
+
         message = lcmt_iiwa_command()
         message.utime = stamp(max(self.last_k + 2, 0) * self.period)
         message.num_joints, message.joint_position = 0, []

@@ -32,14 +32,25 @@ def serve_session(loop) -> ServeSession:
     rows = rows[rows <= loop.steps]  # the arm's status after its end only closes the session
     t = rows * period
     q_d, v_d, a_d = loop.scenario.reference.evaluate(t[:, None])
-    trajectory = Trajectory(loop.scenario, loop.parts.name, t, loop.q[rows], loop.v[rows],
-                            q_d, v_d, a_d, loop.tau[rows], None)
+    trajectory = Trajectory(
+        loop.scenario,
+        loop.parts.name,
+        t,
+        loop.q[rows],
+        loop.v[rows],
+        q_d,
+        v_d,
+        a_d,
+        loop.tau[rows],
+        None,
+    )
     answered = np.flatnonzero(np.isfinite(loop.recv))
     latency = loop.done - loop.recv
     timing = serve_timing(loop, answered, latency)
     epoch = loop.recv[answered[0]] if answered.size else np.nan
-    return ServeSession(trajectory, loop.recv[rows] - epoch, latency[rows],
-                        loop.compute[rows], loop.stop, timing)
+    return ServeSession(
+        trajectory, loop.recv[rows] - epoch, latency[rows], loop.compute[rows], loop.stop, timing
+    )
 
 
 def serve_timing(loop, answered: np.ndarray, latency: np.ndarray) -> dict:

@@ -26,8 +26,13 @@ def distribution(values, scale: float = 1e3) -> dict:
     if x.size == 0:
         return {"count": 0, "p50": None, "p99": None, "max": None, "mean": None}
     p50, p99 = np.percentile(x, PERCENTILES)
-    return {"count": int(x.size), "p50": float(p50), "p99": float(p99), "max": float(x.max()),
-            "mean": float(x.mean())}
+    return {
+        "count": int(x.size),
+        "p50": float(p50),
+        "p99": float(p99),
+        "max": float(x.max()),
+        "mean": float(x.mean()),
+    }
 
 
 def jitter(wall, nominal) -> np.ndarray:
@@ -39,13 +44,18 @@ def jitter(wall, nominal) -> np.ndarray:
 
 def misses(count: int, total: int) -> dict:
     """{count, total, fraction} of deadline misses."""
-    return {"count": int(count), "total": int(total),
-            "fraction": float(count / total) if total else None}
+    return {
+        "count": int(count),
+        "total": int(total),
+        "fraction": float(count / total) if total else None,
+    }
 
 
 def describe(name: str, d: dict, unit: str = "ms") -> str:
     """One line: `name p50 / p99 / max`."""
     if not d["count"]:
         return f"{name}: no samples"
-    return (f"{name}: p50 {d['p50']:.3f} {unit}, p99 {d['p99']:.3f} {unit}, "
-            f"max {d['max']:.3f} {unit} ({d['count']} samples)")
+    return (
+        f"{name}: p50 {d['p50']:.3f} {unit}, p99 {d['p99']:.3f} {unit}, "
+        f"max {d['max']:.3f} {unit} ({d['count']} samples)"
+    )

@@ -6,13 +6,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..sim import metrics as metrics_lib
 from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
+from ..sim import metrics as metrics_lib
 
 
 def read_spec(path, what: str, error) -> dict:
     """The TOML spec at `path` as data; `what` names it in the errors ("tuning spec")."""
     from ..config.scenario import read_table_file
+
     path = Path(path)
     if not path.is_file():
         raise error(f"{what} {str(path)!r}: no such file")
@@ -25,6 +26,7 @@ def scenario_digest(scenario) -> str:
     import json
 
     from ..config.scenario import to_dict
+
     text = json.dumps(to_dict(scenario), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -56,10 +58,15 @@ def unknown_fields(data: dict, known, source: str, error) -> None:
 def scenarios(value, folder: Path, duration, where, sources: dict, error, required=False):
     """Paper cases or scenario TOMLs (relative to `folder`), with `duration` applied;
     `sources` gets scenario name -> case name or absolute path."""
-    if not isinstance(value, list) or (required and not value) or not all(
-            isinstance(v, str) for v in value):
-        raise error(f"{where} = {value!r}: expected a {'non-empty ' if required else ''}"
-                    f"list of paper cases ({', '.join(PAPER_CASES)}) or scenario TOMLs")
+    if (
+        not isinstance(value, list)
+        or (required and not value)
+        or not all(isinstance(v, str) for v in value)
+    ):
+        raise error(
+            f"{where} = {value!r}: expected a {'non-empty ' if required else ''}"
+            f"list of paper cases ({', '.join(PAPER_CASES)}) or scenario TOMLs"
+        )
     out = []
     for name in value:
         source = name if name in PAPER_CASES else str((folder / name).resolve())
@@ -70,8 +77,10 @@ def scenarios(value, folder: Path, duration, where, sources: dict, error, requir
         except ValueError as err:
             raise error(f"{where}: {err}") from None
         if scenario.duration <= metrics_lib.RMSE_START:
-            raise error(f"{where}: {name}: duration = {scenario.duration:g} must exceed "
-                        f"{metrics_lib.RMSE_START:g} s (the RMSE window's start)")
+            raise error(
+                f"{where}: {name}: duration = {scenario.duration:g} must exceed "
+                f"{metrics_lib.RMSE_START:g} s (the RMSE window's start)"
+            )
         if scenario.name in sources and sources[scenario.name] != source:
             raise error(f"{where}: two scenarios are named {scenario.name!r}")
         sources[scenario.name] = source
@@ -84,6 +93,7 @@ def with_preset(value: tuple, name, source: str, error) -> tuple:
     fields win over the scenarios'); a bad name or a preset that does not fit a scenario
     raises `error` naming the field."""
     from ..config.presets import preset_overrides
+
     try:
         overrides = preset_overrides(name)
     except ValueError as err:

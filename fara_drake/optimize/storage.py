@@ -21,8 +21,8 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
-import time
 import sqlite3
+import time
 import urllib.parse
 from pathlib import Path
 
@@ -38,6 +38,7 @@ def check_storage(url: str, error=ValueError, made_here: bool = False) -> None:
     from sqlalchemy.engine import make_url
 
     from ..runtime.progress import hide_password
+
     shown = hide_password(url)
     try:
         parsed = make_url(url)
@@ -50,10 +51,12 @@ def check_storage(url: str, error=ValueError, made_here: bool = False) -> None:
     missing = [t for t in OPTUNA_TABLES if t not in tables]
     if tables and missing:
         listed = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
-        raise error(f"--storage {shown!r}: this database holds {len(tables)} table(s) "
-                    f"({listed}) and is not an Optuna storage (no {missing[0]!r} table); "
-                    f"fara-drake does not add its tables to another database: give a new "
-                    f"file or an Optuna storage")
+        raise error(
+            f"--storage {shown!r}: this database holds {len(tables)} table(s) "
+            f"({listed}) and is not an Optuna storage (no {missing[0]!r} table); "
+            f"fara-drake does not add its tables to another database: give a new "
+            f"file or an Optuna storage"
+        )
 
 
 def _sqlite_tables(database, shown: str, error, made_here: bool = False) -> list[str]:
@@ -74,25 +77,31 @@ def _sqlite_tables(database, shown: str, error, made_here: bool = False) -> list
     if not head:
         return []
     if head != SQLITE_HEADER:
-        raise error(f"--storage {shown!r}: {database} is not an SQLite database (a file of "
-                    f"another kind); give a new file or an Optuna storage")
+        raise error(
+            f"--storage {shown!r}: {database} is not an SQLite database (a file of "
+            f"another kind); give a new file or an Optuna storage"
+        )
     uri = f"file:{urllib.parse.quote(str(path.resolve()))}?mode=ro"
     try:
         with contextlib.closing(sqlite3.connect(uri, uri=True)) as db:
             rows = db.execute("SELECT name FROM sqlite_master WHERE type = 'table'").fetchall()
     except sqlite3.Error as err:
-        raise error(f"--storage {shown!r}: {database} cannot be read as SQLite "
-                    f"({_first_line(err)})") from None
+        raise error(
+            f"--storage {shown!r}: {database} cannot be read as SQLite ({_first_line(err)})"
+        ) from None
     return [r[0] for r in rows if not r[0].startswith("sqlite_")]
 
 
 def _server_tables(url: str, shown: str, error) -> list[str]:
     from sqlalchemy import create_engine, inspect
+
     try:
         engine = create_engine(url)
     except ImportError as err:
-        raise error(f"--storage {shown!r}: {err} (the database's driver, such as "
-                    f"psycopg2-binary for PostgreSQL)") from None
+        raise error(
+            f"--storage {shown!r}: {err} (the database's driver, such as "
+            f"psycopg2-binary for PostgreSQL)"
+        ) from None
     except Exception as err:
         raise error(f"--storage {shown!r}: {type(err).__name__}: {_first_line(err)}") from None
     try:
@@ -113,6 +122,7 @@ def claimed(url: str, names, error=ValueError):
     """Holds the studies `names` of storage `url` while the block runs (module docstring);
     raises `error` if another process holds one."""
     import optuna
+
     storage = rdb_storage(url)
     held = []
     try:
@@ -132,6 +142,7 @@ def rdb_storage(url: str, attempts: int = 5):
     open again (the other process's schema is then complete)."""
     import optuna
     from sqlalchemy.exc import IntegrityError, OperationalError
+
     for attempt in range(attempts):
         try:
             return optuna.storages.RDBStorage(url)
@@ -145,6 +156,7 @@ def _claim(storage, url: str, lock: str, error) -> None:
     import optuna
 
     from ..runtime.progress import hide_password
+
     me = holder_of(os.getpid())
     for attempt in range(2):
         try:
@@ -156,13 +168,18 @@ def _claim(storage, url: str, lock: str, error) -> None:
             if attempt == 0 and is_gone(held):
                 optuna.delete_study(study_name=lock, storage=storage)
                 continue
-            who = (f"pid {held.get('pid')} on {held.get('host')}" if isinstance(held, dict)
-                   else "a process starting now")
-            name = lock[:-len(LOCK_SUFFIX)]
-            raise error(f"study {name!r} in {hide_password(url)} is in use by another "
-                        f"fara-drake process ({who}); two processes on one study would mix "
-                        f"their trials: wait for it to end, or use another --out, --storage "
-                        f"or name") from None
+            who = (
+                f"pid {held.get('pid')} on {held.get('host')}"
+                if isinstance(held, dict)
+                else "a process starting now"
+            )
+            name = lock[: -len(LOCK_SUFFIX)]
+            raise error(
+                f"study {name!r} in {hide_password(url)} is in use by another "
+                f"fara-drake process ({who}); two processes on one study would mix "
+                f"their trials: wait for it to end, or use another --out, --storage "
+                f"or name"
+            ) from None
 
 
 def holder_of(pid: int) -> dict:

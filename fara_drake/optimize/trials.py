@@ -26,8 +26,9 @@ def default_storage(out_dir) -> str:
 
 
 @contextlib.contextmanager
-def study_session(out_dir, storage, command: str, studies, error, jobs=1, scheduler=None,
-                  timeout=None):
+def study_session(
+    out_dir, storage, command: str, studies, error, jobs=1, scheduler=None, timeout=None
+):
     """The worker pool and the storage URL of a tune or a calibrate run, opened in an order
     that writes nothing when refused: the storage checked (a foreign database, a missing
     folder), the scheduler reached, then the output folder claimed for `command` and the
@@ -36,6 +37,7 @@ def study_session(out_dir, storage, command: str, studies, error, jobs=1, schedu
     from ..output.ownership import claim
     from ..runtime.pool import Executor
     from .storage import check_storage, claimed
+
     made_here = storage is None
     storage = storage or default_storage(out_dir)
     check_storage(storage, error, made_here)
@@ -49,6 +51,7 @@ def make_sampler(name: str, seed: int, population: int = 20, multivariate: bool 
     """Optuna's sampler `name`: tpe (`multivariate`: one joint model of all parameters),
     cmaes (ImportError without the cmaes package) or nsga2."""
     import optuna
+
     if name == "nsga2":
         return optuna.samplers.NSGAIISampler(population_size=population, seed=seed)
     if name == "cmaes":
@@ -56,8 +59,16 @@ def make_sampler(name: str, seed: int, population: int = 20, multivariate: bool 
     return optuna.samplers.TPESampler(seed=seed, multivariate=multivariate)
 
 
-def open_study(storage: str, name: str, sampler, objectives: int, fingerprint: dict,
-               first: dict | None = None, first_attrs: dict | None = None, error=ValueError):
+def open_study(
+    storage: str,
+    name: str,
+    sampler,
+    objectives: int,
+    fingerprint: dict,
+    first: dict | None = None,
+    first_attrs: dict | None = None,
+    error=ValueError,
+):
     """The study `name` in `storage`, created or resumed (module docstring). A new study
     gets `first` (parameter values, with user attributes `first_attrs`) as its first
     trial. Raises `error` for a storage that cannot be opened or a study that does not
@@ -66,37 +77,53 @@ def open_study(storage: str, name: str, sampler, objectives: int, fingerprint: d
     from optuna.trial import TrialState
 
     from .storage import check_storage
+
     shown = hide_password(storage)
     check_storage(storage, error)
     try:
-        study = optuna.create_study(storage=storage, study_name=name, sampler=sampler,
-                                    directions=["minimize"] * objectives, load_if_exists=True)
+        study = optuna.create_study(
+            storage=storage,
+            study_name=name,
+            sampler=sampler,
+            directions=["minimize"] * objectives,
+            load_if_exists=True,
+        )
     except ImportError as err:
-        raise error(f"--storage {shown!r}: {err} (the database's driver, such as "
-                    f"psycopg2-binary for PostgreSQL)") from None
+        raise error(
+            f"--storage {shown!r}: {err} (the database's driver, such as "
+            f"psycopg2-binary for PostgreSQL)"
+        ) from None
     except Exception as err:  # SQLAlchemy's and Optuna's errors, one line
-        raise error(f"--storage {shown!r}: {type(err).__name__}: "
-                    f"{str(err).splitlines()[0]}") from None
+        raise error(
+            f"--storage {shown!r}: {type(err).__name__}: {str(err).splitlines()[0]}"
+        ) from None
     if len(study.directions) != objectives:
-        raise error(f"study {name!r} in {shown} has {len(study.directions)} objective(s); "
-                    f"the spec has {objectives}: use another --out, --storage or name")
+        raise error(
+            f"study {name!r} in {shown} has {len(study.directions)} objective(s); "
+            f"the spec has {objectives}: use another --out, --storage or name"
+        )
     stored = study.user_attrs.get("spec")
     if stored is None:
         study.set_user_attr("spec", fingerprint)
     elif stored != fingerprint:
-        changed = sorted(k for k in set(fingerprint) | set(stored)
-                         if stored.get(k) != fingerprint.get(k))
-        raise error(f"study {name!r} in {shown} was made from a different spec "
-                    f"({', '.join(changed)} changed); only trials may change on resume: "
-                    f"use another --out, --storage or name")
+        changed = sorted(
+            k for k in set(fingerprint) | set(stored) if stored.get(k) != fingerprint.get(k)
+        )
+        raise error(
+            f"study {name!r} in {shown} was made from a different spec "
+            f"({', '.join(changed)} changed); only trials may change on resume: "
+            f"use another --out, --storage or name"
+        )
     trials = study.get_trials(deepcopy=False)
     if not trials and first is not None:
         study.enqueue_trial(first, user_attrs=first_attrs or {})
     for t in trials:  # left running by an interrupted process: fail and queue again
         if t.state == TrialState.RUNNING:
             study.tell(t.number, state=TrialState.FAIL)
-            study.enqueue_trial(t.params, user_attrs={
-                k: v for k, v in t.user_attrs.items() if k in (first_attrs or {})})
+            study.enqueue_trial(
+                t.params,
+                user_attrs={k: v for k, v in t.user_attrs.items() if k in (first_attrs or {})},
+            )
     return study
 
 
@@ -139,14 +166,16 @@ class StudyState:
         if state in ("COMPLETE", "PRUNED"):
             self.counted += 1
         if state in ("COMPLETE", "PRUNED") and intermediate:
-            self.history.append((state, values[0] if values and state == "COMPLETE" else None,
-                                 dict(intermediate)))
+            self.history.append(
+                (state, values[0] if values and state == "COMPLETE" else None, dict(intermediate))
+            )
 
     def ask(self):
         raise NotImplementedError
 
     def tell(self, trial, result) -> None:
         from optuna.trial import TrialState
+
         trial.set_user_attr("wall", round(result["wall"], 4))
         intermediate = result.get("intermediate", {})
         if self.objectives == 1:
@@ -173,8 +202,11 @@ def run_trials(pool, states, target: int, evaluate, report=None) -> int:
     running, ran = {}, 0
     while True:
         while len(running) < pool.slots:
-            state = min((s for s in states if s.counted + s.running < target),
-                        key=lambda s: s.counted + s.running, default=None)
+            state = min(
+                (s for s in states if s.counted + s.running < target),
+                key=lambda s: s.counted + s.running,
+                default=None,
+            )
             if state is None:
                 break
             trial, task = state.ask()
@@ -210,6 +242,7 @@ def outcome(pool, job) -> dict:
     """A job's result on `pool` (pool.Executor); a job whose worker process died is a
     failed one with the reason in `error`, as any failed run (so the study goes on)."""
     from ..runtime.pool import WorkerCrashed
+
     try:
         return pool.result(job)
     except WorkerCrashed as err:
@@ -222,6 +255,7 @@ def evaluated(run, result: dict, timeout: float | None = None, what: str = "a tr
     `run()` has `timeout` seconds of wall-clock time (runtime.deadline; None: none)."""
     from ..errors import RunTimedOut, SimulationDiverged
     from ..runtime.deadline import deadline
+
     start = time.perf_counter()
     try:
         with deadline(timeout, what):
@@ -229,7 +263,10 @@ def evaluated(run, result: dict, timeout: float | None = None, what: str = "a tr
     except (SimulationDiverged, ValueError, ArithmeticError, RunTimedOut) as err:
         result.update(status="failed", error=str(err))
     except Exception as err:  # a bug of its own: its type and where, in one line
-        result.update(status="failed", error=f"{type(err).__name__}: {err}; "
-                      + traceback.format_exc(limit=2).splitlines()[-1])
+        result.update(
+            status="failed",
+            error=f"{type(err).__name__}: {err}; "
+            + traceback.format_exc(limit=2).splitlines()[-1],
+        )
     result["wall"] = time.perf_counter() - start
     return result

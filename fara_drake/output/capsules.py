@@ -5,7 +5,8 @@ meshes could not be found) gets a capsule, a cylinder with a sphere at each end,
 inboard joint's frame to each outboard joint's frame, all in the link's own frame. A last
 link, with no joint after it, or one whose joint frames all coincide, also reaches to its
 centre of mass, the only other point of it that the dynamics know (a link whose centre of
-mass is there too is a sphere). The radius follows the size of the arm (`capsule_radius`). Only illustration geometry is added: no collision
+mass is there too is a sphere). The radius follows the size of the arm (`capsule_radius`).
+Only illustration geometry is added: no collision
 geometry and no inertia, so the dynamics are those of the URDF.
 """
 
@@ -32,7 +33,8 @@ def link_segments(plant, instance) -> dict:
         child, parent = joint.child_body().index(), joint.parent_body().index()
         inboard[child] = joint.frame_on_child().GetFixedPoseInBodyFrame().translation()
         outboard.setdefault(parent, []).append(
-            joint.frame_on_parent().GetFixedPoseInBodyFrame().translation())
+            joint.frame_on_parent().GetFixedPoseInBodyFrame().translation()
+        )
     out = {}
     for index in plant.GetBodyIndices(instance):
         body = plant.get_body(index)
@@ -66,12 +68,14 @@ def add_link_capsules(plant, instance, radius: float | None = None) -> int:
 
 def _register_capsule(plant, body, a: np.ndarray, b: np.ndarray, r: float, name: str) -> None:
     """A cylinder from a to b (body frame) with a sphere at each end."""
-    plant.RegisterVisualGeometry(body, RigidTransform(a), Sphere(JOINT_SCALE * r),
-                                 f"{name}_start", JOINT_COLOR)
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(a), Sphere(JOINT_SCALE * r), f"{name}_start", JOINT_COLOR
+    )
     length = float(np.linalg.norm(b - a))
     if length < SHORTEST:
         return
     axis = RotationMatrix.MakeFromOneVector((b - a) / length, 2)  # a cylinder's axis is z
-    plant.RegisterVisualGeometry(body, RigidTransform(axis, (a + b) / 2), Cylinder(r, length),
-                                 f"{name}_link", LINK_COLOR)
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(axis, (a + b) / 2), Cylinder(r, length), f"{name}_link", LINK_COLOR
+    )
     plant.RegisterVisualGeometry(body, RigidTransform(b), Sphere(r), f"{name}_end", LINK_COLOR)

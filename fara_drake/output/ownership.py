@@ -66,12 +66,17 @@ def check_owned(folder: str | Path, command: str, field: str = "--out") -> None:
     if made_by == command or (made_by is None and _legacy(folder, command)):
         return
     shown = str(folder) if len(str(folder)) <= 100 else str(folder)[:60] + "..."
-    what = f"was made by `fara-drake {made_by}`" if made_by else \
-        f"was not made by `fara-drake {command}`"
-    raise InputError(f"{field} {shown!r}: the folder {what} (it holds "
-                     f"{', '.join(contents[:3])}{', ...' if len(contents) > 3 else ''}), and "
-                     f"{command} writes only into a new folder or one of its own; choose "
-                     f"another --out")
+    what = (
+        f"was made by `fara-drake {made_by}`"
+        if made_by
+        else f"was not made by `fara-drake {command}`"
+    )
+    raise InputError(
+        f"{field} {shown!r}: the folder {what} (it holds "
+        f"{', '.join(contents[:3])}{', ...' if len(contents) > 3 else ''}), and "
+        f"{command} writes only into a new folder or one of its own; choose "
+        f"another --out"
+    )
 
 
 def claim(folder: str | Path, command: str) -> Path:

@@ -19,20 +19,34 @@ from .results import atomic_write_bytes
 
 # One colour per method, so every figure of the package reads the same way; a method
 # not listed (a user's controller) takes matplotlib's colour cycle.
-COLORS = {"A1": "#1f77b4", "A2": "#ff7f0e", "A3": "#2ca02c", "A4": "#9467bd", "A5": "#d62728",
-          "A4-as-printed": "#8c564b", "CTC": "#7f7f7f"}
-STYLE = {"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "legend.fontsize": 8,
-         "path.simplify_threshold": 0.5}
+COLORS = {
+    "A1": "#1f77b4",
+    "A2": "#ff7f0e",
+    "A3": "#2ca02c",
+    "A4": "#9467bd",
+    "A5": "#d62728",
+    "A4-as-printed": "#8c564b",
+    "CTC": "#7f7f7f",
+}
+STYLE = {
+    "font.size": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "legend.fontsize": 8,
+    "path.simplify_threshold": 0.5,
+}
 DPI = 100  # of the figure while it is laid out
 SAVE_DPI = 110  # of the PNG written
 
 
 def styled(draw):
     """Decorates a drawing function so that everything it makes is in STYLE."""
+
     @functools.wraps(draw)
     def in_style(*args, **kwargs):
         with matplotlib.rc_context(STYLE):
             return draw(*args, **kwargs)
+
     return in_style
 
 

@@ -11,13 +11,18 @@ that animation, the scene and meshcat.js in one file, so it plays offline in a b
 from __future__ import annotations
 
 import gc
-
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
-    IllustrationProperties, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role)
+    IllustrationProperties,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+)
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
@@ -61,8 +66,9 @@ class _Scene:
     ghost: object  # ModelInstanceIndex of the copy driven by q_d
 
 
-def write_recording(trajectory, path: str | Path, *, fps: float = 30.0,
-                    meshcat: Meshcat | None = None) -> Path:
+def write_recording(
+    trajectory, path: str | Path, *, fps: float = 30.0, meshcat: Meshcat | None = None
+) -> Path:
     """Writes the run as an HTML animation to `path` (atomically) and returns the path.
 
     `meshcat` may be reused across calls, since starting one costs time; its /drake scene
@@ -165,8 +171,9 @@ def _build_scene(arm, meshcat: Meshcat | None) -> _Scene:
     for body in plant.GetBodyIndices(instances[1]):
         _tint(plant, scene_graph, body, GHOST_COLOR)
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                       MeshcatVisualizerParams(prefix=PREFIX))
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=PREFIX)
+        )
     diagram = builder.Build()
     return _Scene(diagram, diagram.CreateDefaultContext(), plant, arm, *instances)
 

@@ -51,7 +51,7 @@ def safe_name(name: str) -> str:
     text = re.sub(r"\.{2,}", ".", text) or "unnamed"
     if len(text) > MAX_NAME:
         digest = hashlib.sha1(str(name).encode()).hexdigest()[:8]
-        text = f"{text[:MAX_NAME - 9]}-{digest}"
+        text = f"{text[: MAX_NAME - 9]}-{digest}"
     return text
 
 
@@ -133,8 +133,13 @@ def _restore_interrupted_swap(target: Path) -> None:
     olds = []
     for entry in os.scandir(target.parent):
         match = _LEFTOVER.match(entry.name)
-        if match and match["target"] == target.name and match["kind"] == "old" \
-                and entry.is_dir() and not _pid_alive(int(match["pid"])):
+        if (
+            match
+            and match["target"] == target.name
+            and match["kind"] == "old"
+            and entry.is_dir()
+            and not _pid_alive(int(match["pid"]))
+        ):
             olds.append((entry.stat().st_mtime_ns, entry.path))
     if olds:
         os.rename(max(olds)[1], target)  # the newest old folder
@@ -182,8 +187,13 @@ def _exchange(a: Path, b: Path) -> bool:
     except (OSError, AttributeError):
         return False
     at_fdcwd, rename_exchange = -100, 2
-    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
-                          ctypes.c_uint]
+    renameat2.argtypes = [
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_uint,
+    ]
     if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
         return True
     code = ctypes.get_errno()
@@ -254,8 +264,9 @@ def _nearest_existing(path: Path) -> Path:
     return Path(path.anchor or ".")
 
 
-def check_output_dir(path: str | Path, field: str = "--out",
-                     own_files: tuple[str, ...] | None = None) -> Path:
+def check_output_dir(
+    path: str | Path, field: str = "--out", own_files: tuple[str, ...] | None = None
+) -> Path:
     """Raises InputError (naming `field`, the path and the rule) if `path` cannot be made a
     folder of results: it is an existing file, lies under a file, a name in it is too long
     for the file system, or its nearest existing folder is not writable (a probe file is
@@ -267,12 +278,16 @@ def check_output_dir(path: str | Path, field: str = "--out",
     # folder is made, so read the path as mkdir will, without it.
     path = Path(os.path.abspath(path))
     if path == Path(path.anchor):
-        raise InputError(f"{show}: is the file system's root; an output must be a folder of "
-                         f"its own")
+        raise InputError(
+            f"{show}: is the file system's root; an output must be a folder of its own"
+        )
     existing = _nearest_existing(path)
     if existing.exists() and not existing.is_dir():
-        where = "is an existing file" if existing == path else \
-            f"lies under {str(existing)!r}, which is a file"
+        where = (
+            "is an existing file"
+            if existing == path
+            else f"lies under {str(existing)!r}, which is a file"
+        )
         raise InputError(f"{show}: {where}; an output must be a folder")
     _check_lengths(path, existing, show)
     _probe(existing, show)
@@ -280,12 +295,17 @@ def check_output_dir(path: str | Path, field: str = "--out",
         _probe(path, show)
         if own_files is not None:
             _check_not_working_folder(path, show)
-            foreign = sorted(p.name for p in path.iterdir()
-                             if p.name not in own_files and not _LEFTOVER.match(p.name))
+            foreign = sorted(
+                p.name
+                for p in path.iterdir()
+                if p.name not in own_files and not _LEFTOVER.match(p.name)
+            )
             if foreign:
-                raise InputError(f"{show}: the folder holds files that are not a run's results "
-                                 f"({', '.join(foreign[:3])}); it would be replaced as a whole, "
-                                 f"so choose a new or a run's folder")
+                raise InputError(
+                    f"{show}: the folder holds files that are not a run's results "
+                    f"({', '.join(foreign[:3])}); it would be replaced as a whole, "
+                    f"so choose a new or a run's folder"
+                )
     return path
 
 
@@ -293,8 +313,10 @@ def _check_not_working_folder(path: Path, show: str) -> None:
     """A folder replaced as a whole is renamed: never the working folder or one above it."""
     here = Path(os.path.realpath(os.getcwd()))
     if here == Path(os.path.realpath(path)) or Path(os.path.realpath(path)) in here.parents:
-        raise InputError(f"{show}: is the working folder or holds it; the output folder is "
-                         f"replaced as a whole, so name a folder inside it")
+        raise InputError(
+            f"{show}: is the working folder or holds it; the output folder is "
+            f"replaced as a whole, so name a folder inside it"
+        )
 
 
 def _check_lengths(path: Path, existing: Path, show: str) -> None:
@@ -307,14 +329,18 @@ def _check_lengths(path: Path, existing: Path, show: str) -> None:
     except (OSError, ValueError):
         name_max, path_max = 255, 4096
     absolute = path.absolute()
-    new_parts = absolute.parts[len(existing.parts):] if absolute != existing else ()
+    new_parts = absolute.parts[len(existing.parts) :] if absolute != existing else ()
     for part in new_parts or absolute.parts[-1:]:
         if len(os.fsencode(part)) + _LONGEST_SUFFIX > name_max:
-            raise InputError(f"{show}: a name in it is {len(os.fsencode(part))} bytes long; "
-                             f"the file system allows {name_max - _LONGEST_SUFFIX} for an output")
+            raise InputError(
+                f"{show}: a name in it is {len(os.fsencode(part))} bytes long; "
+                f"the file system allows {name_max - _LONGEST_SUFFIX} for an output"
+            )
     if len(os.fsencode(str(absolute))) + 2 * _LONGEST_SUFFIX > path_max:
-        raise InputError(f"{show}: the path is {len(os.fsencode(str(absolute)))} bytes long; "
-                         f"the file system allows {path_max - 2 * _LONGEST_SUFFIX} for an output")
+        raise InputError(
+            f"{show}: the path is {len(os.fsencode(str(absolute)))} bytes long; "
+            f"the file system allows {path_max - 2 * _LONGEST_SUFFIX} for an output"
+        )
 
 
 def _probe(folder: Path, show: str) -> None:
@@ -326,8 +352,9 @@ def _probe(folder: Path, show: str) -> None:
         os.close(fd)
         os.unlink(probe)
     except OSError as err:
-        raise InputError(f"{show}: cannot write in {str(folder)!r} "
-                         f"({err.strerror or type(err).__name__})") from None
+        raise InputError(
+            f"{show}: cannot write in {str(folder)!r} ({err.strerror or type(err).__name__})"
+        ) from None
     try:
         os.utime(folder, ns=(before.st_atime_ns, before.st_mtime_ns))
     except OSError:
@@ -378,15 +405,25 @@ def timeseries_csv(trajectory) -> str:
     return buffer.getvalue()
 
 
-def write_run(out_dir: str | Path, trajectory, metrics, extra: dict | None = None,
-              files: dict[str, bytes] | None = None) -> dict:
+def write_run(
+    out_dir: str | Path,
+    trajectory,
+    metrics,
+    extra: dict | None = None,
+    files: dict[str, bytes] | None = None,
+) -> dict:
     """Makes DIR hold metrics.json and timeseries.csv of one run, and `files` ({name:
     bytes}: a figure, a recording), replacing an older run there as a unit; returns the
     metrics record."""
     record = metrics_record(trajectory, metrics, extra)
-    replace_folder(out_dir, {"timeseries.csv": timeseries_csv(trajectory).encode(),
-                             "metrics.json": (json.dumps(record, indent=2) + "\n").encode(),
-                             **(files or {})})
+    replace_folder(
+        out_dir,
+        {
+            "timeseries.csv": timeseries_csv(trajectory).encode(),
+            "metrics.json": (json.dumps(record, indent=2) + "\n").encode(),
+            **(files or {}),
+        },
+    )
     return record
 
 

@@ -18,8 +18,7 @@ NEAR_LIMIT = 0.5  # an effort limit is drawn when the peak torque reaches this f
 def tracking_figure(trajectory, rmse_start: float, effort_limits=None):
     """A Figure with one row per joint: error (left) and torque (right)."""
     n = trajectory.q.shape[1]
-    fig, axes = subplots(n, 2, figsize=(WIDTH, 1.0 + ROW_HEIGHT * n), sharex=True,
-                         squeeze=False)
+    fig, axes = subplots(n, 2, figsize=(WIDTH, 1.0 + ROW_HEIGHT * n), sharex=True, squeeze=False)
     t = trajectory.t
     for i in range(n):
         error, torque = axes[i]
@@ -27,8 +26,9 @@ def tracking_figure(trajectory, rmse_start: float, effort_limits=None):
         error.set_ylabel(f"e{i + 1} (rad)")
         torque.plot(t, trajectory.tau[:, i], lw=0.6, color="#1f77b4", label="commanded")
         if trajectory.tau_applied is not None:
-            torque.plot(t, trajectory.tau_applied[:, i], lw=0.6, color="#ff7f0e",
-                        label="delivered")
+            torque.plot(
+                t, trajectory.tau_applied[:, i], lw=0.6, color="#ff7f0e", label="delivered"
+            )
         torque.set_ylabel(f"tau{i + 1} (N m)")
         _effort_limit(torque, trajectory.tau[:, i], effort_limits, i)
         for ax in (error, torque):

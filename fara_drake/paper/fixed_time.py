@@ -14,9 +14,10 @@ bounds come out as the printed 4.167, 2.888 and 1.417 s.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Callable, Mapping, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -28,7 +29,7 @@ from ..controllers.params import ABOVE_ONE, AT_LEAST_ONE, POSITIVE, UNIT_OPEN, R
 from ..controllers.shaping import adaptive_exponent, gain_shape, gain_shape_bar, sig
 
 # The conditions the lemmas and theorems state on their parameters.
-_ALPHA = Rule(low=1.0, high=2.0)          # 1 < alpha_i < 2, below eq (24)
+_ALPHA = Rule(low=1.0, high=2.0)  # 1 < alpha_i < 2, below eq (24)
 
 
 def _check(where: str, **named: tuple[object, Rule]) -> None:
@@ -41,25 +42,37 @@ def _check(where: str, **named: tuple[object, Rule]) -> None:
         if flat.size == 0 or not np.all(np.isfinite(flat)):
             raise ValueError(f"{where}: {name} = {value!r} is not a finite number")
         if not all(rule.holds(float(x)) for x in flat):
-            raise ValueError(f"{where}: {name} = {show_value(value)} is out of range "
-                             f"(requires {rule.text(name)})")
+            raise ValueError(
+                f"{where}: {name} = {show_value(value)} is out of range "
+                f"(requires {rule.text(name)})"
+            )
 
 
 # ---------------------------------------------------------------- settling-time bounds
 
+
 def lemma1_bound(q1, q2, w1, w2):
     """T_max^L1 <= 1/(q1 (w1 - 1)) + 1/(q2 (1 - w2)), eq (6)."""
-    _check("lemma1_bound", q1=(q1, POSITIVE), q2=(q2, POSITIVE), w1=(w1, ABOVE_ONE),
-           w2=(w2, UNIT_OPEN))
+    _check(
+        "lemma1_bound",
+        q1=(q1, POSITIVE),
+        q2=(q2, POSITIVE),
+        w1=(w1, ABOVE_ONE),
+        w2=(w2, UNIT_OPEN),
+    )
     return 1.0 / (q1 * (w1 - 1.0)) + 1.0 / (q2 * (1.0 - w2))
 
 
 def lemma2_bound(q1, q2, w1, w2):
     """T_max^L2 <= ln(1 + q2/q1)/(q2 (w1 - 1)) + ln(1 + q1/q2)/(q1 (1 - w2)), eq (8)."""
-    _check("lemma2_bound", q1=(q1, POSITIVE), q2=(q2, POSITIVE), w1=(w1, ABOVE_ONE),
-           w2=(w2, UNIT_OPEN))
-    return (np.log1p(q2 / q1) / (q2 * (w1 - 1.0))
-            + np.log1p(q1 / q2) / (q1 * (1.0 - w2)))
+    _check(
+        "lemma2_bound",
+        q1=(q1, POSITIVE),
+        q2=(q2, POSITIVE),
+        w1=(w1, ABOVE_ONE),
+        w2=(w2, UNIT_OPEN),
+    )
+    return np.log1p(q2 / q1) / (q2 * (w1 - 1.0)) + np.log1p(q1 / q2) / (q1 * (1.0 - w2))
 
 
 def _shaped_bound(gain, floor, rate, power):
@@ -69,8 +82,13 @@ def _shaped_bound(gain, floor, rate, power):
 
 def theorem1_bound(q, w, sigma, gamma):
     """T_max^T1 <= (sigma_bar + w) / (2 q (w - 1)), sigma_bar = y(1), eq (11)."""
-    _check("theorem1_bound", q=(q, POSITIVE), w=(w, ABOVE_ONE), sigma=(sigma, UNIT_OPEN),
-           gamma=(gamma, AT_LEAST_ONE))
+    _check(
+        "theorem1_bound",
+        q=(q, POSITIVE),
+        w=(w, ABOVE_ONE),
+        sigma=(sigma, UNIT_OPEN),
+        gamma=(gamma, AT_LEAST_ONE),
+    )
     return _shaped_bound(q, sigma, gamma, w)
 
 
@@ -78,8 +96,13 @@ def sliding_phase_bound(a, vartheta, varsigma, alpha):
     """T_si <= (vartheta_bar + alpha) / (2 a (alpha - 1)), eq (25); element-wise per joint.
 
     Conditions below eq (24): a > 0, 0 < vartheta < 1, varsigma >= 1, 1 < alpha < 2."""
-    _check("sliding_phase_bound", a=(a, POSITIVE), vartheta=(vartheta, UNIT_OPEN),
-           varsigma=(varsigma, AT_LEAST_ONE), alpha=(alpha, _ALPHA))
+    _check(
+        "sliding_phase_bound",
+        a=(a, POSITIVE),
+        vartheta=(vartheta, UNIT_OPEN),
+        varsigma=(varsigma, AT_LEAST_ONE),
+        alpha=(alpha, _ALPHA),
+    )
     return _shaped_bound(np.asarray(a, float), vartheta, varsigma, np.asarray(alpha, float))
 
 
@@ -87,8 +110,13 @@ def reaching_phase_bound(b, mu, epsilon, lambda_):
     """T_ri <= (mu_bar + lambda) / (2 b (lambda - 1)), eq (43); element-wise per joint.
 
     Conditions below eq (38): b > 0, 0 < mu < 1, epsilon >= 1, lambda > 1."""
-    _check("reaching_phase_bound", b=(b, POSITIVE), mu=(mu, UNIT_OPEN),
-           epsilon=(epsilon, AT_LEAST_ONE), **{"lambda": (lambda_, ABOVE_ONE)})
+    _check(
+        "reaching_phase_bound",
+        b=(b, POSITIVE),
+        mu=(mu, UNIT_OPEN),
+        epsilon=(epsilon, AT_LEAST_ONE),
+        **{"lambda": (lambda_, ABOVE_ONE)},
+    )
     return _shaped_bound(np.asarray(b, float), mu, epsilon, np.asarray(lambda_, float))
 
 
@@ -105,10 +133,14 @@ class A5SettlingBounds:
 def a5_settling_bounds(params: A5Params, num_joints: int) -> A5SettlingBounds:
     """A5's guaranteed convergence times per joint, Theorems 2-3 and eq (44)."""
     if not isinstance(num_joints, (int, np.integer)) or num_joints < 1:
-        raise ValueError(f"a5_settling_bounds: num_joints = {num_joints!r} is out of range "
-                         f"(requires a whole number >= 1)")
-    p = {name: params.per_joint(name, num_joints) for name in (
-        "a", "vartheta", "varsigma", "alpha", "b", "mu", "epsilon", "lambda_")}
+        raise ValueError(
+            f"a5_settling_bounds: num_joints = {num_joints!r} is out of range "
+            f"(requires a whole number >= 1)"
+        )
+    p = {
+        name: params.per_joint(name, num_joints)
+        for name in ("a", "vartheta", "varsigma", "alpha", "b", "mu", "epsilon", "lambda_")
+    }
     sliding = sliding_phase_bound(p["a"], p["vartheta"], p["varsigma"], p["alpha"])
     reaching = reaching_phase_bound(p["b"], p["mu"], p["epsilon"], p["lambda_"])
     total = sliding + reaching
@@ -119,6 +151,7 @@ def a5_settling_bounds(params: A5Params, num_joints: int) -> A5SettlingBounds:
 # Plain math, no argument checks: these run inside the integrator. FixedTimeSystem
 # checks its parameters once, at construction.
 
+
 def lemma1_rate(r, q1, q2, w1, w2):
     """r' = -q1 [r]^w1 - q2 [r]^w2, eq (5)."""
     return -q1 * sig(r, w1) - q2 * sig(r, w2)
@@ -128,8 +161,7 @@ def lemma2_rate(r, q1, q2, w1, w2):
     """r' = -q1 [r]^m1 - q2 [r]^m2, m1 = w1^sign(|r|-1), m2 = w2^sign(1-|r|), eq (7).
 
     w2^sign(1-|r|) = (1/w2)^sign(|r|-1), so both exponents are adaptive_exponent's."""
-    return (-q1 * sig(r, adaptive_exponent(r, w1))
-            - q2 * sig(r, adaptive_exponent(r, 1.0 / w2)))
+    return -q1 * sig(r, adaptive_exponent(r, w1)) - q2 * sig(r, adaptive_exponent(r, 1.0 / w2))
 
 
 def theorem1_rate(r, q, w, sigma, gamma):
@@ -181,14 +213,19 @@ class FixedTimeSystem:
 
     def __post_init__(self):
         if self.kind not in _KINDS:
-            raise ValueError(f"FixedTimeSystem: kind = {self.kind!r} is unknown "
-                             f"(requires one of {', '.join(_KINDS)})")
+            raise ValueError(
+                f"FixedTimeSystem: kind = {self.kind!r} is unknown "
+                f"(requires one of {', '.join(_KINDS)})"
+            )
         names = _KINDS[self.kind][2]
         if set(self.params) != set(names):
-            raise ValueError(f"FixedTimeSystem {self.kind}: params {sorted(self.params)} "
-                             f"must be exactly {list(names)}")
-        object.__setattr__(self, "params", MappingProxyType(
-            {name: float(self.params[name]) for name in names}))
+            raise ValueError(
+                f"FixedTimeSystem {self.kind}: params {sorted(self.params)} "
+                f"must be exactly {list(names)}"
+            )
+        object.__setattr__(
+            self, "params", MappingProxyType({name: float(self.params[name]) for name in names})
+        )
         self.bound()  # the range checks live in the bound functions
 
     def _args(self) -> tuple[float, ...]:
@@ -202,18 +239,38 @@ class FixedTimeSystem:
         """The guaranteed settling time, eq (6), (8) or (11)."""
         return float(_KINDS[self.kind][1](*self._args()))
 
-    def simulate(self, r0: float, t_end: float | None = None, threshold: float = 1e-8, *,
-                 accuracy: float = 1e-8, publish_period: float = 1e-3,
-                 min_step: float = 1e-7) -> SettlingRun:
+    def simulate(
+        self,
+        r0: float,
+        t_end: float | None = None,
+        threshold: float = 1e-8,
+        *,
+        accuracy: float = 1e-8,
+        publish_period: float = 1e-3,
+        min_step: float = 1e-7,
+    ) -> SettlingRun:
         """Integrate from r0 to t_end (default: the bound) with Drake; see simulate_settling."""
-        return simulate_settling(self.rate, r0, self.bound() if t_end is None else t_end,
-                                 threshold, accuracy=accuracy, publish_period=publish_period,
-                                 min_step=min_step)
+        return simulate_settling(
+            self.rate,
+            r0,
+            self.bound() if t_end is None else t_end,
+            threshold,
+            accuracy=accuracy,
+            publish_period=publish_period,
+            min_step=min_step,
+        )
 
 
-def simulate_settling(rate_fn: Callable[[float], float], r0: float, t_end: float,
-                      threshold: float = 1e-8, *, accuracy: float = 1e-8,
-                      publish_period: float = 1e-3, min_step: float = 1e-7) -> SettlingRun:
+def simulate_settling(
+    rate_fn: Callable[[float], float],
+    r0: float,
+    t_end: float,
+    threshold: float = 1e-8,
+    *,
+    accuracy: float = 1e-8,
+    publish_period: float = 1e-3,
+    min_step: float = 1e-7,
+) -> SettlingRun:
     """Run r' = rate_fn(r) from r0 in a Drake Simulator (error-controlled RK3), log r
     every publish_period, and measure the first time |r| <= threshold.
 
@@ -221,15 +278,24 @@ def simulate_settling(rate_fn: Callable[[float], float], r0: float, t_end: float
     without end there; the minimum step (not an error) lets it step over instead. The
     crossing is refined between the two logged samples around it by linear interpolation.
     """
-    _check("simulate_settling", t_end=(t_end, POSITIVE), threshold=(threshold, POSITIVE),
-           publish_period=(publish_period, POSITIVE), min_step=(min_step, POSITIVE))
+    _check(
+        "simulate_settling",
+        t_end=(t_end, POSITIVE),
+        threshold=(threshold, POSITIVE),
+        publish_period=(publish_period, POSITIVE),
+        min_step=(min_step, POSITIVE),
+    )
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("fixed_time", ScalarFixedTimeSystem(rate_fn, r0))
     logger = LogVectorOutput(plant.GetOutputPort("r"), builder, publish_period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta3", accuracy=accuracy,
-                                         max_step_size=publish_period), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta3", accuracy=accuracy, max_step_size=publish_period
+        ),
+        simulator,
+    )
     integrator = simulator.get_mutable_integrator()
     integrator.set_requested_minimum_step_size(min_step)
     integrator.set_throw_on_minimum_step_size_violation(False)
@@ -252,10 +318,12 @@ def _first_crossing(t: np.ndarray, magnitude: np.ndarray, threshold: float) -> f
     return float(t[k - 1] + (t[k] - t[k - 1]) * (m0 - threshold) / (m0 - m1))
 
 
-REMARK3: Mapping[str, FixedTimeSystem] = MappingProxyType({
-    "L1": FixedTimeSystem("L1", {"q1": 1.0, "q2": 1.0, "w1": 1.6, "w2": 0.6}),
-    "L2": FixedTimeSystem("L2", {"q1": 1.0, "q2": 1.0, "w1": 1.6, "w2": 0.6}),
-    "T1": FixedTimeSystem("T1", {"q": 1.0, "w": 1.6, "sigma": 0.1, "gamma": 10.0}),
-})
+REMARK3: Mapping[str, FixedTimeSystem] = MappingProxyType(
+    {
+        "L1": FixedTimeSystem("L1", {"q1": 1.0, "q2": 1.0, "w1": 1.6, "w2": 0.6}),
+        "L2": FixedTimeSystem("L2", {"q1": 1.0, "q2": 1.0, "w1": 1.6, "w2": 0.6}),
+        "T1": FixedTimeSystem("T1", {"q": 1.0, "w": 1.6, "sigma": 0.1, "gamma": 10.0}),
+    }
+)
 """Remark 3's comparison (Figure 1): q1 = q2 = q = 1, w1 = w = 1.6, w2 = 0.6,
 sigma = 0.1, gamma = 10."""

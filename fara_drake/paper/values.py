@@ -34,5 +34,9 @@ PAPER_IAE = {  # rad s, over the whole run
     },
 }
 
-TABLE_NUMBERS = {("rmse", "exponential"): 2, ("iae", "exponential"): 3,
-                 ("rmse", "sinusoidal"): 4, ("iae", "sinusoidal"): 5}
+TABLE_NUMBERS = {
+    ("rmse", "exponential"): 2,
+    ("iae", "exponential"): 3,
+    ("rmse", "sinusoidal"): 4,
+    ("iae", "sinusoidal"): 5,
+}

@@ -32,8 +32,11 @@ class ActuatorError(ValueError):
 
 def _positive_values(name: str, values) -> None:
     for i, value in enumerate(values):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                math.isfinite(value) and value > 0):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not (math.isfinite(value) and value > 0)
+        ):
             raise ActuatorError(f"{name}[{i}] = {value!r}: must be a positive number")
 
 
@@ -66,8 +69,7 @@ def per_joint(name: str, values, n: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
 
 
-def add_actuators(builder, torque_port, spec: ActuatorSpec, torque_limit, n: int,
-                  period: float):
+def add_actuators(builder, torque_port, spec: ActuatorSpec, torque_limit, n: int, period: float):
     """Adds the chain after `torque_port` (the controller's command); returns the port of
     the torque the plant receives (`torque_port` itself when nothing is on)."""
     port = torque_port
@@ -82,8 +84,9 @@ def add_actuators(builder, torque_port, spec: ActuatorSpec, torque_limit, n: int
         builder.Connect(port, clamp.get_input_port())
         port = clamp.get_output_port()
     if spec.lag:
-        lag = builder.AddNamedSystem("actuator_lag", sampled_lag(
-            per_joint("actuators.lag", spec.lag, n), period))
+        lag = builder.AddNamedSystem(
+            "actuator_lag", sampled_lag(per_joint("actuators.lag", spec.lag, n), period)
+        )
         builder.Connect(port, lag.get_input_port())
         port = lag.get_output_port()
     return port
@@ -101,8 +104,9 @@ def sampled_lag(time_constant: np.ndarray, period: float) -> LinearSystem:
     last sample instant, output = its average over the current period (direct feedthrough,
     so the lag adds no sample of delay)."""
     a, c = lag_coefficients(time_constant, period)
-    return LinearSystem(np.diag(a), np.diag(1.0 - a), np.diag(c), np.diag(1.0 - c),
-                        time_period=period)
+    return LinearSystem(
+        np.diag(a), np.diag(1.0 - a), np.diag(c), np.diag(1.0 - c), time_period=period
+    )
 
 
 class SlewRateLimiter(LeafSystem):
@@ -120,9 +124,14 @@ class SlewRateLimiter(LeafSystem):
         self._command = self.DeclareVectorInputPort("command", n)
         self._held = self.DeclareDiscreteState(n)
         self.DeclareVectorOutputPort(
-            "torque", n, self._calc_output,
-            prerequisites_of_calc={self.input_port_ticket(self._command.get_index()),
-                                   self.discrete_state_ticket(self._held)})
+            "torque",
+            n,
+            self._calc_output,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._command.get_index()),
+                self.discrete_state_ticket(self._held),
+            },
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def limited(self, command, previous):
@@ -132,8 +141,10 @@ class SlewRateLimiter(LeafSystem):
         return [p + min(max(u - p, -d), d) for u, p, d in zip(command, previous, self._step)]
 
     def _torque(self, context):
-        return self.limited(self._command.Eval(context).tolist(),
-                            context.get_discrete_state(self._held).get_value().tolist())
+        return self.limited(
+            self._command.Eval(context).tolist(),
+            context.get_discrete_state(self._held).get_value().tolist(),
+        )
 
     def _calc_output(self, context, output: BasicVector):
         output.SetFromVector(self._torque(context))

@@ -38,10 +38,10 @@ class ArmReport:
     """What `inspect_arm` finds. Per-joint arrays are over the moving joints, in order."""
 
     source: str
-    joints: tuple[JointInfo, ...]       # the moving joints
-    fixed: tuple[str, ...]              # the welds, by name
-    eigenvalues: tuple[float, float]    # min and max eigenvalue of H(q) over the box
-    gravity_peak: tuple[float, ...]     # max |g_i(q)| over the box (N m)
+    joints: tuple[JointInfo, ...]  # the moving joints
+    fixed: tuple[str, ...]  # the welds, by name
+    eigenvalues: tuple[float, float]  # min and max eigenvalue of H(q) over the box
+    gravity_peak: tuple[float, ...]  # max |g_i(q)| over the box (N m)
     gravity_at: tuple[tuple[float, ...], ...]
 
     @property
@@ -60,6 +60,7 @@ def build_plant(arm):
 
     from .loading import check_joints
     from .model import add_arm
+
     plant = MultibodyPlant(0.0)
     add_arm(plant, arm)
     plant.Finalize()
@@ -70,6 +71,7 @@ def build_plant(arm):
 def joint_infos(plant) -> tuple[JointInfo, ...]:
     """The moving joints with their limits, rotor and gear (actuator defaults)."""
     from pydrake.multibody.tree import JointActuatorIndex
+
     actuators = {}
     for k in range(plant.num_actuators()):
         a = plant.get_joint_actuator(JointActuatorIndex(k))
@@ -80,20 +82,37 @@ def joint_infos(plant) -> tuple[JointInfo, ...]:
         if joint.num_velocities() != 1:
             continue
         a = actuators.get(index)
-        out.append(JointInfo(
-            joint.name(), joint.type_name(), float(joint.position_lower_limits()[0]),
-            float(joint.position_upper_limits()[0]), float(joint.velocity_upper_limits()[0]),
-            a.effort_limit() if a else 0.0, a.default_rotor_inertia() if a else 0.0,
-            a.default_gear_ratio() if a else 0.0, float(joint.default_damping()), a is not None))
+        out.append(
+            JointInfo(
+                joint.name(),
+                joint.type_name(),
+                float(joint.position_lower_limits()[0]),
+                float(joint.position_upper_limits()[0]),
+                float(joint.velocity_upper_limits()[0]),
+                a.effort_limit() if a else 0.0,
+                a.default_rotor_inertia() if a else 0.0,
+                a.default_gear_ratio() if a else 0.0,
+                float(joint.default_damping()),
+                a is not None,
+            )
+        )
     return tuple(out)
 
 
 def box(joints) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) of the joint-limit box (module docstring)."""
-    low = np.array([j.lower if math.isfinite(j.lower) and j.upper - j.lower <= 2 * math.pi
-                    else -math.pi for j in joints])
-    high = np.array([j.upper if math.isfinite(j.upper) and j.upper - j.lower <= 2 * math.pi
-                     else math.pi for j in joints])
+    low = np.array(
+        [
+            j.lower if math.isfinite(j.lower) and j.upper - j.lower <= 2 * math.pi else -math.pi
+            for j in joints
+        ]
+    )
+    high = np.array(
+        [
+            j.upper if math.isfinite(j.upper) and j.upper - j.lower <= 2 * math.pi else math.pi
+            for j in joints
+        ]
+    )
     return low, high
 
 
@@ -115,6 +134,7 @@ def inspect_arm(arm) -> ArmReport:
     joints = joint_infos(plant)
     context = plant.CreateDefaultContext()
     from .model import apply_arm_parameters
+
     if plant.num_actuators() == plant.num_velocities():
         apply_arm_parameters(plant, context, arm)
     low_eig, high_eig = math.inf, 0.0
@@ -127,7 +147,16 @@ def inspect_arm(arm) -> ArmReport:
         g = np.abs(plant.CalcGravityGeneralizedForces(context))
         for i in np.flatnonzero(g > peak):
             peak[i], where[i] = g[i], tuple(float(x) for x in q)
-    fixed = tuple(plant.get_joint(j).name() for j in plant.GetJointIndices()
-                  if plant.get_joint(j).num_velocities() == 0)
-    return ArmReport(arm.urdf, joints, fixed, (float(low_eig), float(high_eig)),
-                     tuple(float(x) for x in peak), tuple(where))
+    fixed = tuple(
+        plant.get_joint(j).name()
+        for j in plant.GetJointIndices()
+        if plant.get_joint(j).num_velocities() == 0
+    )
+    return ArmReport(
+        arm.urdf,
+        joints,
+        fixed,
+        (float(low_eig), float(high_eig)),
+        tuple(float(x) for x in peak),
+        tuple(where),
+    )

@@ -39,7 +39,8 @@ class DisturbanceSpec:
         if widths != {len(self.frequencies)}:
             raise ValueError(
                 f"disturbance.amplitudes = {self.amplitudes}: each joint needs one amplitude "
-                f"per frequency ({len(self.frequencies)})")
+                f"per frequency ({len(self.frequencies)})"
+            )
 
     def value(self, t: float) -> np.ndarray:
         A = np.asarray(self.amplitudes, dtype=float)
@@ -70,11 +71,11 @@ class FrictionSpec:
                 object.__setattr__(self, name, value)
                 if not value:
                     raise ValueError(f"friction.{name} = []: give one number or one per joint")
-            for x in (value if isinstance(value, tuple) else (value,)):
-                if isinstance(x, bool) or not isinstance(x, (int, float, np.integer,
-                                                             np.floating)):
-                    raise ValueError(f"friction.{name} = {value!r}: expected a number (or one "
-                                     f"per joint)")
+            for x in value if isinstance(value, tuple) else (value,):
+                if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+                    raise ValueError(
+                        f"friction.{name} = {value!r}: expected a number (or one per joint)"
+                    )
                 if not (np.isfinite(x) and x >= 0):
                     raise ValueError(f"friction.{name} = {value}: must be >= 0")
 
@@ -82,8 +83,9 @@ class FrictionSpec:
         """`viscous` or `coulomb` as n values; a list of another length is refused."""
         value = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
         if value.size not in (1, n):
-            raise ValueError(f"friction.{name} has {value.size} values; the arm has {n} joints "
-                             f"(give 1 or {n})")
+            raise ValueError(
+                f"friction.{name} has {value.size} values; the arm has {n} joints (give 1 or {n})"
+            )
         return np.broadcast_to(value, (n,)).copy()
 
     def value(self, qdot: np.ndarray) -> np.ndarray:
@@ -100,16 +102,20 @@ def set_viscous_friction(plant, spec: FrictionSpec) -> None:
     """The viscous part of f(qdot) as joint damping inside the plant (native, and exact),
     added to the URDF's own damping (the module's rule). Call before plant.Finalize()."""
     from pydrake.multibody.tree import JointActuatorIndex
-    joints = [plant.get_joint_actuator(JointActuatorIndex(k)).joint()
-              for k in range(plant.num_actuators())]
+
+    joints = [
+        plant.get_joint_actuator(JointActuatorIndex(k)).joint()
+        for k in range(plant.num_actuators())
+    ]
     viscous = spec.per_joint("viscous", len(joints)) if spec.enabled else np.zeros(len(joints))
     for joint, b in zip(joints, viscous):
         if joint.num_velocities() == 1:
             joint.set_default_damping(joint.default_damping() + float(b))
 
 
-def add_applied_forces(builder: DiagramBuilder, plant, disturbance: DisturbanceSpec,
-                       friction: FrictionSpec) -> None:
+def add_applied_forces(
+    builder: DiagramBuilder, plant, disturbance: DisturbanceSpec, friction: FrictionSpec
+) -> None:
     """d(t) - coulomb sign(qdot) into the plant's applied generalized force port.
 
     One native MatrixGain maps [sin(w_k t); sign(qdot)] to the joint forces, so nothing
@@ -119,10 +125,14 @@ def add_applied_forces(builder: DiagramBuilder, plant, disturbance: DisturbanceS
     if disturbance.enabled:
         A = disturbance.scale * np.asarray(disturbance.amplitudes, dtype=float)
         if A.shape[0] != n:
-            raise ValueError(f"disturbance.amplitudes has {A.shape[0]} rows; the arm has {n} joints")
+            raise ValueError(
+                f"disturbance.amplitudes has {A.shape[0]} rows; the arm has {n} joints"
+            )
         k = len(disturbance.frequencies)
-        sines = builder.AddNamedSystem("disturbance_sines", Sine(
-            np.ones(k), np.asarray(disturbance.frequencies, dtype=float), np.zeros(k)))
+        sines = builder.AddNamedSystem(
+            "disturbance_sines",
+            Sine(np.ones(k), np.asarray(disturbance.frequencies, dtype=float), np.zeros(k)),
+        )
         blocks.append(A)
         ports.append(sines.get_output_port(0))
     if friction.enabled and np.any(np.asarray(friction.coulomb) > 0):
@@ -134,8 +144,9 @@ def add_applied_forces(builder: DiagramBuilder, plant, disturbance: DisturbanceS
     if len(ports) == 1:
         builder.Connect(ports[0], gain.get_input_port())
     else:
-        mux = builder.AddNamedSystem("applied_force_sources",
-                                     Multiplexer([p.size() for p in ports]))
+        mux = builder.AddNamedSystem(
+            "applied_force_sources", Multiplexer([p.size() for p in ports])
+        )
         for i, port in enumerate(ports):
             builder.Connect(port, mux.get_input_port(i))
         builder.Connect(mux.get_output_port(), gain.get_input_port())
@@ -148,8 +159,10 @@ def _add_sign(builder, state: OutputPort, friction: FrictionSpec, n: int) -> Out
         exact = builder.AddNamedSystem("friction_sign", VelocitySign(n))
         builder.Connect(state, exact.get_input_port())
         return exact.get_output_port()
-    scaled = builder.AddNamedSystem("friction_velocity_scaled", MatrixGain(
-        np.hstack([np.zeros((n, n)), np.eye(n) / friction.coulomb_width])))
+    scaled = builder.AddNamedSystem(
+        "friction_velocity_scaled",
+        MatrixGain(np.hstack([np.zeros((n, n)), np.eye(n) / friction.coulomb_width])),
+    )
     sign = builder.AddNamedSystem("friction_sign", Saturation(-np.ones(n), np.ones(n)))
     builder.Connect(state, scaled.get_input_port())
     builder.Connect(scaled.get_output_port(), sign.get_input_port())
@@ -166,4 +179,4 @@ class VelocitySign(LeafSystem):
         self.DeclareVectorOutputPort("sign", n, self._calc)
 
     def _calc(self, context, output: BasicVector):
-        output.SetFromVector(np.sign(self.get_input_port().Eval(context)[self._n:]))
+        output.SetFromVector(np.sign(self.get_input_port().Eval(context)[self._n :]))

@@ -42,11 +42,17 @@ class LimitSpec:
 
     def __post_init__(self):
         m, f = self.position_margin, self.velocity_factor
-        if isinstance(m, bool) or not isinstance(m, (int, float)) or not (
-                math.isfinite(m) and m >= 0):
+        if (
+            isinstance(m, bool)
+            or not isinstance(m, (int, float))
+            or not (math.isfinite(m) and m >= 0)
+        ):
             raise ScenarioError(f"limits.position_margin = {m!r}: must be a number >= 0 (rad)")
-        if isinstance(f, bool) or not isinstance(f, (int, float)) or not (
-                math.isfinite(f) and f >= 1):
+        if (
+            isinstance(f, bool)
+            or not isinstance(f, (int, float))
+            or not (math.isfinite(f) and f >= 1)
+        ):
             raise ScenarioError(f"limits.velocity_factor = {f!r}: must be a number >= 1")
         if not isinstance(self.stop, bool):
             raise ScenarioError(f"limits.stop = {self.stop!r}: expected true or false")
@@ -62,11 +68,13 @@ class JointLimits:
     velocity: np.ndarray
 
     @classmethod
-    def of_plant(cls, plant) -> "JointLimits":
+    def of_plant(cls, plant) -> JointLimits:
         """The limits of a finalized plant of the arm (positions = velocities = joints)."""
-        return cls(np.asarray(plant.GetPositionLowerLimits(), float),
-                   np.asarray(plant.GetPositionUpperLimits(), float),
-                   np.asarray(plant.GetVelocityUpperLimits(), float))
+        return cls(
+            np.asarray(plant.GetPositionLowerLimits(), float),
+            np.asarray(plant.GetPositionUpperLimits(), float),
+            np.asarray(plant.GetVelocityUpperLimits(), float),
+        )
 
     def range_text(self, i: int) -> str:
         return f"[{self.lower[i]:.2f}, {self.upper[i]:.2f}]"
@@ -83,20 +91,26 @@ def excursions(q: np.ndarray, v: np.ndarray, limits: JointLimits) -> dict:
         faster = np.max(np.abs(v) - limits.velocity, axis=0)
     position = np.maximum(0.0, np.maximum(below, above))
     velocity = np.maximum(0.0, faster)
-    return {"position": np.nan_to_num(position, nan=0.0), "velocity":
-            np.nan_to_num(velocity, nan=0.0)}
+    return {
+        "position": np.nan_to_num(position, nan=0.0),
+        "velocity": np.nan_to_num(velocity, nan=0.0),
+    }
 
 
 def limits_record(trajectory, limits: JointLimits, spec: LimitSpec) -> dict:
     """metrics.json's `joint_limits`: the limits (null where none), each joint's largest
     excursion beyond them over the run, and the stop rule it ran under."""
     over = excursions(trajectory.q, trajectory.v, limits)
-    return {"lower": limits.lower.tolist(), "upper": limits.upper.tolist(),
-            "velocity": limits.velocity.tolist(),
-            "position_excursion": over["position"].tolist(),
-            "velocity_excursion": over["velocity"].tolist(),
-            "position_margin": spec.position_margin, "velocity_factor": spec.velocity_factor,
-            "stop": spec.stop}
+    return {
+        "lower": limits.lower.tolist(),
+        "upper": limits.upper.tolist(),
+        "velocity": limits.velocity.tolist(),
+        "position_excursion": over["position"].tolist(),
+        "velocity_excursion": over["velocity"].tolist(),
+        "position_margin": spec.position_margin,
+        "velocity_factor": spec.velocity_factor,
+        "stop": spec.stop,
+    }
 
 
 def guard_bounds(limits: JointLimits, spec: LimitSpec, position: float, velocity: float):
@@ -122,4 +136,5 @@ def check_start(scenario, limits: JointLimits) -> None:
         if not limits.lower[i] - m <= x <= limits.upper[i] + m:
             raise ScenarioError(
                 f"q0[{i}] = {x:g}: outside joint {i + 1}'s range {limits.range_text(i)} by "
-                f"more than limits.position_margin = {m:g} rad (the run would stop at once)")
+                f"more than limits.position_margin = {m:g} rad (the run would stop at once)"
+            )

@@ -37,8 +37,11 @@ from ..resources import models_dir, package_map, resolve_path
 _WARNED: set = set()  # (file, packages) already reported in this process
 _ELEMENT = re.compile(r"<(visual|collision)\b[^>]*?(?<!/)>.*?</\1\s*>", re.DOTALL)
 _MESH = re.compile(r"(<mesh\b[^>]*?\bfilename\s*=\s*)([\"'])(.*?)\2", re.DOTALL)
-_MIMIC = re.compile(r"<joint\b[^>]*?\bname\s*=\s*[\"']([^\"']*)[\"'][^>]*>(?:(?!</joint>).)*?"
-                    r"<mimic\b[^>]*?\bjoint\s*=\s*[\"']([^\"']*)[\"']", re.DOTALL)
+_MIMIC = re.compile(
+    r"<joint\b[^>]*?\bname\s*=\s*[\"']([^\"']*)[\"'][^>]*>(?:(?!</joint>).)*?"
+    r"<mimic\b[^>]*?\bjoint\s*=\s*[\"']([^\"']*)[\"']",
+    re.DOTALL,
+)
 REVOLUTE = "revolute"
 
 
@@ -84,8 +87,10 @@ def add_models(parser: Parser, arm) -> list:
     parser.package_map().AddMap(own)
     path = Path(arm.path)
     if arm.hold and path.suffix.lower() != ".urdf":
-        raise ScenarioError(f"arm.hold = {list(arm.hold)}: holding joints works on URDF files "
-                            f"only; {arm.urdf!r} is not one")
+        raise ScenarioError(
+            f"arm.hold = {list(arm.hold)}: holding joints works on URDF files "
+            f"only; {arm.urdf!r} is not one"
+        )
     try:
         if path.suffix.lower() != ".urdf":
             return parser.AddModels(str(path))
@@ -109,8 +114,7 @@ def strip_missing_meshes(text: str, folder: Path, packages: PackageMap):
     missing: dict[str, list[str]] = {}
 
     def absolute(match):
-        return match.group(1) + match.group(2) + _absolute(match.group(3), folder) + \
-            match.group(2)
+        return match.group(1) + match.group(2) + _absolute(match.group(3), folder) + match.group(2)
 
     def keep(match):
         files = [m.group(3) for m in _MESH.finditer(match.group(0))]
@@ -124,10 +128,10 @@ def strip_missing_meshes(text: str, folder: Path, packages: PackageMap):
 
 def _resolvable(filename: str, folder: Path, packages: PackageMap) -> bool:
     if filename.startswith("package://"):
-        name, _, rest = filename[len("package://"):].partition("/")
+        name, _, rest = filename[len("package://") :].partition("/")
         return packages.Contains(name) and (Path(packages.GetPath(name)) / rest).is_file()
     if filename.startswith("file://"):
-        return Path(filename[len("file://"):]).is_file()
+        return Path(filename[len("file://") :]).is_file()
     return (folder / filename).is_file()
 
 
@@ -139,7 +143,7 @@ def _absolute(filename: str, folder: Path) -> str:
 
 def _package_of(filename: str) -> str:
     if filename.startswith("package://"):
-        return filename[len("package://"):].partition("/")[0]
+        return filename[len("package://") :].partition("/")[0]
     return ""
 
 
@@ -147,15 +151,21 @@ def missing_mesh_warning(path, missing: dict) -> str:
     """The one line that says which meshes were left out, and how to give them."""
     count = sum(len(files) for files in missing.values())
     names = sorted(p for p in missing if p)
-    where = (f"package {', '.join(repr(n) for n in names)} is not on this machine or lacks "
-             f"the files" if names else "mesh files beside it are missing")
-    return (f"warning: {path}: {where}; loaded the dynamics without {count} visual/collision "
-            f"mesh element(s) (give the package with --package-path NAME=DIR, [arm] packages "
-            f"or ROS_PACKAGE_PATH)")
+    where = (
+        f"package {', '.join(repr(n) for n in names)} is not on this machine or lacks the files"
+        if names
+        else "mesh files beside it are missing"
+    )
+    return (
+        f"warning: {path}: {where}; loaded the dynamics without {count} visual/collision "
+        f"mesh element(s) (give the package with --package-path NAME=DIR, [arm] packages "
+        f"or ROS_PACKAGE_PATH)"
+    )
 
 
 def _warn_once(path, missing: dict) -> None:
     import logging
+
     key = (str(path), tuple(sorted(missing)))
     if key not in _WARNED:
         _WARNED.add(key)
@@ -166,9 +176,11 @@ def check_mimic(text: str, arm) -> None:
     """A URDF <mimic> joint is refused: its motion is another joint's, not a controller's."""
     match = _MIMIC.search(text)
     if match:
-        raise ScenarioError(f"arm.urdf = {arm.urdf!r}: joint {match.group(1)!r} mimics joint "
-                            f"{match.group(2)!r}; fara-drake drives independent joints only "
-                            f"(remove the <mimic> or the joint)")
+        raise ScenarioError(
+            f"arm.urdf = {arm.urdf!r}: joint {match.group(1)!r} mimics joint "
+            f"{match.group(2)!r}; fara-drake drives independent joints only "
+            f"(remove the <mimic> or the joint)"
+        )
 
 
 def weld_base(plant, arm, instances) -> None:
@@ -183,26 +195,36 @@ def weld_base(plant, arm, instances) -> None:
     if to_world and arm.base_link:
         if any(j.child_body().name() == arm.base_link for j in to_world):
             return
-        raise ScenarioError(f"arm.base_link = {arm.base_link!r}: the model already fixes link "
-                            f"{to_world[0].child_body().name()!r} to the world; leave "
-                            f"arm.base_link empty")
+        raise ScenarioError(
+            f"arm.base_link = {arm.base_link!r}: the model already fixes link "
+            f"{to_world[0].child_body().name()!r} to the world; leave "
+            f"arm.base_link empty"
+        )
     name = arm.base_link or root_link(plant, arm, instances, joints)
     where = [i for i in instances if plant.HasBodyNamed(name, i)]
     if not where:
-        raise ScenarioError(f"arm.base_link = {name!r}: the model has no such link (links: "
-                            f"{', '.join(_links(plant, instances))})")
+        raise ScenarioError(
+            f"arm.base_link = {name!r}: the model has no such link (links: "
+            f"{', '.join(_links(plant, instances))})"
+        )
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(name, where[0]))
 
 
 def root_link(plant, arm, instances, joints) -> str:
     """The model's one link that is no joint's child (the base); several are refused."""
     children = {j.child_body().index() for j in joints}
-    roots = [plant.get_body(b).name() for i in instances for b in plant.GetBodyIndices(i)
-             if b not in children]
+    roots = [
+        plant.get_body(b).name()
+        for i in instances
+        for b in plant.GetBodyIndices(i)
+        if b not in children
+    ]
     if len(roots) != 1:
-        raise ScenarioError(f"arm.base_link: {arm.urdf!r} has {len(roots)} root links "
-                            f"({', '.join(roots)}); name the base with arm.base_link or "
-                            f"--base-link")
+        raise ScenarioError(
+            f"arm.base_link: {arm.urdf!r} has {len(roots)} root links "
+            f"({', '.join(roots)}); name the base with arm.base_link or "
+            f"--base-link"
+        )
     return roots[0]
 
 
@@ -217,19 +239,24 @@ def check_joints(plant, arm) -> None:
         kind = joint.type_name()
         if joint.num_velocities() == 0 or kind == REVOLUTE:
             continue
-        why = ("its q is in m, and the methods' gains, metrics and guards are in rad"
-               if kind == "prismatic" else
-               f"it has {joint.num_velocities()} degrees of freedom; fara-drake drives "
-               f"revolute joints with one actuator each")
+        why = (
+            "its q is in m, and the methods' gains, metrics and guards are in rad"
+            if kind == "prismatic"
+            else f"it has {joint.num_velocities()} degrees of freedom; fara-drake drives "
+            f"revolute joints with one actuator each"
+        )
         if "floating" in kind:
             why += " (a free-flying base: fix it with arm.base_link)"
-        raise ScenarioError(f"arm.urdf = {arm.urdf!r}: joint {joint.name()!r} is a {kind} "
-                            f"joint; {why}")
+        raise ScenarioError(
+            f"arm.urdf = {arm.urdf!r}: joint {joint.name()!r} is a {kind} joint; {why}"
+        )
 
 
 _JOINT_TAG = r"<joint\b(?=[^>]*\btype\s*=)[^>]*?\bname\s*=\s*[\"']{}[\"'][^>]*>.*?</joint\s*>"
-_TRANSMISSION = r"<transmission\b[^>]*>(?:(?!</transmission>).)*?<joint\b[^>]*?name\s*=\s*" \
-                r"[\"']{}[\"'].*?</transmission\s*>"
+_TRANSMISSION = (
+    r"<transmission\b[^>]*>(?:(?!</transmission>).)*?<joint\b[^>]*?name\s*=\s*"
+    r"[\"']{}[\"'].*?</transmission\s*>"
+)
 
 
 def hold_entries(entries) -> list[tuple[str, float]]:
@@ -242,8 +269,9 @@ def hold_entries(entries) -> list[tuple[str, float]]:
         except ValueError:
             value = float("nan")
         if not name.strip() or not value == value or abs(value) == float("inf"):
-            raise ScenarioError(f"arm.hold[{i}] = {entry!r}: expected JOINT or JOINT=ANGLE "
-                                f"(rad, finite)")
+            raise ScenarioError(
+                f"arm.hold[{i}] = {entry!r}: expected JOINT or JOINT=ANGLE (rad, finite)"
+            )
         out.append((name.strip(), value))
     return out
 
@@ -254,8 +282,9 @@ def hold_joints(text: str, arm) -> str:
         match = re.search(_JOINT_TAG.format(re.escape(name)), text, re.DOTALL)
         if match is None:
             raise ScenarioError(f"arm.hold: {arm.urdf!r} has no joint {name!r}")
-        text = text[:match.start()] + _fixed(match.group(0), name, angle, arm) + \
-            text[match.end():]
+        text = (
+            text[: match.start()] + _fixed(match.group(0), name, angle, arm) + text[match.end() :]
+        )
         text = re.sub(_TRANSMISSION.format(re.escape(name)), "", text, flags=re.DOTALL)
     return text
 
@@ -264,19 +293,23 @@ def _fixed(block: str, name: str, angle: float, arm) -> str:
     import numpy as np
     from pydrake.common.eigen_geometry import AngleAxis
     from pydrake.math import RollPitchYaw, RotationMatrix
+
     kind = _attribute(block, "joint", "type")
     if kind not in ("revolute", "continuous"):
-        raise ScenarioError(f"arm.hold: joint {name!r} is {kind}; only revolute and continuous "
-                            f"joints can be held")
+        raise ScenarioError(
+            f"arm.hold: joint {name!r} is {kind}; only revolute and continuous joints can be held"
+        )
     xyz = _numbers(_attribute(block, "origin", "xyz"), 3)
     rpy = _numbers(_attribute(block, "origin", "rpy"), 3)
     axis = np.array(_numbers(_attribute(block, "axis", "xyz") or "1 0 0", 3))
     turn = RotationMatrix(AngleAxis(angle, axis / np.linalg.norm(axis)))
     held = RollPitchYaw(RotationMatrix(RollPitchYaw(rpy)).multiply(turn)).vector()
     parent, child = _attribute(block, "parent", "link"), _attribute(block, "child", "link")
-    return (f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{_text(xyz)}" rpy="{_text(held)}"/>'
-            f'</joint>')
+    return (
+        f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{_text(xyz)}" rpy="{_text(held)}"/>'
+        f"</joint>"
+    )
 
 
 def _text(values) -> str:

@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.math import RigidTransform
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
 
 from ..errors import ScenarioError
@@ -29,7 +29,8 @@ class ArmSpec:
     empty means every actuated joint in the file, in actuator order. The tip (where a
     payload sits) is the point `tip_offset` (m) in the frame of `tip_link`; an empty
     `tip_link` means the child link of the last actuated joint. `hold` lists URDF joints
-    held fixed (`NAME=ANGLE` in rad, or `NAME` at 0), so the methods control the others. An empty `tip_offset` is
+    held fixed (`NAME=ANGLE` in rad, or `NAME` at 0), so the methods control the others.
+    An empty `tip_offset` is
     the FARA AT2's flange (0.38, 0, 0) on the shipped three-joint arm, and refused for a
     payload on any other arm (`tip_point`).
 
@@ -97,8 +98,12 @@ class ArmSpec:
             return _broadcast(name, value, n, self)
         if name == "reflected_inertia":
             context = plant.CreateDefaultContext()
-            return tuple(float(plant.get_joint_actuator(JointActuatorIndex(k))
-                               .calc_reflected_inertia(context)) for k in range(n))
+            return tuple(
+                float(
+                    plant.get_joint_actuator(JointActuatorIndex(k)).calc_reflected_inertia(context)
+                )
+                for k in range(n)
+            )
         return (1.0,) * n
 
     @property
@@ -109,9 +114,11 @@ class ArmSpec:
             return tuple(self.tip_offset)
         if resolve_path(self.urdf) == resolve_path(FARA_AT2_URDF):
             return FARA_TIP_OFFSET
-        raise ScenarioError(f"arm.tip_offset = []: {self.urdf!r} is not the shipped FARA AT2, "
-                            f"so its tip must be given (3 numbers, m, in the frame of "
-                            f"arm.tip_link)")
+        raise ScenarioError(
+            f"arm.tip_offset = []: {self.urdf!r} is not the shipped FARA AT2, "
+            f"so its tip must be given (3 numbers, m, in the frame of "
+            f"arm.tip_link)"
+        )
 
     @property
     def drawn_tip(self) -> tuple[float, ...]:
@@ -135,19 +142,27 @@ INERTIAL_FIELDS = {"mass_scale": False, "inertia_scale": False, "reflected_inert
 def _checked_values(name: str, value, zero_ok: bool) -> tuple[float, ...]:
     rule = "a number >= 0" if zero_ok else "a positive number"
     if not isinstance(value, (tuple, list)):
-        raise ScenarioError(f"arm.{name} = {value!r}: expected a list (one value, or one per "
-                            f"joint)")
+        raise ScenarioError(
+            f"arm.{name} = {value!r}: expected a list (one value, or one per joint)"
+        )
     for i, x in enumerate(value):
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) \
-                or x < 0 or (x == 0 and not zero_ok):
+        if (
+            isinstance(x, bool)
+            or not isinstance(x, (int, float))
+            or not math.isfinite(x)
+            or x < 0
+            or (x == 0 and not zero_ok)
+        ):
             raise ScenarioError(f"arm.{name}[{i}] = {x!r}: must be {rule}")
     return tuple(float(x) for x in value)
 
 
 def _broadcast(name: str, values: tuple, n: int, arm: ArmSpec) -> tuple[float, ...]:
     if len(values) not in (1, n):
-        raise ScenarioError(f"arm.{name} has {len(values)} values; give 1 or {n} (the "
-                            f"actuated joints of {arm.urdf})")
+        raise ScenarioError(
+            f"arm.{name} has {len(values)} values; give 1 or {n} (the "
+            f"actuated joints of {arm.urdf})"
+        )
     return tuple(values) * (n // len(values))
 
 
@@ -166,37 +181,48 @@ def apply_arm_parameters(plant: MultibodyPlant, context, arm: ArmSpec) -> None:
     for k, actuator in enumerate(actuators):
         if masses[k] != 1.0 or inertias[k] != 1.0:
             body = actuator.joint().child_body()
-            body.SetSpatialInertiaInBodyFrame(context, _scaled_inertia(
-                body.CalcSpatialInertiaInBodyFrame(context), masses[k], inertias[k],
-                f"{body.name()} (arm.mass_scale[{k}] = {masses[k]:g}, "
-                f"arm.inertia_scale[{k}] = {inertias[k]:g})"))
+            body.SetSpatialInertiaInBodyFrame(
+                context,
+                _scaled_inertia(
+                    body.CalcSpatialInertiaInBodyFrame(context),
+                    masses[k],
+                    inertias[k],
+                    f"{body.name()} (arm.mass_scale[{k}] = {masses[k]:g}, "
+                    f"arm.inertia_scale[{k}] = {inertias[k]:g})",
+                ),
+            )
     if arm.reflected_inertia:
-        for actuator, J in zip(actuators, _broadcast("reflected_inertia",
-                                                    arm.reflected_inertia, n, arm)):
+        for actuator, J in zip(
+            actuators, _broadcast("reflected_inertia", arm.reflected_inertia, n, arm)
+        ):
             if J == actuator.calc_reflected_inertia(context):
                 continue  # the URDF's value, kept exactly
             ratio = actuator.gear_ratio(context)
             if ratio == 0.0:  # no gear: the rotor turns with the joint
                 actuator.SetGearRatio(context, 1.0)
                 ratio = 1.0
-            actuator.SetRotorInertia(context, J / ratio ** 2)
+            actuator.SetRotorInertia(context, J / ratio**2)
 
 
-def _scaled_inertia(M: SpatialInertia, mass_scale: float, inertia_scale: float,
-                    what: str) -> SpatialInertia:
+def _scaled_inertia(
+    M: SpatialInertia, mass_scale: float, inertia_scale: float, what: str
+) -> SpatialInertia:
     """M (about the body origin) with mass x mass_scale and central inertia x both scales,
     the centre of mass kept; checked physically valid by Drake."""
     if M.get_mass() == 0.0:  # a massless link has no inertia to scale
         return M
     com = M.get_com()
     central = M.Shift(com).CalcRotationalInertia() * (mass_scale * inertia_scale)
-    if not (math.isfinite(M.get_mass() * mass_scale)
-            and np.isfinite(central.CopyToFullMatrix3()).all()):
-        raise ScenarioError(f"{what}: the link's scaled mass or inertia overflows (is not a "
-                            f"finite number)")
+    if not (
+        math.isfinite(M.get_mass() * mass_scale) and np.isfinite(central.CopyToFullMatrix3()).all()
+    ):
+        raise ScenarioError(
+            f"{what}: the link's scaled mass or inertia overflows (is not a finite number)"
+        )
     if not central.CouldBePhysicallyValid():
-        raise ScenarioError(f"{what}: the link's inertia about its centre of mass is not "
-                            f"physically valid")
+        raise ScenarioError(
+            f"{what}: the link's inertia about its centre of mass is not physically valid"
+        )
     scaled = SpatialInertia.MakeFromCentralInertia(M.get_mass() * mass_scale, com, central)
     if not scaled.IsPhysicallyValid():
         raise ScenarioError(f"{what}: the link's spatial inertia is not physically valid")
@@ -227,10 +253,14 @@ def add_payload(plant: MultibodyPlant, arm: ArmSpec, mass: float) -> None:
     if mass <= 0:
         return
     tip = tip_body(plant, arm)
-    payload = plant.AddRigidBody("payload", tip.model_instance(),
-                                 SpatialInertia.SolidSphereWithMass(mass, 0.01))
-    plant.WeldFrames(tip.body_frame(), payload.body_frame(),
-                     RigidTransform(np.asarray(arm.tip_point, dtype=float)))
+    payload = plant.AddRigidBody(
+        "payload", tip.model_instance(), SpatialInertia.SolidSphereWithMass(mass, 0.01)
+    )
+    plant.WeldFrames(
+        tip.body_frame(),
+        payload.body_frame(),
+        RigidTransform(np.asarray(arm.tip_point, dtype=float)),
+    )
 
 
 def tip_body(plant, arm: ArmSpec, model_instance=None):
@@ -240,8 +270,10 @@ def tip_body(plant, arm: ArmSpec, model_instance=None):
     where = () if model_instance is None else (model_instance,)
     if arm.tip_link:
         if not plant.HasBodyNamed(arm.tip_link, *where):
-            raise ScenarioError(f"arm.tip_link = {arm.tip_link!r}: the URDF has no such link "
-                                f"(links: {', '.join(_body_names(plant))})")
+            raise ScenarioError(
+                f"arm.tip_link = {arm.tip_link!r}: the URDF has no such link "
+                f"(links: {', '.join(_body_names(plant))})"
+            )
         return plant.GetBodyByName(arm.tip_link, *where)
     joints = [plant.get_joint(i) for i in plant.GetJointIndices(*where)]
     return [j for j in joints if j.num_velocities()][-1].child_body()
@@ -261,33 +293,48 @@ def check_fully_actuated(plant: MultibodyPlant, arm: ArmSpec) -> None:
     """The controllers need one actuator per degree of freedom, in joint order."""
     n = plant.num_positions()
     if n == 0:
-        raise ScenarioError(f"arm.urdf = {arm.urdf!r}: the model has no moving joint (links: "
-                            f"{', '.join(_body_names(plant))})")
-    actuated = {plant.get_joint_actuator(JointActuatorIndex(i)).joint().index()
-                for i in range(plant.num_actuators())}
-    free = [plant.get_joint(j).name() for j in plant.GetJointIndices()
-            if plant.get_joint(j).num_velocities() and j not in actuated]
+        raise ScenarioError(
+            f"arm.urdf = {arm.urdf!r}: the model has no moving joint (links: "
+            f"{', '.join(_body_names(plant))})"
+        )
+    actuated = {
+        plant.get_joint_actuator(JointActuatorIndex(i)).joint().index()
+        for i in range(plant.num_actuators())
+    }
+    free = [
+        plant.get_joint(j).name()
+        for j in plant.GetJointIndices()
+        if plant.get_joint(j).num_velocities() and j not in actuated
+    ]
     if free:
         raise ScenarioError(
             f"arm.urdf = {arm.urdf!r}: joint {free[0]!r} has no actuator (the arm is "
             f"underactuated: {plant.num_actuators()} actuators for {plant.num_velocities()} "
-            f"joints); the methods need every moving joint actuated")
+            f"joints); the methods need every moving joint actuated"
+        )
     if plant.num_velocities() != n or plant.num_actuators() != n:
         raise ScenarioError(
             f"arm.urdf = {arm.urdf!r}: the controllers need a fully actuated arm of revolute "
             f"joints; it has {n} positions, {plant.num_velocities()} velocities and "
-            f"{plant.num_actuators()} actuators")
+            f"{plant.num_actuators()} actuators"
+        )
     if arm.joints:
         names = [plant.get_joint_actuator(JointActuatorIndex(i)).joint().name() for i in range(n)]
         if list(arm.joints) != names:
-            raise ScenarioError(f"arm.joints = {list(arm.joints)}: the URDF's actuated joints, "
-                             f"in order, are {names}")
+            raise ScenarioError(
+                f"arm.joints = {list(arm.joints)}: the URDF's actuated joints, "
+                f"in order, are {names}"
+            )
 
 
 def effort_limits(plant: MultibodyPlant) -> np.ndarray:
     """Per-actuator effort limits (N m) that Drake enforces on the actuation input."""
-    return np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
-                     for i in range(plant.num_actuators())])
+    return np.array(
+        [
+            plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
+            for i in range(plant.num_actuators())
+        ]
+    )
 
 
 def worst_tde_condition(plant: MultibodyPlant, hbar, configurations, arm: ArmSpec | None = None):

@@ -61,7 +61,8 @@ def _scale_inertial_parameters(plant, context, factor: float) -> None:
         body = plant.get_body(BodyIndex(i))
         M = body.CalcSpatialInertiaInBodyFrame(context)
         body.SetSpatialInertiaInBodyFrame(
-            context, SpatialInertia(M.get_mass() * factor, M.get_com(), M.get_unit_inertia()))
+            context, SpatialInertia(M.get_mass() * factor, M.get_com(), M.get_unit_inertia())
+        )
     for i in range(plant.num_actuators()):
         actuator = plant.get_joint_actuator(JointActuatorIndex(i))
         actuator.SetRotorInertia(context, actuator.rotor_inertia(context) * factor)

@@ -17,7 +17,9 @@ KINDS = ("exponential", "sinusoidal")
 
 @dataclass(frozen=True)
 class ReferenceSpec:
-    """One reference family; `rate` is used by "exponential", `frequency`/`phase` by "sinusoidal"."""
+    """One reference family.
+
+    `rate` is used by "exponential", `frequency` and `phase` by "sinusoidal"."""
 
     kind: str
     offset: tuple[float, ...]
@@ -30,8 +32,10 @@ class ReferenceSpec:
         if self.kind not in KINDS:
             raise ValueError(f"reference.kind = {self.kind!r}: must be one of {', '.join(KINDS)}")
         if len(self.offset) != len(self.amplitude):
-            raise ValueError(f"reference.offset has {len(self.offset)} values and "
-                             f"reference.amplitude {len(self.amplitude)}: they must match")
+            raise ValueError(
+                f"reference.offset has {len(self.offset)} values and "
+                f"reference.amplitude {len(self.amplitude)}: they must match"
+            )
 
     @property
     def num_joints(self) -> int:

@@ -49,37 +49,50 @@ class SensorSpec:
 
     def __post_init__(self):
         if not isinstance(self.encoder_counts, tuple):
-            raise SensorError(f"sensors.encoder_counts = {self.encoder_counts!r}: expected a "
-                              f"list of whole numbers")
+            raise SensorError(
+                f"sensors.encoder_counts = {self.encoder_counts!r}: expected a "
+                f"list of whole numbers"
+            )
         for i, counts in enumerate(self.encoder_counts):
             if isinstance(counts, bool) or not isinstance(counts, int) or counts < 1:
-                raise SensorError(f"sensors.encoder_counts[{i}] = {counts!r}: must be a "
-                                  f"whole number >= 1")
+                raise SensorError(
+                    f"sensors.encoder_counts[{i}] = {counts!r}: must be a whole number >= 1"
+                )
         if self.velocity not in VELOCITY_SOURCES:
-            raise SensorError(f"sensors.velocity = {self.velocity!r}: must be one of "
-                              f"{', '.join(VELOCITY_SOURCES)}")
+            raise SensorError(
+                f"sensors.velocity = {self.velocity!r}: must be one of "
+                f"{', '.join(VELOCITY_SOURCES)}"
+            )
         f = self.velocity_filter
-        if isinstance(f, bool) or not isinstance(f, (int, float)) or not (
-                math.isfinite(f) and f >= 0):
+        if (
+            isinstance(f, bool)
+            or not isinstance(f, (int, float))
+            or not (math.isfinite(f) and f >= 0)
+        ):
             raise SensorError(f"sensors.velocity_filter = {f!r}: must be a number >= 0 (s)")
         if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
-            raise SensorError(f"sensors.delay = {self.delay!r}: must be a whole number of "
-                              f"control periods >= 0")
+            raise SensorError(
+                f"sensors.delay = {self.delay!r}: must be a whole number of control periods >= 0"
+            )
 
     @property
     def active(self) -> bool:
-        return bool(self.encoder_counts or self.velocity != "true" or self.velocity_filter
-                    or self.delay)
+        return bool(
+            self.encoder_counts or self.velocity != "true" or self.velocity_filter or self.delay
+        )
 
 
-def add_sensors(builder, state_port, spec: SensorSpec, noise_q: float, noise_v: float,
-                n: int, period: float):
+def add_sensors(
+    builder, state_port, spec: SensorSpec, noise_q: float, noise_v: float, n: int, period: float
+):
     """Adds the chain after the plant's `state_port`; returns the port the controllers
     read (`state_port` itself when nothing is on)."""
     if noise_v > 0 and spec.velocity == "difference":
-        raise SensorError(f"perturbations.noise_v = {noise_v!r} has no effect with "
-                          f"sensors.velocity = 'difference' (the velocity then comes from "
-                          f"the measured positions); set one of them to its default")
+        raise SensorError(
+            f"perturbations.noise_v = {noise_v!r} has no effect with "
+            f"sensors.velocity = 'difference' (the velocity then comes from "
+            f"the measured positions); set one of them to its default"
+        )
     port = state_port
     if noise_q > 0 or noise_v > 0:
         port = _add_noise(builder, port, noise_q, noise_v, n, period)
@@ -92,10 +105,12 @@ def add_sensors(builder, state_port, spec: SensorSpec, noise_q: float, noise_v: 
 
 def _add_noise(builder, state, noise_q, noise_v, n, period):
     """Gaussian noise of std noise_q, noise_v on [q; qdot], redrawn every period (native)."""
-    noise = builder.AddNamedSystem("measurement_noise", RandomSource(
-        RandomDistribution.kGaussian, 2 * n, period))
-    scale = builder.AddNamedSystem("measurement_noise_std", MatrixGain(
-        np.diag([noise_q] * n + [noise_v] * n)))
+    noise = builder.AddNamedSystem(
+        "measurement_noise", RandomSource(RandomDistribution.kGaussian, 2 * n, period)
+    )
+    scale = builder.AddNamedSystem(
+        "measurement_noise_std", MatrixGain(np.diag([noise_q] * n + [noise_v] * n))
+    )
     total = builder.AddNamedSystem("measured_state", Adder(2, 2 * n))
     builder.Connect(noise.get_output_port(), scale.get_input_port())
     builder.Connect(state, total.get_input_port(0))
@@ -124,8 +139,10 @@ class Sensors(LeafSystem):
         if spec.encoder_counts:
             counts = spec.encoder_counts
             if len(counts) not in (1, n):
-                raise SensorError(f"sensors.encoder_counts has {len(counts)} values; give 1 "
-                                  f"or {n} (one per joint)")
+                raise SensorError(
+                    f"sensors.encoder_counts has {len(counts)} values; give 1 "
+                    f"or {n} (one per joint)"
+                )
             steps = [2.0 * math.pi / c for c in np.broadcast_to(counts, (n,)).tolist()]
         self._steps = steps
         f = spec.velocity_filter
@@ -146,20 +163,26 @@ class Sensors(LeafSystem):
             v = [0.0] * n if first else [(a - b) / self.period for a, b in zip(q, past[:n])]
         if self._beta:
             if not first:
-                v = [a + self._beta * (b - a) for a, b in zip(past[n:2 * n], v)]
+                v = [a + self._beta * (b - a) for a, b in zip(past[n : 2 * n], v)]
         now = q + v
-        buffer = past[2 * n:]
+        buffer = past[2 * n :]
         if first:
             buffer = now * self.spec.delay
-        delivered = buffer[-2 * n:] if self.spec.delay else now
-        return delivered, q + v + (now + buffer[:-2 * n] if self.spec.delay else [])
+        delivered = buffer[-2 * n :] if self.spec.delay else now
+        return delivered, q + v + (now + buffer[: -2 * n] if self.spec.delay else [])
 
     def _calc_output(self, context, output: BasicVector):
-        delivered, _ = self.measure(context.get_time(), self._state.Eval(context).tolist(),
-                                    context.get_discrete_state(self._past).get_value().tolist())
+        delivered, _ = self.measure(
+            context.get_time(),
+            self._state.Eval(context).tolist(),
+            context.get_discrete_state(self._past).get_value().tolist(),
+        )
         output.SetFromVector(delivered)
 
     def _update(self, context, discrete_state):
-        _, past = self.measure(context.get_time(), self._state.Eval(context).tolist(),
-                               context.get_discrete_state(self._past).get_value().tolist())
+        _, past = self.measure(
+            context.get_time(),
+            self._state.Eval(context).tolist(),
+            context.get_discrete_state(self._past).get_value().tolist(),
+        )
         discrete_state.get_mutable_vector(self._past).SetFromVector(past)

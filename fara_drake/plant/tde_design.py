@@ -65,10 +65,10 @@ class TdeDesign:
 class VisitedDynamics:
     """H(q) and H(q)^-1 at the visited configurations, with their times on the reference."""
 
-    q: np.ndarray       # (m, n)
-    t: np.ndarray       # (m,)
-    H: np.ndarray       # (m, n, n)
-    H_inv: np.ndarray   # (m, n, n)
+    q: np.ndarray  # (m, n)
+    t: np.ndarray  # (m,)
+    H: np.ndarray  # (m, n, n)
+    H_inv: np.ndarray  # (m, n, n)
 
     def with_added_inertia(self, J) -> VisitedDynamics:
         """The same configurations with diag(J) added to every H (a rotor's k^2 J_rotor)."""
@@ -98,6 +98,7 @@ def visited_dynamics(scenario) -> VisitedDynamics:
     from pydrake.multibody.plant import MultibodyPlant
 
     from .model import add_arm, add_payload, apply_arm_parameters
+
     plant = MultibodyPlant(0.0)
     add_arm(plant, scenario.arm)
     add_payload(plant, scenario.arm, scenario.perturbations.payload)
@@ -125,8 +126,7 @@ def check_hbar(dynamics: VisitedDynamics, hbar) -> TdeCheck:
     """The worst norm for a given diagonal Hbar, and where it occurs."""
     norms = tde_norms(dynamics.H_inv, hbar)
     k = int(np.argmax(norms))
-    return TdeCheck(float(norms[k]), tuple(float(x) for x in dynamics.q[k]),
-                    float(dynamics.t[k]))
+    return TdeCheck(float(norms[k]), tuple(float(x) for x in dynamics.q[k]), float(dynamics.t[k]))
 
 
 def design_hbar(dynamics: VisitedDynamics) -> TdeDesign:
@@ -148,8 +148,9 @@ def _subset(dynamics: VisitedDynamics) -> np.ndarray:
     return dynamics.H_inv[picks]
 
 
-def _coordinate_search(worst, h: np.ndarray, step: float = 0.5, tol: float = 4e-3,
-                       max_evaluations: int = 300) -> np.ndarray:
+def _coordinate_search(
+    worst, h: np.ndarray, step: float = 0.5, tol: float = 4e-3, max_evaluations: int = 300
+) -> np.ndarray:
     """A compass search on log h: each joint's value times e^(+-step) while the worst
     norm falls, the step halved when no move helps."""
     x, best, evaluations = np.log(h), worst(h), 0
@@ -173,19 +174,24 @@ def _coordinate_search(worst, h: np.ndarray, step: float = 0.5, tol: float = 4e-
 class Shortfall:
     """Why no diagonal Hbar meets the margin, and what an added rotor inertia would do."""
 
-    reflected_inertia: tuple[float, ...]   # the arm's own, per joint (kg m^2)
-    trial_inertia: tuple[float, ...]       # what was tried: k^2 J_rotor per joint
-    trial_worst: float                     # the design's worst norm with it
-    multiple: float                        # trial_inertia / each joint's largest H_ii
+    reflected_inertia: tuple[float, ...]  # the arm's own, per joint (kg m^2)
+    trial_inertia: tuple[float, ...]  # what was tried: k^2 J_rotor per joint
+    trial_worst: float  # the design's worst norm with it
+    multiple: float  # trial_inertia / each joint's largest H_ii
 
     def text(self) -> str:
-        own = "gives no rotor inertia" if not any(self.reflected_inertia) else \
-            f"gives reflected rotor inertias ({_list(self.reflected_inertia)}) kg m^2"
-        return (f"the arm's model {own}, so H(q) changes by a large part of itself over the "
-                f"motion and no constant diagonal Hbar follows it. A gearbox adds k^2 J_rotor "
-                f"to H_ii: give it as [arm] reflected_inertia (with ({_list(self.trial_inertia)})"
-                f" kg m^2, {self.multiple:g} x each joint's largest H_ii, the design would "
-                f"reach {self.trial_worst:.3f}), or use a method that does not rely on TDE")
+        own = (
+            "gives no rotor inertia"
+            if not any(self.reflected_inertia)
+            else f"gives reflected rotor inertias ({_list(self.reflected_inertia)}) kg m^2"
+        )
+        return (
+            f"the arm's model {own}, so H(q) changes by a large part of itself over the "
+            f"motion and no constant diagonal Hbar follows it. A gearbox adds k^2 J_rotor "
+            f"to H_ii: give it as [arm] reflected_inertia (with ({_list(self.trial_inertia)})"
+            f" kg m^2, {self.multiple:g} x each joint's largest H_ii, the design would "
+            f"reach {self.trial_worst:.3f}), or use a method that does not rely on TDE"
+        )
 
 
 def _list(values) -> str:
@@ -203,5 +209,6 @@ def explain_shortfall(dynamics: VisitedDynamics, reflected) -> Shortfall:
         trial = design_hbar(dynamics.with_added_inertia(r * J))
         if trial.check.meets_margin:
             break
-    return Shortfall(tuple(float(x) for x in reflected), tuple(float(x) for x in r * J),
-                     trial.check.worst, r)
+    return Shortfall(
+        tuple(float(x) for x in reflected), tuple(float(x) for x in r * J), trial.check.worst, r
+    )

@@ -22,9 +22,9 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
-from xml.parsers import expat
 from functools import lru_cache
 from pathlib import Path
+from xml.parsers import expat
 
 import numpy as np
 
@@ -95,8 +95,10 @@ def _limit_problem(joint, name: str) -> str | None:
         return None
     lower, upper = _number(limit, "lower"), _number(limit, "upper")
     if lower is None or upper is None:
-        return (f"joint {name!r}: limit lower = {limit.get('lower')!r}, upper = "
-                f"{limit.get('upper')!r} must be finite numbers")
+        return (
+            f"joint {name!r}: limit lower = {limit.get('lower')!r}, upper = "
+            f"{limit.get('upper')!r} must be finite numbers"
+        )
     if lower > upper:
         return f"joint {name!r}: limit lower = {lower:g} exceeds upper = {upper:g}"
     return None
@@ -108,8 +110,10 @@ def _link_problem(link, name: str) -> str | None:
     value = _number(mass, "value") if mass is not None else 0.0
     if value is None or value <= 0:
         shown = mass.get("value") if mass is not None else "none given"
-        return (f"link {name!r} is moved by a joint, so its mass must be a finite number "
-                f"> 0 (kg), not {shown}")
+        return (
+            f"link {name!r} is moved by a joint, so its mass must be a finite number "
+            f"> 0 (kg), not {shown}"
+        )
     inertia = inertial.find("inertia")
     values = [_number(inertia, k) if inertia is not None else 0.0 for k in _INERTIA]
     if any(v is None for v in values):
@@ -128,6 +132,8 @@ def _inertia_problem(values, name: str) -> str | None:
     for k in range(3):
         others = moments.sum() - moments[k]
         if moments[k] > others + TRIANGLE_SLACK * scale:
-            return (f"link {name!r}: its principal moments of inertia ({shown} kg m^2) break "
-                    f"the triangle inequality (each must be at most the sum of the other two)")
+            return (
+                f"link {name!r}: its principal moments of inertia ({shown} kg m^2) break "
+                f"the triangle inequality (each must be at most the sum of the other two)"
+            )
     return None

@@ -22,14 +22,19 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..output.plotting import save
+from ..output.results import (
+    atomic_write_text,
+    check_output_dir,
+    remove_leftovers,
+    staging_folder,
+    swap_in,
+)
+from ..paper.values import PAPER_IAE, PAPER_RMSE
 from ..runtime.pool import process_pool
-from ..output.results import (atomic_write_text, check_output_dir, remove_leftovers,
-                       staging_folder, swap_in)
 from ..runtime.workers import pool_of
 from . import figures as fig
 from . import manifest
 from .manifest import MANIFEST
-from ..paper.values import PAPER_IAE, PAPER_RMSE
 from .report import markdown, write_tables
 from .runs import execute, paper_specs
 
@@ -46,21 +51,24 @@ def versions() -> str:
         except metadata.PackageNotFoundError:
             pass
     import platform
+
     return ", ".join(found + [f"Python {platform.python_version()}"])
 
 
 def load_reproduce_model(name: str):
     """None for the representative model, else the CalibratedModel `name` (a shipped one
     or a calibrated.toml), checked on both paper cases."""
-    from ..optimize.calibrate.model import REPRESENTATIVE, load_model
     from ..config.scenario import PAPER_CASES
+    from ..optimize.calibrate.model import REPRESENTATIVE, load_model
+
     if name == REPRESENTATIVE:
         return None
     return load_model(name, tuple(PAPER_CASES.values()))
 
 
-def reproduce(out_dir="results", *, quick=False, jobs=None, progress=print, recordings=True,
-              model=None):
+def reproduce(
+    out_dir="results", *, quick=False, jobs=None, progress=print, recordings=True, model=None
+):
     """Builds the whole results tree; returns {"report": path, "results": runs, "wall": s}.
     With `model` (a CalibratedModel) every case runs on its values and the report says so.
 
@@ -74,7 +82,9 @@ def reproduce(out_dir="results", *, quick=False, jobs=None, progress=print, reco
     stage = staging_folder(out_dir)
     try:
         specs = sorted(paper_specs(quick, model), key=lambda s: list(FIGURE_NUMBERS).index(s.case))
-        progress(f"simulating {len(specs)} closed-loop runs and Figure 1 on {jobs} process(es) ...")
+        progress(
+            f"simulating {len(specs)} closed-loop runs and Figure 1 on {jobs} process(es) ..."
+        )
         with pool_of(process_pool, jobs) as pool:
             results, fig1, figures = _run_pipeline(pool, specs, stage, progress)
         save(fig.figure1(fig1), stage / "figures" / "fig01_fixed_time.png")
@@ -85,15 +95,26 @@ def reproduce(out_dir="results", *, quick=False, jobs=None, progress=print, reco
             paths = record(results, stage)
         write = lambda rel, text: atomic_write_text(stage / rel, text)  # noqa: E731
         write_tables(results, fig1, write)
-        context = {"quick": quick, "jobs": jobs, "cpus": os.cpu_count(), "versions": versions(),
-                   "figures": figures, "recordings": paths, "model": model,
-                   "wall": time.perf_counter() - start}
+        context = {
+            "quick": quick,
+            "jobs": jobs,
+            "cpus": os.cpu_count(),
+            "versions": versions(),
+            "figures": figures,
+            "recordings": paths,
+            "model": model,
+            "wall": time.perf_counter() - start,
+        }
         write("REPORT.md", markdown(results, fig1, context))
         _swap(stage, out_dir)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-    return {"report": out_dir / "REPORT.md", "results": results, "fig1": fig1,
-            "wall": time.perf_counter() - start}
+    return {
+        "report": out_dir / "REPORT.md",
+        "results": results,
+        "fig1": fig1,
+        "wall": time.perf_counter() - start,
+    }
 
 
 def _run_pipeline(pool, specs, stage, progress):
@@ -104,14 +125,21 @@ def _run_pipeline(pool, specs, stage, progress):
     for future in as_completed(runs):
         r = future.result()
         results[r.spec.name] = r
-        progress(f"  [{len(results)}/{len(specs)}] {r.spec.name}: {r.wall:.2f} s, "
-                 f"RMSE {', '.join(f'{x:.3e}' for x in r.metrics.rmse)} rad")
+        progress(
+            f"  [{len(results)}/{len(specs)}] {r.spec.name}: {r.wall:.2f} s, "
+            f"RMSE {', '.join(f'{x:.3e}' for x in r.metrics.rmse)} rad"
+        )
         pending[r.spec.case].discard(r.spec.name)
         if not pending[r.spec.case]:
-            case_runs = {n: v for n, v in results.items() if v.spec.case == r.spec.case
-                         and v.spec.label in fig.PAPER_LABELS}
-            figure_jobs += [pool.submit(draw_figure, case_runs, r.spec.case, item, stage)
-                            for item in case_figures(r.spec.case)]
+            case_runs = {
+                n: v
+                for n, v in results.items()
+                if v.spec.case == r.spec.case and v.spec.label in fig.PAPER_LABELS
+            }
+            figure_jobs += [
+                pool.submit(draw_figure, case_runs, r.spec.case, item, stage)
+                for item in case_figures(r.spec.case)
+            ]
             progress(f"  drawing the {r.spec.case} figures ...")
     figures = [job.result() for job in figure_jobs]
     results = {spec.name: results[spec.name] for spec in specs}
@@ -121,15 +149,37 @@ def _run_pipeline(pool, specs, stage, progress):
 def case_figures(case):
     """(title, file name, drawing function, extra args) of one case's paper figures."""
     n_track, n_err, n_bar, n_tau = FIGURE_NUMBERS[case]
-    items = [(f"Figure {n_track}: tracking, {case}", f"fig{n_track:02d}_tracking_{case}.png",
-              fig.tracking, (n_track,))]
-    items += [(f"Figure {n_err + j}: joint {j + 1} error, {case}",
-               f"fig{n_err + j:02d}_error_joint{j + 1}_{case}.png", fig.tracking_error,
-               (j, n_err + j)) for j in range(3)]
-    items += [(f"Figure {n_bar}: RMSE and IAE, {case}", f"fig{n_bar:02d}_rmse_iae_{case}.png",
-               fig.rmse_iae_bars, (PAPER_RMSE[case], PAPER_IAE[case], n_bar)),
-              (f"Figure {n_tau}: torques, {case}", f"fig{n_tau:02d}_torque_{case}.png",
-               fig.torques, (n_tau,))]
+    items = [
+        (
+            f"Figure {n_track}: tracking, {case}",
+            f"fig{n_track:02d}_tracking_{case}.png",
+            fig.tracking,
+            (n_track,),
+        )
+    ]
+    items += [
+        (
+            f"Figure {n_err + j}: joint {j + 1} error, {case}",
+            f"fig{n_err + j:02d}_error_joint{j + 1}_{case}.png",
+            fig.tracking_error,
+            (j, n_err + j),
+        )
+        for j in range(3)
+    ]
+    items += [
+        (
+            f"Figure {n_bar}: RMSE and IAE, {case}",
+            f"fig{n_bar:02d}_rmse_iae_{case}.png",
+            fig.rmse_iae_bars,
+            (PAPER_RMSE[case], PAPER_IAE[case], n_bar),
+        ),
+        (
+            f"Figure {n_tau}: torques, {case}",
+            f"fig{n_tau:02d}_torque_{case}.png",
+            fig.torques,
+            (n_tau,),
+        ),
+    ]
     return items
 
 
@@ -145,6 +195,7 @@ def record(results, stage: Path):
     from pydrake.geometry import Meshcat
 
     from ..output.recording import release_meshcat_references, write_recording
+
     meshcat = Meshcat()
     paths = []
     for r in results.values():
@@ -172,15 +223,19 @@ def check_reproduce_dir(out_dir) -> None:
     ours = made_here(out_dir)
     foreign = [name for name in OUTPUTS if (out_dir / name).exists() and name not in ours]
     if foreign:
-        raise InputError(f"--out {str(out_dir)!r}: {', '.join(foreign)} there was not made by "
-                         f"reproduce, and reproduce replaces only what it made; choose another "
-                         f"folder (the default is results/paper)")
+        raise InputError(
+            f"--out {str(out_dir)!r}: {', '.join(foreign)} there was not made by "
+            f"reproduce, and reproduce replaces only what it made; choose another "
+            f"folder (the default is results/paper)"
+        )
     unlisted = manifest.foreign_files(out_dir, [name for name in OUTPUTS if name in ours])
     if unlisted:
-        raise InputError(f"--out {str(out_dir)!r}: {', '.join(unlisted[:3])}"
-                         f"{' ...' if len(unlisted) > 3 else ''} there was not made by "
-                         f"reproduce, and reproduce replaces its folders as a whole; move "
-                         f"{'it' if len(unlisted) == 1 else 'them'} or choose another folder")
+        raise InputError(
+            f"--out {str(out_dir)!r}: {', '.join(unlisted[:3])}"
+            f"{' ...' if len(unlisted) > 3 else ''} there was not made by "
+            f"reproduce, and reproduce replaces its folders as a whole; move "
+            f"{'it' if len(unlisted) == 1 else 'them'} or choose another folder"
+        )
 
 
 def _swap(stage: Path, out_dir: Path) -> None:
@@ -190,8 +245,9 @@ def _swap(stage: Path, out_dir: Path) -> None:
     check_reproduce_dir(out_dir)
     remove_leftovers(out_dir)
     items = sorted(item.name for item in stage.iterdir())
-    atomic_write_text(out_dir / MANIFEST, json.dumps(
-        manifest.contents(out_dir, stage, items)) + "\n")
+    atomic_write_text(
+        out_dir / MANIFEST, json.dumps(manifest.contents(out_dir, stage, items)) + "\n"
+    )
     for name in items:
         target = out_dir / name
         if target.is_dir() != (stage / name).is_dir() and target.exists():

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..paper.fixed_time import REMARK3
 from ..output.plotting import COLORS, styled, subplots
+from ..paper.fixed_time import REMARK3
 
 PAPER_LABELS = ("A1", "A2", "A3", "A4", "A5")
 SYSTEM_COLORS = {"L1": "#1f77b4", "L2": "#2ca02c", "T1": "#d62728"}
@@ -22,9 +22,13 @@ def num_joints(results) -> int:
 
 def figure1_data(r0s=FIG1_R0):
     """{kind: {"bound": T, "runs": {r0: SettlingRun}}} for Remark 3's L1, L2, T1."""
-    return {kind: {"bound": system.bound(),
-                   "runs": {r0: system.simulate(r0, t_end=system.bound() * 1.1) for r0 in r0s}}
-            for kind, system in REMARK3.items()}
+    return {
+        kind: {
+            "bound": system.bound(),
+            "runs": {r0: system.simulate(r0, t_end=system.bound() * 1.1) for r0 in r0s},
+        }
+        for kind, system in REMARK3.items()
+    }
 
 
 @styled
@@ -42,15 +46,32 @@ def figure1(data):
         for ax in (a, b):
             ax.axvline(entry["bound"], color=color, ls="--", lw=1)
         r0s = list(entry["runs"])
-        c.semilogx(r0s, [entry["runs"][r].settling_time for r in r0s], "o-", color=color,
-                   label=f"{kind} measured")
-        c.axhline(entry["bound"], color=color, ls="--", lw=1, label=f"{kind} bound {entry['bound']:.3f} s")
+        c.semilogx(
+            r0s,
+            [entry["runs"][r].settling_time for r in r0s],
+            "o-",
+            color=color,
+            label=f"{kind} measured",
+        )
+        c.axhline(
+            entry["bound"],
+            color=color,
+            ls="--",
+            lw=1,
+            label=f"{kind} bound {entry['bound']:.3f} s",
+        )
     a.set(title="(a) r(t), r(0) <= 5 (dashed: bounds)", xlabel="t (s)", ylabel="r")
     b.set(title="(b) |r(t)|, r(0) up to 100", xlabel="t (s)", ylabel="|r|", ylim=(1e-9, 200))
-    c.set(title="(c) settling time (|r| <= 1e-8) vs r(0)", xlabel="r(0)", ylabel="settling time (s)")
-    a.legend(); b.legend(); c.legend(ncol=2)
-    fig.suptitle("Figure 1: fixed-time systems of Lemma 1 (L1), Lemma 2 (L2) and Theorem 1 (T1), "
-                 "Remark 3 parameters")
+    c.set(
+        title="(c) settling time (|r| <= 1e-8) vs r(0)", xlabel="r(0)", ylabel="settling time (s)"
+    )
+    a.legend()
+    b.legend()
+    c.legend(ncol=2)
+    fig.suptitle(
+        "Figure 1: fixed-time systems of Lemma 1 (L1), Lemma 2 (L2) and Theorem 1 (T1), "
+        "Remark 3 parameters"
+    )
     return fig
 
 
@@ -93,12 +114,21 @@ def tracking_error(results, case, joint, figure_number):
         keep = tr.t <= 1.0
         inset.plot(tr.t[keep], e[keep], color=COLORS[label], lw=1)
         late = tr.t >= 1.5
-        log.semilogy(tr.t[late], np.maximum(np.abs(e[late]), 1e-13), color=COLORS[label], lw=0.6,
-                     label=label)
+        log.semilogy(
+            tr.t[late],
+            np.maximum(np.abs(e[late]), 1e-13),
+            color=COLORS[label],
+            lw=0.6,
+            label=label,
+        )
     inset.set_title("0-1 s", fontsize=8)
     inset.tick_params(labelsize=7)
     lin.set(xlabel="t (s)", ylabel=f"e{joint + 1} (rad)", title="tracking error")
-    log.set(xlabel="t (s)", ylabel=f"|e{joint + 1}| (rad)", title="steady state, log scale (t >= 1.5 s)")
+    log.set(
+        xlabel="t (s)",
+        ylabel=f"|e{joint + 1}| (rad)",
+        title="steady state, log scale (t >= 1.5 s)",
+    )
     lin.legend(loc="lower right")
     fig.suptitle(f"Figure {figure_number}: joint {joint + 1} tracking error, {case} reference")
     return fig
@@ -112,14 +142,24 @@ def rmse_iae_bars(results, case, paper_rmse, paper_iae, figure_number):
     labels = list(results)
     width = 0.8 / len(labels)
     end = next(iter(results.values())).trajectory.t[-1]
-    for ax, key, paper, title in ((axes[0], "rmse", paper_rmse, f"(a) RMSE, 1.5-{end:g} s (rad)"),
-                                  (axes[1], "iae", paper_iae, "(b) IAE (rad s)")):
+    for ax, key, paper, title in (
+        (axes[0], "rmse", paper_rmse, f"(a) RMSE, 1.5-{end:g} s (rad)"),
+        (axes[1], "iae", paper_iae, "(b) IAE (rad s)"),
+    ):
         for k, label in enumerate(labels):
             x = np.arange(n) + (k - (len(labels) - 1) / 2) * width
-            ax.bar(x, getattr(results[label].metrics, key), width, color=COLORS[label], label=label)
+            ax.bar(
+                x, getattr(results[label].metrics, key), width, color=COLORS[label], label=label
+            )
             if len(paper.get(label, ())) == n:
-                ax.plot(x, paper[label], "k_", ms=12, mew=2,
-                        label="paper (Tables 2-5)" if k == 0 else None)
+                ax.plot(
+                    x,
+                    paper[label],
+                    "k_",
+                    ms=12,
+                    mew=2,
+                    label="paper (Tables 2-5)" if k == 0 else None,
+                )
         ax.set_yscale("log")
         ax.set_xticks(range(n), [f"joint {i + 1}" for i in range(n)])
         ax.set_title(title)
@@ -144,13 +184,17 @@ def torques(results, case, figure_number, zoom=None):
             ax.plot(tr.t, tr.tau[:, i], color=COLORS[label], lw=0.7, label=label)
             keep = (tr.t >= zoom[0]) & (tr.t <= zoom[1])
             inset.step(tr.t[keep], tr.tau[keep, i], where="post", color=COLORS[label], lw=0.9)
-        peak = max(np.abs(r.trajectory.tau[r.trajectory.t >= 0.1, i]).max() for r in results.values())
+        peak = max(
+            np.abs(r.trajectory.tau[r.trajectory.t >= 0.1, i]).max() for r in results.values()
+        )
         ax.set_ylim(-1.2 * peak, 1.2 * peak)  # the start-up spike is in the report, not here
         ax.set_ylabel(f"tau{i + 1} (N m)")
         inset.set_title(f"zoom {zoom[0]:g}-{zoom[1]:g} s (samples held 1 ms)", fontsize=8)
         inset.tick_params(labelsize=7)
     axes[0].legend(ncol=6, loc="lower left")
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle(f"Figure {figure_number}: control torques, {case} reference "
-                 "(y range from t >= 0.1 s; start-up peaks in the report)")
+    fig.suptitle(
+        f"Figure {figure_number}: control torques, {case} reference "
+        "(y range from t >= 0.1 s; start-up peaks in the report)"
+    )
     return fig

@@ -16,17 +16,25 @@ README_FIGURES = ("fig01_fixed_time.png", "fig13_error_joint3_sinusoidal.png")
 
 def headline_table(results) -> str:
     """RMSE and IAE per method and joint for both cases, with measured/paper ratios."""
-    lines = ["| case | method | RMSE j1 (rad) | j2 | j3 | IAE j1 (rad s) | j2 | j3 | RMSE / paper | IAE / paper |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | method | RMSE j1 (rad) | j2 | j3 | IAE j1 (rad s) | j2 | j3 "
+        "| RMSE / paper | IAE / paper |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in results.values():
         if r.spec.label not in PAPER_METHODS:
             continue
         case, m = r.spec.case, r.spec.label
         rr = [a / b for a, b in zip(r.metrics.rmse, PAPER_RMSE[case][m])]
         ri = [a / b for a, b in zip(r.metrics.iae, PAPER_IAE[case][m])]
-        lines.append(f"| {case} | {m} | " + " | ".join(f"{x:.3e}" for x in r.metrics.rmse) + " | "
-                     + " | ".join(f"{x:.3e}" for x in r.metrics.iae) + " | "
-                     + f"{min(rr):.2g}-{max(rr):.2g} | {min(ri):.2g}-{max(ri):.2g} |")
+        lines.append(
+            f"| {case} | {m} | "
+            + " | ".join(f"{x:.3e}" for x in r.metrics.rmse)
+            + " | "
+            + " | ".join(f"{x:.3e}" for x in r.metrics.iae)
+            + " | "
+            + f"{min(rr):.2g}-{max(rr):.2g} | {min(ri):.2g}-{max(ri):.2g} |"
+        )
     return "\n".join(lines)
 
 
@@ -40,15 +48,18 @@ def update_readme(readme, done) -> None:
     for name in README_FIGURES:
         shutil.copyfile(report_dir / "figures" / name, target / name)
     wall = done["wall"]
-    block = "\n".join([
-        START,
-        f"Measured by `fara-drake reproduce` ({wall:.0f} s wall on a 2-core machine); "
-        "the paper's values and every other table are in the report.",
-        "",
-        headline_table(done["results"]),
-        "",
-        *(f"![{name}](docs/figures/{name})" for name in README_FIGURES),
-        END])
+    block = "\n".join(
+        [
+            START,
+            f"Measured by `fara-drake reproduce` ({wall:.0f} s wall on a 2-core machine); "
+            "the paper's values and every other table are in the report.",
+            "",
+            headline_table(done["results"]),
+            "",
+            *(f"![{name}](docs/figures/{name})" for name in README_FIGURES),
+            END,
+        ]
+    )
     text = readme.read_text()
     if START not in text or END not in text:
         raise ValueError(f"{readme}: no {START} ... {END} block to replace")

@@ -8,13 +8,13 @@ from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..sim import metrics as metrics_lib
-from ..controllers import PAPER_METHODS
-from ..runtime.pool import process_pool
-from ..output.results import write_run
 from ..config.scenario import PAPER_CASES
-from ..sim.simulation import Trajectory, resolve_params, simulate
+from ..controllers import PAPER_METHODS
+from ..output.results import write_run
+from ..runtime.pool import process_pool
 from ..runtime.workers import pool_of
+from ..sim import metrics as metrics_lib
+from ..sim.simulation import Trajectory, resolve_params, simulate
 
 QUICK_DURATION = 3.0
 
@@ -26,8 +26,9 @@ class RunSpec:
     label: str  # folder and table name: the method, or a variant such as A4-as-printed
     overrides: dict = field(default_factory=dict)
     duration: float | None = None
-    model: object = None  # a CalibratedModel (fara_drake.optimize.calibrate.model) applied to the case
-
+    model: object = (
+        None  # a CalibratedModel (fara_drake.optimize.calibrate.model) applied to the case
+    )
 
     @property
     def name(self) -> str:
@@ -47,10 +48,15 @@ def paper_specs(quick: bool = False, model=None) -> list[RunSpec]:
     """Both cases x A1-A5, plus A4 with its observer as printed (paper-notes reading 7),
     on the representative model or on `model`."""
     duration = QUICK_DURATION if quick else None
-    specs = [RunSpec(case, m, m, duration=duration, model=model)
-             for case in PAPER_CASES for m in PAPER_METHODS]
-    specs += [RunSpec(case, "A4", "A4-as-printed", {"observer_scaling": "as_printed"}, duration,
-                      model) for case in PAPER_CASES]
+    specs = [
+        RunSpec(case, m, m, duration=duration, model=model)
+        for case in PAPER_CASES
+        for m in PAPER_METHODS
+    ]
+    specs += [
+        RunSpec(case, "A4", "A4-as-printed", {"observer_scaling": "as_printed"}, duration, model)
+        for case in PAPER_CASES
+    ]
     return specs
 
 
@@ -66,8 +72,12 @@ def execute(spec: RunSpec, out_dir: Path) -> RunResult:
     trajectory = simulate(scenario, spec.method, params)
     wall = time.perf_counter() - start
     m = metrics_lib.compute(trajectory)
-    record = write_run(Path(out_dir) / "runs" / spec.name, trajectory, m,
-                       {"label": spec.label, "wall_time": wall, "params": params.as_dict()})
+    record = write_run(
+        Path(out_dir) / "runs" / spec.name,
+        trajectory,
+        m,
+        {"label": spec.label, "wall_time": wall, "params": params.as_dict()},
+    )
     return RunResult(spec, trajectory, m, record, wall)
 
 

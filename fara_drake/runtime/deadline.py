@@ -32,11 +32,11 @@ import threading
 
 from ..errors import RunTimedOut
 
-MIN_SECONDS = 120.0   # never less: a slow machine, a cold import of Drake
-FACTOR = 50.0         # times preflight's estimate of the run's seconds
-GRACE = 10.0          # s after the limit before a hang outside Python ends the process
-HUNG_STATUS = 124     # the exit status of a process ended by the watchdog (as timeout(1))
-MAX_SECONDS = 1e7     # about 116 days: a limit beyond it is no limit
+MIN_SECONDS = 120.0  # never less: a slow machine, a cold import of Drake
+FACTOR = 50.0  # times preflight's estimate of the run's seconds
+GRACE = 10.0  # s after the limit before a hang outside Python ends the process
+HUNG_STATUS = 124  # the exit status of a process ended by the watchdog (as timeout(1))
+MAX_SECONDS = 1e7  # about 116 days: a limit beyond it is no limit
 
 
 def default_timeout(cost) -> float:
@@ -49,10 +49,12 @@ def default_timeout(cost) -> float:
 def check_timeout(value, field: str = "--timeout") -> float:
     """`value` as a limit in seconds; InputError naming `field` unless 0 < value <= MAX."""
     from ..errors import InputError
+
     ok = isinstance(value, (int, float)) and not isinstance(value, bool)
     if not (ok and math.isfinite(value) and 0 < value <= MAX_SECONDS):
-        raise InputError(f"{field} = {value!r}: must be a number of seconds > 0 and at most "
-                         f"{MAX_SECONDS:g}")
+        raise InputError(
+            f"{field} = {value!r}: must be a number of seconds > 0 and at most {MAX_SECONDS:g}"
+        )
     return float(value)
 
 
@@ -70,8 +72,9 @@ def deadline(seconds: float | None, what: str, announce: bool = False):
 
     previous = signal.signal(signal.SIGALRM, expire)
     done = threading.Event()
-    watchdog = threading.Thread(target=_watch, args=(done, seconds, what, announce),
-                                daemon=True, name="deadline-watchdog")
+    watchdog = threading.Thread(
+        target=_watch, args=(done, seconds, what, announce), daemon=True, name="deadline-watchdog"
+    )
     signal.setitimer(signal.ITIMER_REAL, seconds)
     watchdog.start()
     try:
@@ -86,9 +89,11 @@ def _watch(done: threading.Event, seconds: float, what: str, announce: bool) -> 
     if done.wait(seconds + GRACE):
         return
     if announce:
-        line = (f"fara-drake: {what} timed out after {seconds:g} s of wall-clock time and "
-                f"did not return to Python within {GRACE:g} s more (a hang in compiled code); "
-                f"stopped\n")
+        line = (
+            f"fara-drake: {what} timed out after {seconds:g} s of wall-clock time and "
+            f"did not return to Python within {GRACE:g} s more (a hang in compiled code); "
+            f"stopped\n"
+        )
         with contextlib.suppress(OSError):
             os.write(2, line.encode())
     os._exit(1 if announce else HUNG_STATUS)

@@ -23,10 +23,17 @@ def process_pool(jobs: int, fork_if_alone: bool = False) -> ProcessPoolExecutor:
     the main process (fara_drake.runtime.workers.init_worker)."""
     if isinstance(jobs, bool) or not isinstance(jobs, numbers.Integral) or jobs < 1:
         raise ValueError(f"jobs = {jobs!r}: must be a whole number >= 1")
-    alone = fork_if_alone and threading.active_count() == 1 \
+    alone = (
+        fork_if_alone
+        and threading.active_count() == 1
         and "fork" in multiprocessing.get_all_start_methods()
-    return ProcessPoolExecutor(int(jobs), mp_context=multiprocessing.get_context(
-        "fork" if alone else "forkserver"), initializer=init_worker, initargs=(os.getpid(),))
+    )
+    return ProcessPoolExecutor(
+        int(jobs),
+        mp_context=multiprocessing.get_context("fork" if alone else "forkserver"),
+        initializer=init_worker,
+        initargs=(os.getpid(),),
+    )
 
 
 CONNECT_TIMEOUT = 5.0  # s: how long to wait for a Dask scheduler to answer
@@ -38,14 +45,15 @@ def connect(scheduler: str, error=InputError):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise error("--scheduler needs dask.distributed: "
-                    "pip install 'fara-drake[dask]'") from None
+        raise error("--scheduler needs dask.distributed: pip install 'fara-drake[dask]'") from None
     try:
         return Client(scheduler, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError, TypeError) as err:
         reason = str(err).splitlines()[0][:200] if str(err) else type(err).__name__
-        raise error(f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
-                    f"{CONNECT_TIMEOUT:g} s ({reason})") from None
+        raise error(
+            f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
+            f"{CONNECT_TIMEOUT:g} s ({reason})"
+        ) from None
 
 
 class WorkerCrashed(RuntimeError):
@@ -99,6 +107,7 @@ class Executor:
         """One finished job of `futures` (waits for the first)."""
         if self._client is not None:
             from dask.distributed import wait as dask_wait
+
             done = dask_wait(futures, return_when="FIRST_COMPLETED").done
             return next(f for f in futures if f in done)
         settled = next((j for j in futures if j.settled), None)
@@ -116,13 +125,15 @@ class Executor:
         """The job's result; WorkerCrashed if its worker process died running it."""
         if self._client is not None:
             from dask.distributed import KilledWorker
+
             try:
                 return job.result()
             except KilledWorker as err:
                 raise WorkerCrashed(f"the Dask workers running it died ({err})") from None
         if job.crash is not None:
-            raise WorkerCrashed(f"{job.crash.reason} while running it (a crash in Drake or "
-                                f"in the controller)")
+            raise WorkerCrashed(
+                f"{job.crash.reason} while running it (a crash in Drake or in the controller)"
+            )
         return job.future.result()
 
     def _recover(self) -> None:

@@ -19,8 +19,14 @@ class Progress:
         self.start = start if start is not None else time.perf_counter()
         self.bar = None
         if self.stream.isatty():
-            self.bar = tqdm(total=total, initial=initial, desc=desc, file=self.stream,
-                            dynamic_ncols=True, smoothing=0.1)
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                desc=desc,
+                file=self.stream,
+                dynamic_ncols=True,
+                smoothing=0.1,
+            )
             self.bar.start_t -= time.perf_counter() - self.start  # the command's own start
 
     def update(self, message: str = "", done: int | None = None) -> None:
@@ -30,8 +36,7 @@ class Progress:
             self.bar.set_postfix_str(message, refresh=False)
             self.bar.update(step)
             return
-        print(f"[{self.done}/{self.total}] {message} ({self.eta()})", file=self.stream,
-              flush=True)
+        print(f"[{self.done}/{self.total}] {message} ({self.eta()})", file=self.stream, flush=True)
 
     def eta(self) -> str:
         elapsed = time.perf_counter() - self.start
@@ -71,9 +76,8 @@ class MessageProgress:
         done, total = int(match.group(1)), int(match.group(2))
         if self.progress is None or self.progress.total != total or done <= self.progress.done:
             self.close()
-            self.progress = Progress(total, initial=done - 1, stream=self.stream,
-                                     start=self.start)
-        self.progress.update(message[match.end():], done=done)
+            self.progress = Progress(total, initial=done - 1, stream=self.stream, start=self.start)
+        self.progress.update(message[match.end() :], done=done)
         if done >= total:
             self.close()
 
@@ -100,8 +104,10 @@ class StudyProgress:
     def __call__(self, event: dict) -> None:
         if event["kind"] == "start":
             self.bar = Progress(event["total"], self.desc, event["done"], self.stream)
-            self.bar.write(f"{self.header(event)}; storage {hide_password(event['storage'])}"
-                           + (f"; workers on {self.scheduler}" if self.scheduler else ""))
+            self.bar.write(
+                f"{self.header(event)}; storage {hide_password(event['storage'])}"
+                + (f"; workers on {self.scheduler}" if self.scheduler else "")
+            )
         elif event["kind"] == "trial":
             self.bar.update(self.describe(event), done=event["done"])
         elif event["kind"] == "point":  # a step of a phase
@@ -118,6 +124,7 @@ class StudyProgress:
 def hide_password(url: str) -> str:
     """A storage URL fit to print: a database password becomes ***."""
     from sqlalchemy.engine import make_url
+
     try:
         return make_url(url).render_as_string(hide_password=True)
     except Exception:  # not a URL SQLAlchemy parses: the error says so

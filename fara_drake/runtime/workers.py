@@ -24,8 +24,8 @@ import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, wait
-from contextlib import contextmanager
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 _PR_SET_PDEATHSIG = 1
@@ -46,9 +46,12 @@ class WorkerCrash:
                 name = f"signal {-self.exitcode}"
             return f"the worker process was killed by {name}"
         from .deadline import HUNG_STATUS
+
         if self.exitcode == HUNG_STATUS:
-            return ("the worker process was stopped: it was past its time limit and did not "
-                    "return to Python (a hang in compiled code)")
+            return (
+                "the worker process was stopped: it was past its time limit and did not "
+                "return to Python (a hang in compiled code)"
+            )
         if self.exitcode is not None:
             return f"the worker process exited with status {self.exitcode}"
         return "the worker process died"
@@ -62,8 +65,9 @@ def init_worker(main_pid: int) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         except (OSError, AttributeError):
             pass
-    threading.Thread(target=_exit_with, args=(main_pid,), daemon=True,
-                     name="exit-with-main").start()
+    threading.Thread(
+        target=_exit_with, args=(main_pid,), daemon=True, name="exit-with-main"
+    ).start()
 
 
 def _exit_with(main_pid: int) -> None:

@@ -3,8 +3,17 @@ divergence guard, the checks made before a run starts, and the metrics of a run.
 
 from . import metrics
 from .diagram import ScenarioDiagram, build_diagram
-from .simulation import Trajectory, resolve_params, simulate, simulate_stages
 from .preflight import check_inputs, run_cost
+from .simulation import Trajectory, resolve_params, simulate, simulate_stages
 
-__all__ = ["metrics", "ScenarioDiagram", "build_diagram", "Trajectory", "resolve_params",
-           "simulate", "simulate_stages", "check_inputs", "run_cost"]
+__all__ = [
+    "metrics",
+    "ScenarioDiagram",
+    "build_diagram",
+    "Trajectory",
+    "resolve_params",
+    "simulate",
+    "simulate_stages",
+    "check_inputs",
+    "run_cost",
+]

@@ -9,14 +9,14 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from ..plant.actuators import add_actuators
+from ..config.scenario import Scenario
 from ..controllers import make_controller
 from ..controllers.params import ControllerParams
 from ..errors import InputError, ScenarioError
+from ..plant.actuators import add_actuators
 from ..plant.forces import add_applied_forces, set_viscous_friction
 from ..plant.model import add_arm, add_payload, check_fully_actuated
 from ..plant.references import ReferenceSource
-from ..config.scenario import Scenario
 from ..plant.sensors import add_sensors
 
 
@@ -30,8 +30,13 @@ class ScenarioDiagram:
     controller_name: str
 
 
-def build_diagram(scenario: Scenario, controller: str | System,
-                  params: ControllerParams | None = None, *, meshcat=None) -> ScenarioDiagram:
+def build_diagram(
+    scenario: Scenario,
+    controller: str | System,
+    params: ControllerParams | None = None,
+    *,
+    meshcat=None,
+) -> ScenarioDiagram:
     """The closed loop of `scenario` under `controller`: a name (A1-A5, CTC, a registered
     plugin or `module.path:factory`, see fara_drake.controllers), or a user's own System
     with an output port `torque` (or a single output port) and, if it uses them, input
@@ -54,7 +59,9 @@ def build_diagram(scenario: Scenario, controller: str | System,
     for port, source in (("state", measured), ("reference", reference.get_output_port())):
         if ctrl.HasInputPort(port):
             builder.Connect(source, ctrl.GetInputPort(port))
-    command = ctrl.GetOutputPort("torque") if ctrl.HasOutputPort("torque") else ctrl.get_output_port()
+    command = (
+        ctrl.GetOutputPort("torque") if ctrl.HasOutputPort("torque") else ctrl.get_output_port()
+    )
     torque = _add_actuators(builder, command, scenario, n)
     builder.Connect(torque, plant.get_actuation_input_port())
     if ctrl.HasInputPort("applied_torque"):  # a controller that reads what reached the joints
@@ -70,9 +77,11 @@ def build_diagram(scenario: Scenario, controller: str | System,
         loggers["applied_torque"] = LogVectorOutput(torque, builder, period)
     if ctrl.HasOutputPort("sliding_surface"):
         loggers["sliding_surface"] = LogVectorOutput(
-            ctrl.GetOutputPort("sliding_surface"), builder, period)
+            ctrl.GetOutputPort("sliding_surface"), builder, period
+        )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
+
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-{name}")
@@ -90,14 +99,17 @@ def add_scenario_plant(builder, scenario: Scenario, meshcat=None):
     set_viscous_friction(plant, scenario.friction)
     if meshcat is not None:  # drawn live: a link without visuals is drawn as a capsule
         from ..output.capsules import add_link_capsules
+
         for instance in range(1, plant.num_model_instances()):
             add_link_capsules(plant, ModelInstanceIndex(instance))
     plant.Finalize()
     check_fully_actuated(plant, scenario.arm)
     n = plant.num_positions()
     if n != scenario.num_joints:
-        raise ScenarioError(f"reference: the scenario {scenario.name!r} has "
-                            f"{scenario.num_joints} joints; the arm ({scenario.arm.urdf}) has {n}")
+        raise ScenarioError(
+            f"reference: the scenario {scenario.name!r} has "
+            f"{scenario.num_joints} joints; the arm ({scenario.arm.urdf}) has {n}"
+        )
     add_applied_forces(builder, plant, scenario.disturbance, scenario.friction)
     return plant, scene_graph
 
@@ -106,12 +118,25 @@ def _add_measurement(builder, state, scenario: Scenario):
     """The state the controller samples: the plant's through the scenario's sensors
     (noise, quantization, velocity source, delay; fara_drake/plant/sensors.py)."""
     p = scenario.perturbations
-    return add_sensors(builder, state, scenario.sensors, p.noise_q, p.noise_v,
-                       scenario.num_joints, scenario.control_period)
+    return add_sensors(
+        builder,
+        state,
+        scenario.sensors,
+        p.noise_q,
+        p.noise_v,
+        scenario.num_joints,
+        scenario.control_period,
+    )
 
 
 def _add_actuators(builder, torque, scenario: Scenario, n: int):
     """The torque that reaches the joints: the command through the scenario's actuators
     (limit, slew rate, lag; fara_drake/plant/actuators.py)."""
-    return add_actuators(builder, torque, scenario.actuators,
-                         scenario.perturbations.torque_limit, n, scenario.control_period)
+    return add_actuators(
+        builder,
+        torque,
+        scenario.actuators,
+        scenario.perturbations.torque_limit,
+        n,
+        scenario.control_period,
+    )

@@ -25,6 +25,7 @@ class DivergenceGuard:
         """`limits` (limits.JointLimits) and `spec` (limits.LimitSpec): the arm's own
         bounds; without them, +-POSITION_LIMIT and VELOCITY_LIMIT on every joint."""
         from ..plant.limits import JointLimits, LimitSpec, guard_bounds
+
         self._plant = plant
         n = num_joints
         infinite = np.full(n, np.inf)
@@ -56,14 +57,21 @@ class DivergenceGuard:
         beyond the arm's velocity limits, or a divergence beyond the fixed bounds."""
         n, arm = len(x) // 2, self._arm
         j = i % n
-        if i < n and np.isfinite(x[i]) and self._spec.stop and \
-                np.isfinite(arm.lower[j]) and np.isfinite(arm.upper[j]):
+        if (
+            i < n
+            and np.isfinite(x[i])
+            and self._spec.stop
+            and np.isfinite(arm.lower[j])
+            and np.isfinite(arm.upper[j])
+        ):
             return JointLeftRange(t, j + 1, float(arm.lower[j]), float(arm.upper[j]), float(x[i]))
         what = "position" if i < n else "velocity"
         bound = self._limits[i]
         if i >= n and np.isfinite(arm.velocity[j]) and bound < VELOCITY_LIMIT:
-            text = (f"{bound:g} rad/s, {self._spec.velocity_factor:g} x the joint's velocity "
-                    f"limit {arm.velocity[j]:g}")
+            text = (
+                f"{bound:g} rad/s, {self._spec.velocity_factor:g} x the joint's velocity "
+                f"limit {arm.velocity[j]:g}"
+            )
         else:
             text = f"{bound:g}"
         return SimulationDiverged(t, j + 1, f"{what} {x[i]:.4g} beyond the limit {text}")
@@ -79,5 +87,8 @@ class DivergenceGuard:
         n = len(x) // 2
         bad = np.flatnonzero(~np.isfinite(x))
         index = int(bad[0]) if bad.size else int(np.argmax(np.abs(x) / self._limits))
-        return SimulationDiverged(root_context.get_time(), index % n + 1,
-                                  f"the integrator failed ({str(err).splitlines()[0]})")
+        return SimulationDiverged(
+            root_context.get_time(),
+            index % n + 1,
+            f"the integrator failed ({str(err).splitlines()[0]})",
+        )

@@ -52,6 +52,7 @@ def _call_in_child(path: list, controller: str | None, fn, payload: bytes):
     sys.path[:0] = [p for p in path if p not in sys.path]
     if controller is not None:
         from ..controllers import get_method
+
         get_method(controller)
     return fn(*pickle.loads(payload))
 
@@ -61,6 +62,7 @@ def call_isolated(fn, *args, controller: str | None = None):
     name) loaded there first; raises ProcessDied."""
     from ..runtime.pool import process_pool
     from ..runtime.workers import stop_pool
+
     pool = process_pool(1, fork_if_alone=True)
     try:
         future = pool.submit(_call_in_child, list(sys.path), controller, fn, pickle.dumps(args))
@@ -89,5 +91,7 @@ def died_error(died: ProcessDied, controller: str, user_controller: bool) -> Exc
     (ControllerExit, exit 3), or, under a built-in one, a bug below fara-drake's Python."""
     if user_controller:
         return ControllerExit(controller, describe_exit(died.exitcode), "the run was simulated")
-    return RuntimeError(f"the process simulating {controller} {describe_exit(died.exitcode)}: "
-                        f"a crash in Drake or in fara-drake")
+    return RuntimeError(
+        f"the process simulating {controller} {describe_exit(died.exitcode)}: "
+        f"a crash in Drake or in fara-drake"
+    )

@@ -63,8 +63,9 @@ def chattering(t, tau, start: float = RMSE_START) -> np.ndarray:
     return np.mean(np.abs(np.diff(tau[window], axis=0)), axis=0)
 
 
-def compute(trajectory, rmse_start: float = RMSE_START,
-            threshold: float = CONVERGENCE_THRESHOLD) -> Metrics:
+def compute(
+    trajectory, rmse_start: float = RMSE_START, threshold: float = CONVERGENCE_THRESHOLD
+) -> Metrics:
     t, e, tau = trajectory.t, trajectory.e, trajectory.tau
     peak = np.argmax(np.abs(tau), axis=0)
     return Metrics(

@@ -29,16 +29,16 @@ from .diagram import build_diagram
 from .guard import POSITION_LIMIT, VELOCITY_LIMIT
 from .simulator import initial_simulator
 
-MAX_TORQUE = 1e6          # N m: about 700x the FARA AT2's effort limits
+MAX_TORQUE = 1e6  # N m: about 700x the FARA AT2's effort limits
 MAX_MODEL_FACTOR = 100.0  # the nominal model is the arm with every inertia times this
-MAX_PAYLOAD = 1e4         # kg
-MAX_NOISE_Q = 1.0         # rad (std)
-MAX_NOISE_V = 100.0       # rad/s (std)
-MAX_VISCOUS = 1e6         # N m s/rad
+MAX_PAYLOAD = 1e4  # kg
+MAX_NOISE_Q = 1.0  # rad (std)
+MAX_NOISE_V = 100.0  # rad/s (std)
+MAX_VISCOUS = 1e6  # N m s/rad
 MIN_COULOMB_WIDTH = 1e-12  # rad/s: 1 / width is the gain of the smoothed sign
 REFERENCE_SAMPLES = 2001
 
-SECONDS_PER_STEP = 6e-5   # one integration step of the 3-joint arm with a Python controller
+SECONDS_PER_STEP = 6e-5  # one integration step of the 3-joint arm with a Python controller
 MAX_CPU_SECONDS = 6000.0  # about 1e8 steps: started without --yes up to this
 BYTES_PER_LOGGED_VALUE = 8 * 4  # logs, their copy in a Trajectory, the CSV text
 
@@ -49,30 +49,47 @@ def _fail(field: str, value, rule: str):
 
 def check_inputs(scenario, params=None) -> None:
     """Raises ScenarioError for a value that is finite but overflows once used."""
-    _check_bound("model_uncertainty", scenario.model_uncertainty, MAX_MODEL_FACTOR,
-                 "the nominal model is the arm with every inertia scaled by it (paper: 0.9)")
+    _check_bound(
+        "model_uncertainty",
+        scenario.model_uncertainty,
+        MAX_MODEL_FACTOR,
+        "the nominal model is the arm with every inertia scaled by it (paper: 0.9)",
+    )
     _check_disturbance(scenario)
     f = scenario.friction
     _check_bound("friction.viscous", float(np.max(f.viscous)), MAX_VISCOUS, "N m s/rad")
     _check_bound("friction.coulomb", float(np.max(f.coulomb)), MAX_TORQUE, "N m")
     if 0 < f.coulomb_width < MIN_COULOMB_WIDTH:
-        _fail("friction.coulomb_width", f.coulomb_width,
-              f"must be 0 (the exact sign) or >= {MIN_COULOMB_WIDTH:g} rad/s (its inverse is "
-              f"the gain of the smoothed sign, which must stay finite)")
+        _fail(
+            "friction.coulomb_width",
+            f.coulomb_width,
+            f"must be 0 (the exact sign) or >= {MIN_COULOMB_WIDTH:g} rad/s (its inverse is "
+            f"the gain of the smoothed sign, which must stay finite)",
+        )
     p = scenario.perturbations
     _check_bound("perturbations.payload", p.payload, MAX_PAYLOAD, "kg")
-    _check_bound("perturbations.noise_q", p.noise_q, MAX_NOISE_Q,
-                 "rad; more is no measurement of a joint angle")
+    _check_bound(
+        "perturbations.noise_q",
+        p.noise_q,
+        MAX_NOISE_Q,
+        "rad; more is no measurement of a joint angle",
+    )
     _check_bound("perturbations.noise_v", p.noise_v, MAX_NOISE_V, "rad/s")
     if p.tde_delay > scenario.duration:
-        _fail("perturbations.tde_delay", p.tde_delay,
-              f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
-              f"sample of this run)")
+        _fail(
+            "perturbations.tde_delay",
+            p.tde_delay,
+            f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
+            f"sample of this run)",
+        )
     delay = dict(params.as_dict()).get("j") if params is not None else None
     if isinstance(delay, float) and delay > scenario.duration:
-        _fail(f"params.{params.method}.j", delay,
-              f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
-              f"sample of this run)")
+        _fail(
+            f"params.{params.method}.j",
+            delay,
+            f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
+            f"sample of this run)",
+        )
     _check_reference(scenario)
 
 
@@ -89,6 +106,7 @@ def check_buildable(scenario, controller: str, params=None) -> None:
     except ValueError as err:  # a part's own check while the diagram is composed
         raise ScenarioError(str(err)) from None
     from ..plant.limits import JointLimits, check_start
+
     check_start(scenario, JointLimits.of_plant(parts.plant))
     _check_first_sample(scenario, parts, params)
 
@@ -99,6 +117,7 @@ def _check_first_sample(scenario, parts, params) -> None:
     run that 'diverged' at t = 0. (A finite torque, however large, is the run's to report:
     the actuators and Drake's effort limits clip what reaches the joints.)"""
     from ..controllers.base import SampledController
+
     if not isinstance(parts.controller, SampledController):
         return
     simulator = initial_simulator(scenario, parts)
@@ -110,10 +129,16 @@ def _check_first_sample(scenario, parts, params) -> None:
             return
         changed = _changed_params(params)
         error = ParameterError if changed else ScenarioError
-        cause = f"with {changed}" if changed else "with its default parameters, from this initial state"
-        raise error(f"{parts.controller_name}: its first torque (t = 0) on joint {err.joint} is "
-                    f"not finite, {cause}: the parameters must keep the control law finite (a "
-                    f"finite value can still overflow it)") from None
+        cause = (
+            f"with {changed}"
+            if changed
+            else "with its default parameters, from this initial state"
+        )
+        raise error(
+            f"{parts.controller_name}: its first torque (t = 0) on joint {err.joint} is "
+            f"not finite, {cause}: the parameters must keep the control law finite (a "
+            f"finite value can still overflow it)"
+        ) from None
     except Exception:  # anything else is the run's to report, as it reports it
         return
 
@@ -123,8 +148,11 @@ def _changed_params(params) -> str:
     if params is None:
         return ""
     from ..controllers.params import show_value
-    return ", ".join(f"{k} = {show_value(v)} (default {show_value(d)})"
-                     for k, (v, d) in params.changed().items())
+
+    return ", ".join(
+        f"{k} = {show_value(v)} (default {show_value(d)})"
+        for k, (v, d) in params.changed().items()
+    )
 
 
 def _check_bound(field, value, bound, why):
@@ -140,9 +168,12 @@ def _check_disturbance(scenario) -> None:
         peak = abs(d.scale) * np.abs(np.asarray(d.amplitudes, dtype=float)).sum(axis=1)
     if not np.all(peak <= MAX_TORQUE):
         joint = int(np.argmax(~(peak <= MAX_TORQUE)))
-        _fail("disturbance.scale", d.scale,
-              f"d(t) on joint {joint + 1} would reach {float(peak[joint]):.3g} N m; at most "
-              f"{MAX_TORQUE:g} N m is simulated (beyond, only floating-point overflow is measured)")
+        _fail(
+            "disturbance.scale",
+            d.scale,
+            f"d(t) on joint {joint + 1} would reach {float(peak[joint]):.3g} N m; at most "
+            f"{MAX_TORQUE:g} N m is simulated (beyond, only floating-point overflow is measured)",
+        )
 
 
 UNUSED_REFERENCE_FIELDS = {"exponential": ("frequency", "phase"), "sinusoidal": ("rate",)}
@@ -157,8 +188,11 @@ def _check_reference(scenario) -> None:
     defaults = {f.name: f.default for f in dataclasses.fields(ref)}
     for name in UNUSED_REFERENCE_FIELDS.get(ref.kind, ()):
         if getattr(ref, name) != defaults[name]:
-            _fail(f"reference.{name}", getattr(ref, name),
-                  f"a {ref.kind} reference does not use it (leave it at {defaults[name]:g})")
+            _fail(
+                f"reference.{name}",
+                getattr(ref, name),
+                f"a {ref.kind} reference does not use it (leave it at {defaults[name]:g})",
+            )
     t = np.linspace(0.0, scenario.duration, REFERENCE_SAMPLES)[:, None]
     with np.errstate(all="ignore"):
         values = scenario.reference.evaluate(t)
@@ -169,12 +203,17 @@ def _check_reference(scenario) -> None:
         bad = ~(np.abs(value) <= limit) | ~np.isfinite(value)
         if bad.any():
             k, j = np.argwhere(bad)[0]
-            rule = "is not finite" if not np.isfinite(value[k, j]) else \
-                f"is beyond the divergence guard's limit {limit:g}"
-            raise ScenarioError(f"reference: {name} on joint {j + 1} = {value[k, j]:.3g} at "
-                                f"t = {float(t[k, 0]):.3g} s {rule} (reference.kind = "
-                                f"{scenario.reference.kind!r}; check its amplitude, offset, "
-                                f"rate or frequency)")
+            rule = (
+                "is not finite"
+                if not np.isfinite(value[k, j])
+                else f"is beyond the divergence guard's limit {limit:g}"
+            )
+            raise ScenarioError(
+                f"reference: {name} on joint {j + 1} = {value[k, j]:.3g} at "
+                f"t = {float(t[k, 0]):.3g} s {rule} (reference.kind = "
+                f"{scenario.reference.kind!r}; check its amplitude, offset, "
+                f"rate or frequency)"
+            )
 
 
 # ---------------------------------------------------------------------------- the cost
@@ -182,10 +221,9 @@ def _check_reference(scenario) -> None:
 
 @dataclass(frozen=True)
 class Cost:
-    steps: float    # integration steps
+    steps: float  # integration steps
     seconds: float  # CPU seconds (or wall seconds held back by a real-time rate)
-    bytes: float    # memory for one run's logs
-
+    bytes: float  # memory for one run's logs
 
 
 def run_cost(scenario) -> Cost:
@@ -204,8 +242,10 @@ def run_cost(scenario) -> Cost:
 
 def describe(scenario) -> str:
     s = scenario.simulator
-    text = (f"duration = {scenario.duration:g} s, simulator.max_step_size = {s.max_step_size:g} s, "
-            f"control_period = {scenario.control_period:g} s")
+    text = (
+        f"duration = {scenario.duration:g} s, simulator.max_step_size = {s.max_step_size:g} s, "
+        f"control_period = {scenario.control_period:g} s"
+    )
     if s.target_realtime_rate > 0:
         text += f", simulator.target_realtime_rate = {s.target_realtime_rate:g}"
     return text
@@ -224,14 +264,18 @@ def check_cost(cost: Cost, what: str, yes: bool = False) -> None:
     the fields that set its size."""
     memory = physical_memory()
     if not cost.bytes <= 0.5 * memory:
-        raise InputError(f"{what}: one run would log about {_size(cost.bytes)}, more than half "
-                         f"of this machine's {_size(memory)} of memory; shorten the run or "
-                         f"lengthen control_period")
+        raise InputError(
+            f"{what}: one run would log about {_size(cost.bytes)}, more than half "
+            f"of this machine's {_size(memory)} of memory; shorten the run or "
+            f"lengthen control_period"
+        )
     if yes or cost.seconds <= MAX_CPU_SECONDS:
         return
-    raise InputError(f"{what}: about {cost.steps:.3g} integration steps, roughly "
-                     f"{_duration(cost.seconds)} of computing; fara-drake asks before starting "
-                     f"more than {_duration(MAX_CPU_SECONDS)}: pass --yes to run it anyway")
+    raise InputError(
+        f"{what}: about {cost.steps:.3g} integration steps, roughly "
+        f"{_duration(cost.seconds)} of computing; fara-drake asks before starting "
+        f"more than {_duration(MAX_CPU_SECONDS)}: pass --yes to run it anyway"
+    )
 
 
 def _duration(seconds: float) -> str:
@@ -248,4 +292,12 @@ def _size(n: float) -> str:
     return f"{n / 1e9:.3g} GB" if n >= 1e9 else f"{n / 1e6:.3g} MB"
 
 
-__all__ = ["check_inputs", "check_buildable", "run_cost", "check_cost", "Cost", "describe", "InputError"]
+__all__ = [
+    "check_inputs",
+    "check_buildable",
+    "run_cost",
+    "check_cost",
+    "Cost",
+    "describe",
+    "InputError",
+]

@@ -6,15 +6,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config.scenario import Scenario, apply_overrides
 from ..controllers.params import ControllerParams
-from .diagram import build_diagram
-from ..errors import (ControllerExit, ControllerFailure, InputError, ScenarioError,
-                      SimulationDiverged)
-from .guard import DivergenceGuard
+from ..errors import (
+    ControllerExit,
+    ControllerFailure,
+    InputError,
+    ScenarioError,
+    SimulationDiverged,
+)
 from ..plant.limits import JointLimits
+from .diagram import build_diagram
+from .guard import DivergenceGuard
 from .preflight import check_inputs
 from .simulator import initial_simulator
-from ..config.scenario import Scenario, apply_overrides
 
 
 @dataclass
@@ -39,8 +44,9 @@ class Trajectory:
         return self.q_d - self.q
 
 
-def simulate(scenario: Scenario, controller, params: ControllerParams | None = None, *,
-             meshcat=None) -> Trajectory:
+def simulate(
+    scenario: Scenario, controller, params: ControllerParams | None = None, *, meshcat=None
+) -> Trajectory:
     """Simulates `scenario` under `controller` (a method name or a System, see
     `build_diagram`); raises SimulationDiverged on blow-up, ControllerFailure on a bug in
     a control law. With `meshcat`, the arm is drawn live (fara_drake.output.recording saves
@@ -49,8 +55,14 @@ def simulate(scenario: Scenario, controller, params: ControllerParams | None = N
     return trajectory
 
 
-def simulate_stages(scenario: Scenario, controller, params: ControllerParams | None = None,
-                    horizons=(), *, meshcat=None):
+def simulate_stages(
+    scenario: Scenario,
+    controller,
+    params: ControllerParams | None = None,
+    horizons=(),
+    *,
+    meshcat=None,
+):
     """Like `simulate`, but pauses at each of `horizons` (s, before the end) to yield the
     trajectory so far, and yields the whole run last; a caller that stops iterating stops
     the run there (tuning prunes trials this way). Pauses fall on control samples, where
@@ -66,8 +78,13 @@ def simulate_stages(scenario: Scenario, controller, params: ControllerParams | N
         raise ScenarioError(str(err)) from None
     simulator = initial_simulator(scenario, parts)
     context = simulator.get_mutable_context()
-    guard = DivergenceGuard(parts.plant, scenario.num_joints, scenario.control_period,
-                            JointLimits.of_plant(parts.plant), scenario.limits)
+    guard = DivergenceGuard(
+        parts.plant,
+        scenario.num_joints,
+        scenario.control_period,
+        JointLimits.of_plant(parts.plant),
+        scenario.limits,
+    )
     simulator.set_monitor(guard)
     period = scenario.control_period
     steps = int(round(scenario.duration / period))
@@ -75,7 +92,7 @@ def simulate_stages(scenario: Scenario, controller, params: ControllerParams | N
     _guarded(simulator.Initialize, guard, parts, context)
     for k in stops + [steps]:
         # One period past the stop, so the torque computed at t_k is in the log too.
-        _guarded(lambda: simulator.AdvanceTo((k + 1) * period), guard, parts, context)
+        _guarded(lambda k=k: simulator.AdvanceTo((k + 1) * period), guard, parts, context)
         so_far = scenario if k == steps else scenario.replace(duration=k * period)
         yield _record(parts, context, so_far, parts.controller_name, k)
 
@@ -89,8 +106,10 @@ def _guarded(step, guard, parts, context) -> None:
         raise
     except SystemExit as err:  # a controller that tries to end the process
         from ..controllers import exit_call
-        raise ControllerExit(parts.controller_name, exit_call(err),
-                             f"its law ran at t = {context.get_time():.4f} s") from None
+
+        raise ControllerExit(
+            parts.controller_name, exit_call(err), f"its law ran at t = {context.get_time():.4f} s"
+        ) from None
     except RuntimeError as err:
         if guard.diverged is not None:
             raise guard.diverged from None
@@ -118,8 +137,9 @@ def resolve_params(scenario: Scenario, method: str, overrides: dict | None = Non
     the rest), `overrides` ({name: value}), then the TDE-delay perturbation (A5: j, and
     P >= 2 j). Raises ParameterError naming a bad one."""
     if overrides:
-        scenario = apply_overrides(scenario, {f'params."{method}".{k}': v
-                                              for k, v in overrides.items()})
+        scenario = apply_overrides(
+            scenario, {f'params."{method}".{k}': v for k, v in overrides.items()}
+        )
     params = scenario.params_for(method)
     delay = scenario.perturbations.tde_delay
     if delay > 0 and params is not None and {"j", "P"} <= set(params.as_dict()):
@@ -135,10 +155,27 @@ def _record(parts, context, scenario, controller, steps) -> Trajectory:
     x = logs["state"].data()[:, : steps + 1].T.copy()
     r = logs["reference"].data()[:, : steps + 1].T.copy()
     # A logger at t_k sees the state before that instant's update: shift by one sample.
-    tau = logs["torque"].data()[:, 1: steps + 2].T.copy()
-    s = (logs["sliding_surface"].data()[:, 1: steps + 2].T.copy() if "sliding_surface" in logs
-         else None)
-    applied = (logs["applied_torque"].data()[:, 1: steps + 2].T.copy()
-               if "applied_torque" in logs else None)
-    return Trajectory(scenario, controller, t, x[:, :n], x[:, n:], r[:, :n], r[:, n:2 * n],
-                      r[:, 2 * n:], tau, s, applied)
+    tau = logs["torque"].data()[:, 1 : steps + 2].T.copy()
+    s = (
+        logs["sliding_surface"].data()[:, 1 : steps + 2].T.copy()
+        if "sliding_surface" in logs
+        else None
+    )
+    applied = (
+        logs["applied_torque"].data()[:, 1 : steps + 2].T.copy()
+        if "applied_torque" in logs
+        else None
+    )
+    return Trajectory(
+        scenario,
+        controller,
+        t,
+        x[:, :n],
+        x[:, n:],
+        r[:, :n],
+        r[:, n : 2 * n],
+        r[:, 2 * n :],
+        tau,
+        s,
+        applied,
+    )

@@ -11,9 +11,9 @@ an axis on j.
 
 from __future__ import annotations
 
+from ..config.scenario import parse_path
 from ..controllers import get_method
 from ..errors import SweepError
-from ..config.scenario import parse_path
 
 
 def _canonical(method: str, name: str) -> str:
@@ -32,8 +32,9 @@ def targets(axis_name: str, methods) -> list[tuple]:
     if keys[0] == "initial_error":
         return [("q0", *keys[1:])]
     if keys[0] == "perturbations" and keys[1:] == ["tde_delay"]:
-        return [tuple(keys)] + [("params", m, "j") for m in methods
-                                if _has(m, "j") and _has(m, "P")]
+        return [tuple(keys)] + [
+            ("params", m, "j") for m in methods if _has(m, "j") and _has(m, "P")
+        ]
     if keys[0] != "params" or len(keys) < 2:
         return [tuple(keys)]
     if len(keys) == 2 or isinstance(keys[2], int):  # params.NAME: each method that has it
@@ -56,9 +57,11 @@ def check_distinct(axes, methods, source: str) -> None:
         for i, other, theirs in seen:
             clash = next(((a, b) for a in mine for b in theirs if _overlap(a, b)), None)
             if clash:
-                raise SweepError(f"{source}: axis[{j}] {axis.name!r} sets the value that "
-                                 f"axis[{i}] {other!r} sets ({_show(min(clash, key=len))}); "
-                                 f"a point holds one value of it, so give it one axis")
+                raise SweepError(
+                    f"{source}: axis[{j}] {axis.name!r} sets the value that "
+                    f"axis[{i}] {other!r} sets ({_show(min(clash, key=len))}); "
+                    f"a point holds one value of it, so give it one axis"
+                )
         seen.append((j, axis.name, mine))
 
 

@@ -45,6 +45,7 @@ def case_label(case: str) -> str:
 def study_spec(name: str, case: str):
     """The sweep of shipped study `name` with `case` as its base (module docstring)."""
     from .sweep import spec_from_dict
+
     path = STUDIES_DIR / f"{name}.toml"
     data = read_table_file(path, SweepError)
     data["base"] = case_source(case)
@@ -69,29 +70,33 @@ def initial_error_axes(axes: list, base: str, source: str) -> list[dict]:
         lo = max(low, q_d0[i] - limits.upper[i] + INSIDE)
         hi = min(high, q_d0[i] - limits.lower[i] - INSIDE)
         if not lo < hi:
-            raise SweepError(f"{source}: initial_error[{i}]: no error in [{low:g}, {high:g}] "
-                             f"starts joint {i + 1} inside its range {limits.range_text(i)} "
-                             f"(q_d(0) = {q_d0[i]:.3g} rad)")
+            raise SweepError(
+                f"{source}: initial_error[{i}]: no error in [{low:g}, {high:g}] "
+                f"starts joint {i + 1} inside its range {limits.range_text(i)} "
+                f"(q_d(0) = {q_d0[i]:.3g} rad)"
+            )
         out.append({"name": f"initial_error[{i}]", "range": [float(lo), float(hi)]})
     return out
 
 
 def _limits(scenario) -> JointLimits:
     from ..plant.model import make_plant
+
     try:
         return JointLimits.of_plant(make_plant(scenario.arm))
     except ValueError as err:
         raise SweepError(f"case: {err}") from None
 
 
-
 def study_specs(name: str, case: str | None = None) -> list:
     """The sweeps study `name` runs (realworld: its four parts on each case), on `case`
     if given: what the command line checks and prices before starting it."""
     from .sweep import load_spec
+
     if name != "realworld":
         return [study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")]
     from .realworld import CASES, PARTS, part_spec
+
     cases = [case_source(case)] if case else list(CASES)
     specs = []
     for part in PARTS:

@@ -7,8 +7,11 @@ import numpy as np
 
 from ..output.plotting import COLORS, save, styled, subplots
 
-PLOTTED = (("rmse", "RMSE (rad)"), ("convergence_time", "convergence time (s)"),
-           ("chattering", "chattering (N m)"))
+PLOTTED = (
+    ("rmse", "RMSE (rad)"),
+    ("convergence_time", "convergence time (s)"),
+    ("chattering", "chattering (N m)"),
+)
 
 
 def worst(rows, key):
@@ -16,7 +19,7 @@ def worst(rows, key):
     convergence time, where any joint never converged (stored as null / empty)."""
     out = []
     for r in rows:
-        values = [r[k] for k in r if k.startswith(key) and k[len(key):].isdigit()]
+        values = [r[k] for k in r if k.startswith(key) and k[len(key) :].isdigit()]
         values = [v if isinstance(v, (int, float)) else np.nan for v in values]
         ok = values and r.get("status") == "ok"
         out.append(float(np.max(values)) if ok else np.nan)
@@ -46,8 +49,14 @@ def write_plots(spec, rows, folder) -> list[str]:
                 mask = np.array([r["method"] == method for r in rows])
                 order = np.argsort(x[mask])
                 style = "o" if axis.random else "o-"
-                ax.plot(x[mask][order], y[mask][order], style, ms=3, color=COLORS.get(method),
-                        label=method)
+                ax.plot(
+                    x[mask][order],
+                    y[mask][order],
+                    style,
+                    ms=3,
+                    color=COLORS.get(method),
+                    label=method,
+                )
             ax.set(xlabel=axis.name, ylabel=f"max over joints: {label}")
             if key != "convergence_time":
                 ax.set_yscale("log")

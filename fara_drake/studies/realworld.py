@@ -13,12 +13,12 @@ import numpy as np
 from matplotlib.ticker import NullFormatter
 
 from ..config.presets import preset_overrides
-from ..resources import scenarios_dir
-from ..output.results import atomic_write_text
 from ..config.scenario import apply_overrides
-from .sweep import run_sweep, spec_from_dict
 from ..output.plotting import COLORS, save, styled, subplots
+from ..output.results import atomic_write_text
+from ..resources import scenarios_dir
 from .plots import scalar, worst
+from .sweep import run_sweep, spec_from_dict
 
 STUDIES_DIR = scenarios_dir() / "studies"
 PARTS = ("torque-limit", "noise", "encoder", "preset")
@@ -41,22 +41,39 @@ def part_spec(part: str, case: str, duration=None, values_per_axis=None):
     if preset:
         spec = dataclasses.replace(spec, base=apply_overrides(spec.base, preset_overrides(preset)))
     if values_per_axis:
-        spec = dataclasses.replace(spec, axes=tuple(
-            dataclasses.replace(a, values=_thin(a.values, values_per_axis)) for a in spec.axes))
+        spec = dataclasses.replace(
+            spec,
+            axes=tuple(
+                dataclasses.replace(a, values=_thin(a.values, values_per_axis)) for a in spec.axes
+            ),
+        )
     return spec
 
 
 def _thin(values, k):
     if len(values) <= k:
         return values
-    return tuple(values[i] for i in np.unique(np.linspace(0, len(values) - 1, k).round().astype(int)))
+    return tuple(
+        values[i] for i in np.unique(np.linspace(0, len(values) - 1, k).round().astype(int))
+    )
 
 
-def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, duration=None,
-                        values_per_axis=None, cases=CASES, parts=PARTS, timeout=None) -> Path:
+def run_realworld_study(
+    out=None,
+    jobs=None,
+    scheduler=None,
+    progress=None,
+    *,
+    duration=None,
+    values_per_axis=None,
+    cases=CASES,
+    parts=PARTS,
+    timeout=None,
+) -> Path:
     """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md."""
     from ..output.ownership import claim
     from .on_case import case_label, case_source
+
     out = claim(out or "results/studies/realworld", "study")
     results = {}
     for part in parts:
@@ -65,18 +82,22 @@ def run_realworld_study(out=None, jobs=None, scheduler=None, progress=None, *, d
             spec = part_spec(part, case_source(case), duration, values_per_axis)
             if progress:
                 progress(f"realworld {part}, {label}:")
-            results[part, label] = spec, run_sweep(spec, out / part / label, jobs, scheduler,
-                                                   progress, timeout=timeout)
+            results[part, label] = (
+                spec,
+                run_sweep(spec, out / part / label, jobs, scheduler, progress, timeout=timeout),
+            )
     lines = summarize(results, out)
     return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
 
 
 # ---- summary ---------------------------------------------------------------------------
 
+
 def tracks(row) -> bool:
     return row.get("status") == "ok" and all(
         isinstance(row.get(f"rmse{j}"), (int, float)) and row[f"rmse{j}"] < TRACKS
-        for j in _joints(row))
+        for j in _joints(row)
+    )
 
 
 def _joints(row):
@@ -96,20 +117,30 @@ def _worst(row, key) -> float:
 
 
 def summarize(results, out: Path) -> list[str]:
-    cases = sorted({c for _, c in results}, key=lambda c: (c not in CASES, CASES.index(c)
-                                                           if c in CASES else c))
+    cases = sorted(
+        {c for _, c in results},
+        key=lambda c: (c not in CASES, CASES.index(c) if c in CASES else c),
+    )
     n_runs = sum(len(rows) for _, rows in results.values())
     n_ok = sum(r["status"] == "ok" for _, rows in results.values() for r in rows)
-    lines = ["# Study: realworld", "",
-             f"{n_runs} closed-loop runs ({n_ok} completed, the rest diverged or failed) of "
-             f"A1-A5 (Table 1's gains) and A5R (its documented defaults) on "
-             f"{' and '.join(cases)}; specs `scenarios/studies/realworld-*.toml`, tables "
-             "`<part>/<case>/results.csv`. \"Tracks\": RMSE (1.5 s to the end) below "
-             f"{TRACKS:g} rad on every joint. Values per joint are joint 1 / 2 / ...; figures "
-             "show the worst joint (x: diverged or failed). Torques are the controllers' "
-             "commands (a limited actuator delivers at most its limit).", ""]
-    for part, writer in (("torque-limit", _torque_limit), ("noise", _noise),
-                         ("encoder", _encoder), ("preset", _preset)):
+    lines = [
+        "# Study: realworld",
+        "",
+        f"{n_runs} closed-loop runs ({n_ok} completed, the rest diverged or failed) of "
+        f"A1-A5 (Table 1's gains) and A5R (its documented defaults) on "
+        f"{' and '.join(cases)}; specs `scenarios/studies/realworld-*.toml`, tables "
+        '`<part>/<case>/results.csv`. "Tracks": RMSE (1.5 s to the end) below '
+        f"{TRACKS:g} rad on every joint. Values per joint are joint 1 / 2 / ...; figures "
+        "show the worst joint (x: diverged or failed). Torques are the controllers' "
+        "commands (a limited actuator delivers at most its limit).",
+        "",
+    ]
+    for part, writer in (
+        ("torque-limit", _torque_limit),
+        ("noise", _noise),
+        ("encoder", _encoder),
+        ("preset", _preset),
+    ):
         present = {c: results[part, c] for c in cases if (part, c) in results}
         if present:
             lines += writer(present, out)
@@ -121,8 +152,11 @@ def _methods(spec):
 
 
 def _by(rows, method, **values):
-    return [r for r in rows if r["method"] == method and all(
-        scalar(r[k]) == v for k, v in values.items())]
+    return [
+        r
+        for r in rows
+        if r["method"] == method and all(scalar(r[k]) == v for k, v in values.items())
+    ]
 
 
 def _torque_limit(present, out):
@@ -130,9 +164,12 @@ def _torque_limit(present, out):
     lines = ["## (a) Torque limit (the same on every joint)", ""]
     for case, (spec, rows) in present.items():
         limits = sorted({scalar(r[axis]) for r in rows})
-        lines += [f"### {case}", "", "| method | tracks from (N m) | " +
-                  " | ".join(f"{v:g}" for v in limits) + " |",
-                  "|---|---|" + "---|" * len(limits)]
+        lines += [
+            f"### {case}",
+            "",
+            "| method | tracks from (N m) | " + " | ".join(f"{v:g}" for v in limits) + " |",
+            "|---|---|" + "---|" * len(limits),
+        ]
         for m in _methods(spec):
             ok = {v: any(tracks(r) for r in _by(rows, m, **{axis: v})) for v in limits}
             above = [v for i, v in enumerate(limits) if all(ok[u] for u in limits[i:])]
@@ -162,21 +199,38 @@ def _noise(present, out):
         if (nq, nv) not in pairs:  # a shrunk sweep: its largest noise instead
             nq, nv = max(pairs)
         at_point = [r for r in rows if scalar(r[q_axis]) == nq and scalar(r[v_axis]) == nv]
-        lines += [f"### {case}: noise_q = {nq:g} rad, noise_v = {nv:g} rad/s", "",
-                  "| method | RMSE (rad) | chattering (N m) | peak command (N m) |", "|---|---|---|---|"]
+        lines += [
+            f"### {case}: noise_q = {nq:g} rad, noise_v = {nv:g} rad/s",
+            "",
+            "| method | RMSE (rad) | chattering (N m) | peak command (N m) |",
+            "|---|---|---|---|",
+        ]
         for m in _methods(spec):
             for r in (x for x in at_point if x["method"] == m):
-                lines.append(f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
-                             f"{_cell(r, 'max_abs_torque')} |")
+                lines.append(
+                    f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
+                    f"{_cell(r, 'max_abs_torque')} |"
+                )
         lines.append("")
     figures, (nq, nv) = [], NOISE_POINT
-    for axis, fixed, label, name in ((q_axis, (v_axis, nv), "noise on q (rad)", "noise_q"),
-                                     (v_axis, (q_axis, nq), "noise on qdot (rad/s)", "noise_v")):
-        sub = {c: (s, [r for r in rows if scalar(r[fixed[0]]) == fixed[1]])
-               for c, (s, rows) in present.items()}
+    for axis, fixed, label, name in (
+        (q_axis, (v_axis, nv), "noise on q (rad)", "noise_q"),
+        (v_axis, (q_axis, nq), "noise on qdot (rad/s)", "noise_v"),
+    ):
+        sub = {
+            c: (s, [r for r in rows if scalar(r[fixed[0]]) == fixed[1]])
+            for c, (s, rows) in present.items()
+        }
         if any(rows for _, rows in sub.values()):
-            figures.append(_figure(sub, axis, f"{label}, {fixed[0].split('.')[1]} = {fixed[1]:g}",
-                                   out / f"plots/{name}.png", logx=True))
+            figures.append(
+                _figure(
+                    sub,
+                    axis,
+                    f"{label}, {fixed[0].split('.')[1]} = {fixed[1]:g}",
+                    out / f"plots/{name}.png",
+                    logx=True,
+                )
+            )
     return lines + [f"![noise]({f})" for f in figures] + [""]
 
 
@@ -185,44 +239,70 @@ def _encoder(present, out):
     lines = ["## (c) Encoder quantization (velocity = backward difference of the counts)", ""]
     for case, (spec, rows) in present.items():
         counts = sorted({scalar(r[axis]) for r in rows})
-        lines += [f"### {case}", "", "| method | " + " | ".join(
-            f"{int(np.log2(c))} bit" for c in counts) + " |", "|---|" + "---|" * len(counts)]
+        lines += [
+            f"### {case}",
+            "",
+            "| method | " + " | ".join(f"{int(np.log2(c))} bit" for c in counts) + " |",
+            "|---|" + "---|" * len(counts),
+        ]
         for m in _methods(spec):
             cells = []
             for c in counts:
                 r = _by(rows, m, **{axis: c})
-                cells.append(f"{_short(r[0])}, {_worst(r[0], 'chattering'):.1e} N m"
-                             if r and r[0]["status"] == "ok" else (_short(r[0]) if r else "-"))
+                cells.append(
+                    f"{_short(r[0])}, {_worst(r[0], 'chattering'):.1e} N m"
+                    if r and r[0]["status"] == "ok"
+                    else (_short(r[0]) if r else "-")
+                )
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
         lines += ["", "Cells: worst-joint RMSE (rad), worst-joint chattering.", ""]
-    name = _figure(present, axis, "encoder resolution (bits per revolution)",
-                   out / "plots/encoder.png", x_of=lambda c: np.log2(c))
+    name = _figure(
+        present,
+        axis,
+        "encoder resolution (bits per revolution)",
+        out / "plots/encoder.png",
+        x_of=lambda c: np.log2(c),
+    )
     return lines + [f"![encoder]({name})", ""]
 
 
 def _preset(present, out):
     lines = ["## (d) The realistic preset (`scenarios/realistic.toml`, models/README.md)", ""]
     for case, (spec, rows) in present.items():
-        lines += [f"### {case}", "",
-                  "| method | RMSE (rad) | chattering (N m) | peak command (N m) | convergence (s) |",
-                  "|---|---|---|---|---|"]
+        lines += [
+            f"### {case}",
+            "",
+            "| method | RMSE (rad) | chattering (N m) | peak command (N m) | convergence (s) |",
+            "|---|---|---|---|---|",
+        ]
         for m in _methods(spec):
             for r in (x for x in rows if x["method"] == m):
-                lines.append(f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
-                             f"{_cell(r, 'max_abs_torque')} | {_cell(r, 'convergence_time')} |")
-        lines += [""] + _winner(rows, "rmse", "worst-joint RMSE") + _winner(
-            rows, "chattering", "worst-joint chattering") + [""]
+                lines.append(
+                    f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
+                    f"{_cell(r, 'max_abs_torque')} | {_cell(r, 'convergence_time')} |"
+                )
+        lines += (
+            [""]
+            + _winner(rows, "rmse", "worst-joint RMSE")
+            + _winner(rows, "chattering", "worst-joint chattering")
+            + [""]
+        )
     return lines
 
 
 def _winner(rows, key, label) -> list[str]:
-    scored = sorted((_worst(r, key), r["method"]) for r in rows
-                    if r["status"] == "ok" and np.isfinite(_worst(r, key)))
+    scored = sorted(
+        (_worst(r, key), r["method"])
+        for r in rows
+        if r["status"] == "ok" and np.isfinite(_worst(r, key))
+    )
     if len(scored) < 2:
         return [f"- {label}: fewer than two methods completed."]
     (best, m1), (second, m2) = scored[:2]
-    return [f"- Lowest {label}: **{m1}** ({best:.2e}), {second / best:.1f} x below the "
-            f"runner-up {m2} ({second:.2e})."]
+    return [
+        f"- Lowest {label}: **{m1}** ({best:.2e}), {second / best:.1f} x below the "
+        f"runner-up {m2} ({second:.2e})."
+    ]
 
 
 @styled
@@ -232,8 +312,9 @@ def _figure(present, axis, xlabel, path: Path, logx=False, x_of=None) -> str:
     fig, axes = subplots(len(cases), 2, figsize=(11, 3.6 * len(cases)), squeeze=False)
     for row_axes, case in zip(axes, cases):
         spec, rows = present[case]
-        for ax, (key, label) in zip(row_axes, (("rmse", "RMSE (rad)"),
-                                               ("chattering", "chattering (N m)"))):
+        for ax, (key, label) in zip(
+            row_axes, (("rmse", "RMSE (rad)"), ("chattering", "chattering (N m)"))
+        ):
             _plot_metric(ax, spec, rows, axis, key, x_of)
             ax.set(xlabel=xlabel, ylabel=f"worst joint: {label}", title=case, yscale="log")
             if logx:

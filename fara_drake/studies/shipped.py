@@ -8,24 +8,38 @@ from pathlib import Path
 
 import numpy as np
 
-from ..paper.fixed_time import a5_settling_bounds
-from ..resources import scenarios_dir
+from ..output.ownership import claim
 from ..output.plotting import COLORS, save, styled, subplots
 from ..output.results import atomic_write_text
+from ..paper.fixed_time import a5_settling_bounds
+from ..resources import scenarios_dir
 from ..sim.simulation import resolve_params
-from .sweep import load_spec, run_sweep
 from .on_case import study_spec
 from .plots import scalar, worst, write_plots
+from .sweep import load_spec, run_sweep
 
 STUDIES_DIR = scenarios_dir() / "studies"
-STUDIES = ("initial-conditions", "initial-conditions-6dof", "noise", "saturation", "payload", "realworld")
+STUDIES = (
+    "initial-conditions",
+    "initial-conditions-6dof",
+    "noise",
+    "saturation",
+    "payload",
+    "realworld",
+)
 
 
-from ..output.ownership import claim
-
-
-def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progress=None,
-              case=None, timeout=None) -> Path:
+def run_study(
+    name,
+    *,
+    out=None,
+    jobs=None,
+    scheduler=None,
+    samples=None,
+    progress=None,
+    case=None,
+    timeout=None,
+) -> Path:
     """Runs a study's sweep and writes DIR/SUMMARY.md; returns its path. The
     initial-conditions studies (any arm) get the convergence-time summary. With `case`
     (a paper case or a scenario file) the study runs on it (studies/on_case.py)."""
@@ -33,8 +47,10 @@ def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progre
         raise ValueError(f"study = {name!r}: must be one of {', '.join(STUDIES)}")
     if name == "realworld":  # four sweeps on both cases: fara_drake/studies/realworld.py
         from .realworld import CASES, run_realworld_study
-        return run_realworld_study(out, jobs, scheduler, progress,
-                                   cases=(case,) if case else CASES, timeout=timeout)
+
+        return run_realworld_study(
+            out, jobs, scheduler, progress, cases=(case,) if case else CASES, timeout=timeout
+        )
     spec = study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")
     if samples:
         spec = dataclasses.replace(spec, samples=samples)
@@ -42,9 +58,14 @@ def run_study(name, *, out=None, jobs=None, scheduler=None, samples=None, progre
     rows = run_sweep(spec, out, jobs, scheduler, progress, timeout=timeout)
     plots = write_plots(spec, rows, out)
     on = f" on `{case}`" if case else ""
-    lines = [f"# Study: {name}", "", f"{len(rows)} closed-loop runs, "
-             f"{sum(r['status'] == 'ok' for r in rows)} completed; spec "
-             f"`scenarios/studies/{name}.toml`{on}, table `results.csv`.", ""]
+    lines = [
+        f"# Study: {name}",
+        "",
+        f"{len(rows)} closed-loop runs, "
+        f"{sum(r['status'] == 'ok' for r in rows)} completed; spec "
+        f"`scenarios/studies/{name}.toml`{on}, table `results.csv`.",
+        "",
+    ]
     if name.startswith("initial-conditions"):
         lines += _initial_conditions(spec, rows, out)
     else:
@@ -70,26 +91,47 @@ def _initial_conditions(spec, rows, out: Path) -> list[str]:
     norm = np.array([np.linalg.norm([r[k] for k in varied]) for r in rows])
     conv = worst(rows, "convergence_time")
     fig, ax = subplots(figsize=(8, 5))
-    lines = ["| method | runs | converged | largest convergence time (s) | median (s) | "
-             "slope vs initial error (s/rad) |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| method | runs | converged | largest convergence time (s) | median (s) | "
+        "slope vs initial error (s/rad) |",
+        "|---|---|---|---|---|---|",
+    ]
     for m in spec.methods:
         mask = np.array([r["method"] == m for r in rows])
         ok = mask & np.isfinite(conv)
-        ax.plot(norm[mask], np.where(np.isfinite(conv[mask]), conv[mask], np.nan), "o", ms=3,
-                color=COLORS.get(m), label=m)
+        ax.plot(
+            norm[mask],
+            np.where(np.isfinite(conv[mask]), conv[mask], np.nan),
+            "o",
+            ms=3,
+            color=COLORS.get(m),
+            label=m,
+        )
         slope = np.polyfit(norm[ok], conv[ok], 1)[0] if ok.sum() > 2 else np.nan
-        lines.append(f"| {m} | {mask.sum()} | {ok.sum()} | {np.max(conv[ok]) if ok.any() else np.nan:.3f} | "
-                     f"{np.median(conv[ok]) if ok.any() else np.nan:.3f} | {slope:.3f} |")
+        lines.append(
+            f"| {m} | {mask.sum()} | {ok.sum()} | "
+            f"{np.max(conv[ok]) if ok.any() else np.nan:.3f} | "
+            f"{np.median(conv[ok]) if ok.any() else np.nan:.3f} | {slope:.3f} |"
+        )
     ax.axhline(t_max, color="k", ls="--", label=f"A5 T_max (eq 44) = {t_max:.3f} s")
-    ax.set(xlabel="initial error norm ||e(0)|| (rad)", ylabel="convergence time, slowest joint (s)",
-           title="Convergence time (|e| < 1e-3 rad) against the initial error")
+    ax.set(
+        xlabel="initial error norm ||e(0)|| (rad)",
+        ylabel="convergence time, slowest joint (s)",
+        title="Convergence time (|e| < 1e-3 rad) against the initial error",
+    )
     ax.legend()
     save(fig, out / "plots/convergence_vs_initial_error.png")
-    return [f"A5's guaranteed bound T_max (eq 44) = {t_max:.4f} s, from the base scenario's A5 "
+    return (
+        [
+            f"A5's guaranteed bound T_max (eq 44) = {t_max:.4f} s, from the base scenario's A5 "
             f"parameters on its {n} joints. Initial errors on {len(varied)} of them. "
             "Convergence: first time after which |e| < 1e-3 rad on every joint (slowest joint "
-            "shown).", ""] + lines + [
-        "", "![convergence](plots/convergence_vs_initial_error.png)", ""]
+            "shown).",
+            "",
+        ]
+        + lines
+        + ["", "![convergence](plots/convergence_vs_initial_error.png)", ""]
+    )
 
 
 def _mean(values) -> str:
@@ -107,16 +149,24 @@ def _by_axis(spec, rows) -> list[str]:
             values = sorted({scalar(r[axis.name]) for r in rows})
         except (TypeError, ValueError):
             continue
-        lines += [f"Worst joint per run, against `{axis.name}` (mean over the other axes; "
-                  "convergence: |e| < 1e-3 rad on every joint, \"never\" if any run did not):", "",
-                  "| " + axis.name + " | method | ok | RMSE (rad) | convergence (s) | chattering (N m) | peak torque (N m) |",
-                  "|---|---|---|---|---|---|---|"]
-        metrics = {k: worst(rows, k) for k in ("rmse", "convergence_time", "chattering", "max_abs_torque")}
+        lines += [
+            f"Worst joint per run, against `{axis.name}` (mean over the other axes; "
+            'convergence: |e| < 1e-3 rad on every joint, "never" if any run did not):',
+            "",
+            "| " + axis.name + " | method | ok | RMSE (rad) | convergence (s) | chattering (N m) "
+            "| peak torque (N m) |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        metrics = {
+            k: worst(rows, k) for k in ("rmse", "convergence_time", "chattering", "max_abs_torque")
+        }
         for v in values:
             for m in spec.methods:
                 mask = np.array([r["method"] == m and scalar(r[axis.name]) == v for r in rows])
                 ok = mask & np.isfinite(metrics["rmse"])
                 cells = [_mean(metrics[k][ok]) for k in metrics]
-                lines.append(f"| {v:g} | {m} | {ok.sum()}/{mask.sum()} | " + " | ".join(cells) + " |")
+                lines.append(
+                    f"| {v:g} | {m} | {ok.sum()}/{mask.sum()} | " + " | ".join(cells) + " |"
+                )
         lines.append("")
     return lines

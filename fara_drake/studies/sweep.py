@@ -9,7 +9,7 @@ A spec (TOML) names a base scenario, the methods and the axes to vary:
     seed = 1                       # ... from this seed
 
     [[axis]]
-    name = "perturbations.noise_q" # any override path of fara_drake.config.scenario.apply_overrides
+    name = "perturbations.noise_q" # any path of fara_drake.config.scenario.apply_overrides
     values = [0.0, 1e-5, 1e-4]     # (a field, q0[i], params.A5.a, initial_error[i], ...);
                                    # "params.NAME" sets NAME for each method that has it
     [[axis]]
@@ -37,13 +37,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config.scenario import (
+    PAPER_CASES,
+    Scenario,
+    apply_overrides,
+    load_scenario,
+    read_table_file,
+    to_dict,
+)
 from ..controllers import get_method
 from ..errors import InputError, ParameterError, SweepError
 from ..output.ownership import claim
 from ..output.results import atomic_write_text, json_safe, remove_leftovers
 from .axes import check_distinct
-from ..config.scenario import (PAPER_CASES, Scenario, apply_overrides, load_scenario,
-                       read_table_file, to_dict)
 
 METRIC_KEYS = ("rmse", "iae", "convergence_time", "chattering", "max_abs_torque")
 SPEC_KEYS = {"base", "methods", "duration", "samples", "seed", "axis", "name"}
@@ -96,29 +102,36 @@ def load_spec(path, base: str | None = None, yes: bool = True) -> SweepSpec:
     working folder) replaces its base scenario; `yes`: see spec_from_dict."""
     path = Path(path)
     if not path.is_file():  # a FIFO or a device would block the read, a folder fail it
-        raise SweepError(f"sweep spec {str(path)!r}: "
-                         + ("not a regular file" if path.exists() else "no such file"))
+        raise SweepError(
+            f"sweep spec {str(path)!r}: "
+            + ("not a regular file" if path.exists() else "no such file")
+        )
     data = read_table_file(path, SweepError)
     if base is not None:
         data["base"] = base if base in PAPER_CASES else str(Path(base).resolve())
     return spec_from_dict(data, path.parent, source=str(path), yes=yes)
 
 
-def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep",
-                   yes: bool = True) -> SweepSpec:
+def spec_from_dict(
+    data: dict, folder: Path = Path("."), source: str = "sweep", yes: bool = True
+) -> SweepSpec:
     """The spec of `data`, every axis value checked. Unless `yes`, a sweep whose points
     cost more than preflight.MAX_CPU_SECONDS at the base run's cost is refused before its
     values are checked one by one (`check_work`)."""
     unknown = sorted(set(data) - SPEC_KEYS)
     if unknown:
-        raise SweepError(f"{source}: unknown field {unknown[0]!r} (known: {', '.join(sorted(SPEC_KEYS))})")
+        raise SweepError(
+            f"{source}: unknown field {unknown[0]!r} (known: {', '.join(sorted(SPEC_KEYS))})"
+        )
     base_name = data.get("base", "sinusoidal")
     for key in ("base", "name"):
         if key in data and not (isinstance(data[key], str) and data[key].strip()):
             raise SweepError(f"{source}: {key} = {data[key]!r}: expected a non-empty string")
     if not isinstance(data.get("axis", []), list):
-        raise SweepError(f"{source}: axis = {data['axis']!r}: expected [[axis]] tables, each "
-                         f"with a name and values or a range")
+        raise SweepError(
+            f"{source}: axis = {data['axis']!r}: expected [[axis]] tables, each "
+            f"with a name and values or a range"
+        )
     try:
         base = load_scenario(base_name if base_name in PAPER_CASES else folder / base_name)
         if "duration" in data:
@@ -127,7 +140,7 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep",
         raise SweepError(f"{source}: base: {err}") from None
     methods = data.get("methods", ["A1", "A2", "A3", "A4", "A5"])
     if not isinstance(methods, list) or not methods:
-        raise SweepError(f"{source}: methods = {methods!r}: expected a list such as [\"A1\", \"A5\"]")
+        raise SweepError(f'{source}: methods = {methods!r}: expected a list such as ["A1", "A5"]')
     for m in methods:
         try:
             get_method(m)
@@ -140,8 +153,9 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "sweep",
             raise SweepError(f"{source}: {key} = {value!r}: expected a whole number >= 0")
     if any(a.random for a in axes) and samples < 1:
         raise SweepError(f"{source}: samples = {samples!r}: random axes need samples >= 1")
-    spec = SweepSpec(base, tuple(methods), axes, samples, seed,
-                     str(data.get("name", Path(source).stem)))
+    spec = SweepSpec(
+        base, tuple(methods), axes, samples, seed, str(data.get("name", Path(source).stem))
+    )
     check_size(spec, source)
     if not yes:
         check_work(spec, source)
@@ -163,11 +177,15 @@ def check_size(spec: SweepSpec, source: str = "sweep") -> None:
     """A sweep is held in memory point by point: refuse one that cannot be."""
     count = count_points(spec)
     if count > MAX_POINTS:
-        sizes = " x ".join([f"{len(spec.methods)} methods"] + [
-            f"{len(a.values)} {a.name}" for a in spec.axes if not a.random] + (
-            [f"samples = {spec.samples}"] if any(a.random for a in spec.axes) else []))
-        raise SweepError(f"{source}: {sizes} = {count:.3g} points; a sweep holds at most "
-                         f"{MAX_POINTS:g} (split it into several sweeps)")
+        sizes = " x ".join(
+            [f"{len(spec.methods)} methods"]
+            + [f"{len(a.values)} {a.name}" for a in spec.axes if not a.random]
+            + ([f"samples = {spec.samples}"] if any(a.random for a in spec.axes) else [])
+        )
+        raise SweepError(
+            f"{source}: {sizes} = {count:.3g} points; a sweep holds at most "
+            f"{MAX_POINTS:g} (split it into several sweeps)"
+        )
 
 
 def check_work(spec: SweepSpec, source: str = "sweep") -> None:
@@ -175,10 +193,14 @@ def check_work(spec: SweepSpec, source: str = "sweep") -> None:
     times the base run's cost is beyond preflight.MAX_CPU_SECONDS, before any axis value
     is applied: checking a million values one by one takes minutes."""
     from ..sim.preflight import Cost, check_cost, run_cost
+
     base, count = run_cost(spec.base), count_points(spec)
     try:
-        check_cost(Cost(base.steps * count, base.seconds * count, base.bytes),
-                   f"{source}: {count} points at the base run's cost", yes=False)
+        check_cost(
+            Cost(base.steps * count, base.seconds * count, base.bytes),
+            f"{source}: {count} points at the base run's cost",
+            yes=False,
+        )
     except InputError as err:
         raise SweepError(str(err)) from None
 
@@ -188,14 +210,17 @@ def estimated_cost(spec: SweepSpec):
     number of points times each axis's mean factor over its values (for a random axis,
     the larger of its ends)."""
     from ..sim.preflight import Cost, run_cost
+
     base = run_cost(spec.base)
     factor, memory = 1.0, base.bytes
     for axis in spec.axes:
         if axis.name.startswith("params."):
             continue
         values = axis.range if axis.random else axis.values
-        costs = [run_cost(apply_point(spec.base, Point(0, spec.methods[0], ((axis.name, v),))))
-                 for v in values]
+        costs = [
+            run_cost(apply_point(spec.base, Point(0, spec.methods[0], ((axis.name, v),))))
+            for v in values
+        ]
         seconds = [c.seconds for c in costs]
         factor *= (max(seconds) if axis.random else sum(seconds) / len(seconds)) / base.seconds
         memory = max([memory] + [c.bytes for c in costs])
@@ -212,6 +237,7 @@ def _check_runs(spec: SweepSpec, source: str) -> None:
     from ..controllers import METHODS
     from ..sim.preflight import check_buildable, check_inputs
     from ..sim.simulation import resolve_params
+
     for method in spec.methods:
         try:
             params = resolve_params(spec.base, method)
@@ -230,11 +256,13 @@ def _check_axis(spec: SweepSpec, axis: Axis, source: str) -> None:
     (recorded as an error there): a sweep may probe where a range ends."""
     values = axis.range if axis.random else axis.values
     if axis.name.startswith("params."):
-        name = axis.name[len("params."):]
+        name = axis.name[len("params.") :]
         owners = [m for m in spec.methods if name.split("[")[0] in _param_names(m)]
         if not owners:
-            raise SweepError(f"{source}: axis {axis.name!r}: {name!r} is a parameter of none "
-                             f"of the methods {', '.join(spec.methods)}")
+            raise SweepError(
+                f"{source}: axis {axis.name!r}: {name!r} is a parameter of none "
+                f"of the methods {', '.join(spec.methods)}"
+            )
     else:
         owners = spec.methods[:1]
     for k, value in enumerate(values):
@@ -259,8 +287,9 @@ def _axis(data, i, source) -> Axis:
         raise SweepError(f"{where}: needs a name")
     name = data["name"]
     if not isinstance(name, str) or not name:
-        raise SweepError(f"{where}: name = {name!r}: expected a field path such as "
-                         f"\"perturbations.noise_q\"")
+        raise SweepError(
+            f'{where}: name = {name!r}: expected a field path such as "perturbations.noise_q"'
+        )
     extra = sorted(set(data) - {"name", "values", "range"})
     if extra:
         raise SweepError(f"{where}: unknown field {extra[0]!r}")
@@ -269,13 +298,18 @@ def _axis(data, i, source) -> Axis:
     values, rng = data.get("values"), data.get("range")
     if values is not None and (not isinstance(values, list) or not values):
         raise SweepError(f"{where} ({name}): values = {values!r} must be a non-empty list")
-    if rng is not None and not (isinstance(rng, list) and len(rng) == 2 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in rng)):
+    if rng is not None and not (
+        isinstance(rng, list)
+        and len(rng) == 2
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in rng)
+    ):
         raise SweepError(f"{where} ({name}): range = {rng!r} must be [low, high] numbers")
-    if rng is not None and not (all(math.isfinite(x) for x in rng) and rng[0] < rng[1]
-                                and math.isfinite(rng[1] - rng[0])):
-        raise SweepError(f"{where} ({name}): range = {rng!r} must be finite numbers with "
-                         f"low < high")
+    if rng is not None and not (
+        all(math.isfinite(x) for x in rng) and rng[0] < rng[1] and math.isfinite(rng[1] - rng[0])
+    ):
+        raise SweepError(
+            f"{where} ({name}): range = {rng!r} must be finite numbers with low < high"
+        )
     return Axis(name, tuple(data.get("values", ())), tuple(data.get("range", ())))
 
 
@@ -286,19 +320,23 @@ def points(spec: SweepSpec) -> list[Point]:
     rand = [a for a in spec.axes if a.random]
     combos = list(itertools.product(*[a.values for a in grid])) or [()]
     rng = np.random.default_rng(spec.seed)
-    draws = [tuple(float(rng.uniform(*a.range)) for a in rand)
-             for _ in range(spec.samples if rand else 1)]
+    draws = [
+        tuple(float(rng.uniform(*a.range)) for a in rand)
+        for _ in range(spec.samples if rand else 1)
+    ]
     out, digest = [], _digest(spec.base)
     for method in spec.methods:
         for combo in combos:
             for draw in draws:
                 values = tuple(zip([a.name for a in grid], combo)) + tuple(
-                    zip([a.name for a in rand], draw))
+                    zip([a.name for a in rand], draw)
+                )
                 out.append(Point(len(out), method, values, digest))
     ids = [p.id for p in out]
     if len(set(ids)) != len(ids):
-        raise SweepError(f"sweep {spec.name!r}: some points repeat (a method or a grid value "
-                         f"listed twice)")
+        raise SweepError(
+            f"sweep {spec.name!r}: some points repeat (a method or a grid value listed twice)"
+        )
     return out
 
 
@@ -306,13 +344,18 @@ def run_point(base: Scenario, point: Point, timeout=None) -> dict:
     """Simulates one point; always returns a row (status "ok", "error" or "diverged").
     A point past `timeout` s of wall-clock time (default: deadline.default_timeout of its
     cost) is an error saying so."""
-    from ..sim import metrics
     from ..errors import RunTimedOut, SimulationDiverged
     from ..runtime.deadline import MIN_SECONDS, deadline, default_timeout
+    from ..sim import metrics
     from ..sim.preflight import run_cost
     from ..sim.simulation import resolve_params, simulate
-    row = {"id": point.id, "index": point.index, "method": point.method,
-           **{k: v for k, v in point.values}}
+
+    row = {
+        "id": point.id,
+        "index": point.index,
+        "method": point.method,
+        **{k: v for k, v in point.values},
+    }
     start = time.perf_counter()
     try:
         with deadline(timeout or MIN_SECONDS, f"point {point.id} ({point.method}), its set-up"):
@@ -332,8 +375,11 @@ def run_point(base: Scenario, point: Point, timeout=None) -> dict:
     except (InputError, ValueError, ArithmeticError) as err:
         row.update(status="error", error=str(err))
     except Exception as err:  # a sweep records every failure and goes on
-        row.update(status="error", error=f"{type(err).__name__}: {err}; "
-                   + traceback.format_exc(limit=2).splitlines()[-1])
+        row.update(
+            status="error",
+            error=f"{type(err).__name__}: {err}; "
+            + traceback.format_exc(limit=2).splitlines()[-1],
+        )
     row["wall"] = time.perf_counter() - start
     return json_safe(row)
 
@@ -352,8 +398,9 @@ def apply_point(base: Scenario, point: Point) -> Scenario:
     return apply_overrides(base, overrides)
 
 
-def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None,
-              timeout=None) -> list[dict]:
+def run_sweep(
+    spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None, timeout=None
+) -> list[dict]:
     """Runs every point not yet recorded under out_dir; returns all rows in point order.
     Each point has `timeout` seconds of wall-clock time (default: runtime.deadline's).
     A point that crashes its worker is recorded as an error like any failed point, and
@@ -364,18 +411,23 @@ def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None
     todo = [p for p in todo_all if p.id not in done]
     by_id = {p.id: p for p in todo}
     if progress:
-        progress(f"{len(todo_all)} points, {len(todo_all) - len(todo)} already done, "
-                 f"{len(todo)} to run" + (f" on {scheduler}" if scheduler else ""))
+        progress(
+            f"{len(todo_all)} points, {len(todo_all) - len(todo)} already done, "
+            f"{len(todo)} to run" + (f" on {scheduler}" if scheduler else "")
+        )
     claim(out_dir, "sweep")
     remove_leftovers(out_dir / "points")
-    for i, row in enumerate(_execute(spec.base, todo, jobs, scheduler, timeout), 1):
-        atomic_write_text(out_dir / "points" / f"{row['id']}.json", json.dumps(row) + "\n",
-                          clean=False)
+    for row in _execute(spec.base, todo, jobs, scheduler, timeout):
+        atomic_write_text(
+            out_dir / "points" / f"{row['id']}.json", json.dumps(row) + "\n", clean=False
+        )
         done[row["id"]] = row
         if progress:
-            progress(f"  [{len(done)}/{len(todo_all)}] {row['method']} "
-                     + ", ".join(f"{k}={_short(v)}" for k, v in by_id[row["id"]].values)
-                     + f": {row['status']} ({row['wall']:.2f} s)")
+            progress(
+                f"  [{len(done)}/{len(todo_all)}] {row['method']} "
+                + ", ".join(f"{k}={_short(v)}" for k, v in by_id[row["id"]].values)
+                + f": {row['status']} ({row['wall']:.2f} s)"
+            )
     rows = [{**done[p.id], "index": p.index} for p in todo_all]
     atomic_write_text(out_dir / "results.csv", table_csv(spec, rows))
     return rows
@@ -383,8 +435,15 @@ def run_sweep(spec: SweepSpec, out_dir, jobs=None, scheduler=None, progress=None
 
 def failed_row(point: Point, error: str) -> dict:
     """The row of a point whose run never returned (its worker died, the cluster lost it)."""
-    return {"id": point.id, "index": point.index, "method": point.method,
-            **{k: v for k, v in point.values}, "status": "error", "error": error, "wall": 0.0}
+    return {
+        "id": point.id,
+        "index": point.index,
+        "method": point.method,
+        **{k: v for k, v in point.values},
+        "status": "error",
+        "error": error,
+        "wall": 0.0,
+    }
 
 
 def _short(value):
@@ -414,11 +473,18 @@ def _execute(base, todo, jobs, scheduler, timeout=None):
 
     from ..runtime.pool import process_pool
     from ..runtime.workers import WorkerCrash, isolated_map
-    for point, row in isolated_map(partial(run_point, base, timeout=timeout), todo,
-                                   max(1, min(jobs or 1, len(todo))), process_pool):
+
+    for point, row in isolated_map(
+        partial(run_point, base, timeout=timeout),
+        todo,
+        max(1, min(jobs or 1, len(todo))),
+        process_pool,
+    ):
         if isinstance(row, WorkerCrash):
-            row = failed_row(point, f"{row.reason} while running this point (a crash in "
-                                    f"Drake or in the controller)")
+            row = failed_row(
+                point,
+                f"{row.reason} while running this point (a crash in Drake or in the controller)",
+            )
         yield row
 
 
@@ -426,14 +492,15 @@ def connect(scheduler: str):
     """A Dask client of `scheduler`, or a SweepError within CONNECT_TIMEOUT seconds
     (runtime.pool.connect, the one connection path)."""
     from ..runtime.pool import connect as connect_to
+
     return connect_to(scheduler, SweepError)
 
 
 def _execute_dask(base, todo, scheduler, timeout=None):
     from dask.distributed import as_completed as dask_completed
+
     with connect(scheduler) as client:
-        futures = {client.submit(run_point, base, p, timeout=timeout, pure=False): p
-                   for p in todo}
+        futures = {client.submit(run_point, base, p, timeout=timeout, pure=False): p for p in todo}
         for future in dask_completed(futures):
             try:
                 yield future.result()
@@ -444,7 +511,13 @@ def _execute_dask(base, todo, scheduler, timeout=None):
 def table_columns(spec: SweepSpec, rows) -> list[str]:
     n = max((int(k[4:]) for r in rows for k in r if re.fullmatch(r"rmse\d+", k)), default=0)
     metrics = [f"{k}{j}" for k in METRIC_KEYS for j in range(1, n + 1)]
-    return ["index", "method"] + [a.name for a in spec.axes] + ["status"] + metrics + ["error", "wall"]
+    return (
+        ["index", "method"]
+        + [a.name for a in spec.axes]
+        + ["status"]
+        + metrics
+        + ["error", "wall"]
+    )
 
 
 def table_csv(spec: SweepSpec, rows) -> str:

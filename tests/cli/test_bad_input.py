@@ -10,8 +10,8 @@ Ctrl-C and orphaned processes.
 from __future__ import annotations
 
 import json
-import re
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -20,13 +20,18 @@ import textwrap
 import time
 from pathlib import Path
 
-import pytest
 import numpy as np
+import pytest
 
 from fara_drake.cli.main import build_parser, main, reproduce_out
 from fara_drake.errors import ParameterError
-from fara_drake.output.results import (check_output_dir, output_path, read_timeseries,
-                                replace_folder, safe_name)
+from fara_drake.output.results import (
+    check_output_dir,
+    output_path,
+    read_timeseries,
+    replace_folder,
+    safe_name,
+)
 from fara_drake.studies.sweep import read_table
 
 REPO = Path(__file__).resolve().parents[2]
@@ -35,14 +40,25 @@ PD = f"{REPO / 'examples' / 'pd_gravity.py'}:make_controller"
 RUN = ["run", "--case", "sinusoidal", "--controller", "A5", "--duration", "2"]
 RUN_A1 = [("A1" if a == "A5" else a) for a in RUN]
 SWEEP = 'base = "sinusoidal"\nmethods = ["A5"]\nduration = 2.0\n'
-TUNE = 'methods = ["A5"]\ntrials = 2\nobjectives = ["iae"]\ntrain = ["exponential"]\nduration = 2.0\n'
-BIG_GRID = SWEEP + "".join(
-    f'[[axis]]\nname = "q0[{j}]"\nvalues = [{", ".join(str(i * 1e-6) for i in range(250))}]\n'
-    for j in range(3)) + (
-    f'[[axis]]\nname = "disturbance.scale"\nvalues = [{", ".join(str(1 + i) for i in range(250))}]\n')
+TUNE = (
+    'methods = ["A5"]\ntrials = 2\nobjectives = ["iae"]\ntrain = ["exponential"]\nduration = 2.0\n'
+)
+BIG_GRID = (
+    SWEEP
+    + "".join(
+        f'[[axis]]\nname = "q0[{j}]"\nvalues = [{", ".join(str(i * 1e-6) for i in range(250))}]\n'
+        for j in range(3)
+    )
+    + (
+        f'[[axis]]\nname = "disturbance.scale"\n'
+        f"values = [{', '.join(str(1 + i) for i in range(250))}]\n"
+    )
+)
 NO_BASE_URDF = '<robot name="x"><link name="a"/></robot>\n'
-UNACTUATED_URDF = URDF[:URDF.index('  <transmission name="joint3_trans">')] + "</robot>\n"
-PRISMATIC_URDF = URDF.replace('<joint name="joint3" type="revolute">', '<joint name="joint3" type="floating">')
+UNACTUATED_URDF = URDF[: URDF.index('  <transmission name="joint3_trans">')] + "</robot>\n"
+PRISMATIC_URDF = URDF.replace(
+    '<joint name="joint3" type="revolute">', '<joint name="joint3" type="floating">'
+)
 BINARY = bytes(range(256)) * 8
 
 
@@ -54,8 +70,13 @@ CASES = [
     # ------------------------------------------------------------------ CLI flags
     case("cli", "controller", ["run", "--case", "sinusoidal", "--controller", "A9"], "controller"),
     case("cli", "case", ["run", "--case", "nowhere.toml", "--controller", "A5"], "case"),
-    case("cli", "case-dir", ["run", "--case", "adir", "--controller", "A5"], "case",
-         {"adir/keep.txt": "x"}),
+    case(
+        "cli",
+        "case-dir",
+        ["run", "--case", "adir", "--controller", "A5"],
+        "case",
+        {"adir/keep.txt": "x"},
+    ),
     case("cli", "duration-negative", RUN[:-1] + ["-3"], "duration"),
     case("cli", "duration-nan", RUN[:-1] + ["nan"], "duration"),
     case("cli", "duration-inf", RUN[:-1] + ["inf"], "duration"),
@@ -65,8 +86,12 @@ CASES = [
     case("cli", "param-range", RUN + ["--param", "a=-1"], "parameter a"),
     case("cli", "param-nan", RUN + ["--param", "a=nan"], "parameter a"),
     case("cli", "param-unknown", RUN + ["--param", "nosuch=1"], "nosuch"),
-    case("cli", "param-overflow", RUN + ["--param", "a=1e308"],
-         "A5: its first torque (t = 0) on joint 1 is not finite, with a = 1e+308 (default 6)"),
+    case(
+        "cli",
+        "param-overflow",
+        RUN + ["--param", "a=1e308"],
+        "A5: its first torque (t = 0) on joint 1 is not finite, with a = 1e+308 (default 6)",
+    ),
     case("cli", "param-syntax", RUN + ["--param", "a"], "--param"),
     case("cli", "uncertainty-1e308", RUN_A1 + ["--uncertainty", "1e308"], "model_uncertainty"),
     case("cli", "uncertainty-zero", RUN_A1 + ["--uncertainty", "0"], "model_uncertainty"),
@@ -78,7 +103,9 @@ CASES = [
     case("cli", "noise-v-inf", RUN + ["--noise-v", "inf"], "perturbations.noise_v"),
     case("cli", "payload-1e308", RUN + ["--payload", "1e308"], "perturbations.payload"),
     case("cli", "torque-limit-zero", RUN + ["--torque-limit", "0"], "perturbations.torque_limit"),
-    case("cli", "torque-limit-count", RUN + ["--torque-limit", "1,2"], "perturbations.torque_limit"),
+    case(
+        "cli", "torque-limit-count", RUN + ["--torque-limit", "1,2"], "perturbations.torque_limit"
+    ),
     case("cli", "torque-limit-words", RUN + ["--torque-limit", "a,b"], "--torque-limit"),
     case("cli", "tde-delay-long", RUN + ["--tde-delay", "1e5"], "perturbations.tde_delay"),
     case("cli", "tde-delay-fraction", RUN + ["--tde-delay", "0.0015"], "parameter j"),
@@ -90,29 +117,70 @@ CASES = [
     case("cli", "set-syntax", RUN + ["--set", "duration"], "--set"),
     case("cli", "set-unknown", RUN + ["--set", "nosuch=1"], "nosuch"),
     case("cli", "set-index", RUN + ["--set", "q0[5]=0.1"], "q0"),
-    case("cli", "max-step-zero", RUN + ["--set", "simulator.max_step_size=0"],
-         "simulator.max_step_size"),
+    case(
+        "cli",
+        "max-step-zero",
+        RUN + ["--set", "simulator.max_step_size=0"],
+        "simulator.max_step_size",
+    ),
     case("cli", "min-step-above-max", RUN + ["--set", "min_step_size=1e-3"], "min_step_size"),
-    case("cli", "scheme", RUN + ["--set", "simulator.integration_scheme=nope"],
-         "simulator.integration_scheme"),
-    case("cli", "error-control-ignored", RUN + [
-        "--set", "simulator.use_error_control=true",
-        "--set", "simulator.integration_scheme=explicit_euler"], "simulator.use_error_control"),
-    case("cli", "accuracy-1e-300", RUN + ["--set", "simulator.use_error_control=true",
-                                          "--set", "simulator.accuracy=1e-300"], "simulator.accuracy"),
-    case("cli", "publish-every-step", RUN + ["--set", "simulator.publish_every_time_step=true"],
-         "simulator.publish_every_time_step"),
-    case("cli", "realtime-rate", RUN + ["--set", "simulator.target_realtime_rate=1e-6"],
-         "simulator.target_realtime_rate"),
+    case(
+        "cli",
+        "scheme",
+        RUN + ["--set", "simulator.integration_scheme=nope"],
+        "simulator.integration_scheme",
+    ),
+    case(
+        "cli",
+        "error-control-ignored",
+        RUN
+        + [
+            "--set",
+            "simulator.use_error_control=true",
+            "--set",
+            "simulator.integration_scheme=explicit_euler",
+        ],
+        "simulator.use_error_control",
+    ),
+    case(
+        "cli",
+        "accuracy-1e-300",
+        RUN + ["--set", "simulator.use_error_control=true", "--set", "simulator.accuracy=1e-300"],
+        "simulator.accuracy",
+    ),
+    case(
+        "cli",
+        "publish-every-step",
+        RUN + ["--set", "simulator.publish_every_time_step=true"],
+        "simulator.publish_every_time_step",
+    ),
+    case(
+        "cli",
+        "realtime-rate",
+        RUN + ["--set", "simulator.target_realtime_rate=1e-6"],
+        "simulator.target_realtime_rate",
+    ),
     case("cli", "control-period-tiny", RUN + ["--set", "control_period=1e-9"], "control_period"),
-    case("cli", "control-period-long", RUN[:-1] + ["3", "--set", "control_period=5"],
-         "control_period"),
+    case(
+        "cli",
+        "control-period-long",
+        RUN[:-1] + ["3", "--set", "control_period=5"],
+        "control_period",
+    ),
     case("cli", "viscous-1e308", RUN + ["--set", "friction.viscous=1e308"], "friction.viscous"),
-    case("cli", "coulomb-width", RUN + ["--set", "friction.coulomb_width=1e-320"],
-         "friction.coulomb_width"),
+    case(
+        "cli",
+        "coulomb-width",
+        RUN + ["--set", "friction.coulomb_width=1e-320"],
+        "friction.coulomb_width",
+    ),
     case("cli", "reference-frequency", RUN + ["--set", "reference.frequency=1e200"], "reference"),
-    case("cli", "amplitude-rows", RUN + ["--set", "disturbance.amplitudes=[[1.0,2.0],[1.0,1.0]]"],
-         "disturbance.amplitudes"),
+    case(
+        "cli",
+        "amplitude-rows",
+        RUN + ["--set", "disturbance.amplitudes=[[1.0,2.0],[1.0,1.0]]"],
+        "disturbance.amplitudes",
+    ),
     case("cli", "out-is-a-file", RUN + ["--out", "afile"], "--out", {"afile": "x"}),
     case("cli", "out-under-a-file", RUN + ["--out", "afile/sub"], "--out", {"afile": "x"}),
     case("cli", "out-name-too-long", RUN + ["--out", "x" * 300], "--out"),
@@ -124,127 +192,388 @@ CASES = [
     case("cli", "urdf-not-xml", RUN + ["--urdf", "t.urdf"], "arm.urdf", {"t.urdf": "not xml\n"}),
     case("cli", "urdf-a-folder", RUN + ["--urdf", "adir"], "arm.urdf", {"adir/keep.txt": "x"}),
     case("cli", "plugin-missing", RUN[:3] + ["--controller", "none.py:f"], "controller"),
-    case("cli", "plugin-binary", RUN[:3] + ["--controller", "b.py:f"], "controller",
-         {"b.py": BINARY}),
-    case("cli", "plugin-attribute", RUN[:3] + ["--controller", PD.replace(":make", ":nomake")],
-         "controller"),
+    case(
+        "cli",
+        "plugin-binary",
+        RUN[:3] + ["--controller", "b.py:f"],
+        "controller",
+        {"b.py": BINARY},
+    ),
+    case(
+        "cli",
+        "plugin-attribute",
+        RUN[:3] + ["--controller", PD.replace(":make", ":nomake")],
+        "controller",
+    ),
     case("cli", "study-name", ["study", "fly"], "study"),
     case("cli", "study-samples", ["study", "noise", "--samples", "5"], "--samples"),
-    case("cli", "reproduce-foreign", ["reproduce", "--quick", "--out", "results"], "--out",
-         {"results/runs/exponential-CTC/metrics.json": "{}"}),
-    case("cli", "reproduce-out-file", ["reproduce", "--quick", "--out", "afile"], "--out",
-         {"afile": "x"}),
-    case("cli", "update-readme", ["reproduce", "--quick", "--out", "r", "--update-readme", "no.md"],
-         "--update-readme"),
+    case(
+        "cli",
+        "reproduce-foreign",
+        ["reproduce", "--quick", "--out", "results"],
+        "--out",
+        {"results/runs/exponential-CTC/metrics.json": "{}"},
+    ),
+    case(
+        "cli",
+        "reproduce-out-file",
+        ["reproduce", "--quick", "--out", "afile"],
+        "--out",
+        {"afile": "x"},
+    ),
+    case(
+        "cli",
+        "update-readme",
+        ["reproduce", "--quick", "--out", "r", "--update-readme", "no.md"],
+        "--update-readme",
+    ),
     # -------------------------------------------------------------- TOML scenarios
-    case("toml", "not-toml", ["run", "--case", "c.toml", "--controller", "A5"], "c.toml",
-         {"c.toml": "duration = \n"}),
-    case("toml", "binary", ["run", "--case", "c.toml", "--controller", "A5"], "c.toml",
-         {"c.toml": BINARY}),
-    case("toml", "unknown-field", ["run", "--case", "c.toml", "--controller", "A5"], "speed",
-         {"c.toml": 'base = "sinusoidal"\nspeed = 1\n'}),
-    case("toml", "base-link", ["run", "--case", "c.toml", "--controller", "A1"], "arm.base_link",
-         {"c.toml": 'base = "sinusoidal"\nduration = 2.0\n[arm]\nbase_link = "nope"\n'}),
-    case("toml", "tip-link", ["run", "--case", "c.toml", "--controller", "A1"], "arm.tip_link",
-         {"c.toml": 'base = "sinusoidal"\nduration = 2.0\n[arm]\ntip_link = "nope"\n'}),
-    case("toml", "disturbance-1e308", ["run", "--case", "c.toml", "--controller", "A1"],
-         "disturbance.scale",
-         {"c.toml": 'base = "sinusoidal"\nduration = 2.0\n[disturbance]\nscale = 1e308\n'}),
-    case("toml", "duration-true", ["run", "--case", "c.toml", "--controller", "A5"], "duration",
-         {"c.toml": 'base = "sinusoidal"\nduration = true\n'}),
-    case("toml", "q0-nan", ["run", "--case", "c.toml", "--controller", "A5"], "q0",
-         {"c.toml": 'base = "sinusoidal"\nq0 = [nan, 0.0, 0.0]\n'}),
-    case("toml", "v0-length", ["run", "--case", "c.toml", "--controller", "A5"], "v0",
-         {"c.toml": 'base = "sinusoidal"\nv0 = [0.0]\n'}),
-    case("toml", "min-step", ["run", "--case", "c.toml", "--controller", "A5"], "min_step_size",
-         {"c.toml": 'base = "sinusoidal"\nmin_step_size = 0.01\n'}),
-    case("toml", "accuracy", ["run", "--case", "c.toml", "--controller", "A5"],
-         "simulator.accuracy", {"c.toml": 'base = "sinusoidal"\n[simulator]\n'
-                                          'use_error_control = true\naccuracy = 1e-300\n'}),
-    case("toml", "param-range", ["run", "--case", "c.toml", "--controller", "A2"], "theta2",
-         {"c.toml": 'base = "sinusoidal"\n[params.A2]\ntheta2 = 2.5\n'}),
-    case("toml", "name-empty", ["run", "--case", "c.toml", "--controller", "A5"], "name",
-         {"c.toml": 'base = "sinusoidal"\nname = ""\n'}),
-    case("toml", "reference-kind", ["run", "--case", "c.toml", "--controller", "A5"],
-         "reference.kind", {"c.toml": 'base = "sinusoidal"\n[reference]\nkind = "x"\n'}),
-    case("toml", "payload-negative", ["run", "--case", "c.toml", "--controller", "A5"],
-         "perturbations.payload", {"c.toml": 'base = "sinusoidal"\n[perturbations]\npayload = -1\n'}),
-    case("toml", "rate-unused", ["run", "--case", "c.toml", "--controller", "A5"],
-         "reference.rate", {"c.toml": 'base = "sinusoidal"\n[reference]\nrate = 5.0\n'}),
-    case("toml", "reference-rate", ["run", "--case", "c.toml", "--controller", "A5"], "reference",
-         {"c.toml": 'base = "exponential"\nduration = 2.0\n[reference]\nrate = -1e3\n'}),
+    case(
+        "toml",
+        "not-toml",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "c.toml",
+        {"c.toml": "duration = \n"},
+    ),
+    case(
+        "toml",
+        "binary",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "c.toml",
+        {"c.toml": BINARY},
+    ),
+    case(
+        "toml",
+        "unknown-field",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "speed",
+        {"c.toml": 'base = "sinusoidal"\nspeed = 1\n'},
+    ),
+    case(
+        "toml",
+        "base-link",
+        ["run", "--case", "c.toml", "--controller", "A1"],
+        "arm.base_link",
+        {"c.toml": 'base = "sinusoidal"\nduration = 2.0\n[arm]\nbase_link = "nope"\n'},
+    ),
+    case(
+        "toml",
+        "tip-link",
+        ["run", "--case", "c.toml", "--controller", "A1"],
+        "arm.tip_link",
+        {"c.toml": 'base = "sinusoidal"\nduration = 2.0\n[arm]\ntip_link = "nope"\n'},
+    ),
+    case(
+        "toml",
+        "disturbance-1e308",
+        ["run", "--case", "c.toml", "--controller", "A1"],
+        "disturbance.scale",
+        {"c.toml": 'base = "sinusoidal"\nduration = 2.0\n[disturbance]\nscale = 1e308\n'},
+    ),
+    case(
+        "toml",
+        "duration-true",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "duration",
+        {"c.toml": 'base = "sinusoidal"\nduration = true\n'},
+    ),
+    case(
+        "toml",
+        "q0-nan",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "q0",
+        {"c.toml": 'base = "sinusoidal"\nq0 = [nan, 0.0, 0.0]\n'},
+    ),
+    case(
+        "toml",
+        "v0-length",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "v0",
+        {"c.toml": 'base = "sinusoidal"\nv0 = [0.0]\n'},
+    ),
+    case(
+        "toml",
+        "min-step",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "min_step_size",
+        {"c.toml": 'base = "sinusoidal"\nmin_step_size = 0.01\n'},
+    ),
+    case(
+        "toml",
+        "accuracy",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "simulator.accuracy",
+        {
+            "c.toml": 'base = "sinusoidal"\n[simulator]\n'
+            "use_error_control = true\naccuracy = 1e-300\n"
+        },
+    ),
+    case(
+        "toml",
+        "param-range",
+        ["run", "--case", "c.toml", "--controller", "A2"],
+        "theta2",
+        {"c.toml": 'base = "sinusoidal"\n[params.A2]\ntheta2 = 2.5\n'},
+    ),
+    case(
+        "toml",
+        "name-empty",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "name",
+        {"c.toml": 'base = "sinusoidal"\nname = ""\n'},
+    ),
+    case(
+        "toml",
+        "reference-kind",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "reference.kind",
+        {"c.toml": 'base = "sinusoidal"\n[reference]\nkind = "x"\n'},
+    ),
+    case(
+        "toml",
+        "payload-negative",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "perturbations.payload",
+        {"c.toml": 'base = "sinusoidal"\n[perturbations]\npayload = -1\n'},
+    ),
+    case(
+        "toml",
+        "rate-unused",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "reference.rate",
+        {"c.toml": 'base = "sinusoidal"\n[reference]\nrate = 5.0\n'},
+    ),
+    case(
+        "toml",
+        "reference-rate",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "reference",
+        {"c.toml": 'base = "exponential"\nduration = 2.0\n[reference]\nrate = -1e3\n'},
+    ),
     # ---------------------------------------------------------------------- URDFs
-    case("urdf", "no-base-link", ["run", "--case", "c.toml", "--controller", "A5"], "no moving joint",
-         {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": NO_BASE_URDF}),
-    case("urdf", "not-xml", ["run", "--case", "c.toml", "--controller", "A5"], "arm.urdf",
-         {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": "<robot"}),
-    case("urdf", "binary", ["run", "--case", "c.toml", "--controller", "A5"], "arm.urdf",
-         {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": BINARY}),
-    case("urdf", "wrong-joints", ["run", "--case", "c.toml", "--controller", "A5"], "arm.joints",
-         {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\njoints = ["j1", "j2", "j3"]\n',
-          "a.urdf": URDF}),
-    case("urdf", "six-joints-three-refs", RUN + ["--urdf", "package://fara_drake/fara_at2_6dof.urdf"],
-         "reference"),
+    case(
+        "urdf",
+        "no-base-link",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "no moving joint",
+        {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": NO_BASE_URDF},
+    ),
+    case(
+        "urdf",
+        "not-xml",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "arm.urdf",
+        {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": "<robot"},
+    ),
+    case(
+        "urdf",
+        "binary",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "arm.urdf",
+        {"c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n', "a.urdf": BINARY},
+    ),
+    case(
+        "urdf",
+        "wrong-joints",
+        ["run", "--case", "c.toml", "--controller", "A5"],
+        "arm.joints",
+        {
+            "c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\njoints = ["j1", "j2", "j3"]\n',
+            "a.urdf": URDF,
+        },
+    ),
+    case(
+        "urdf",
+        "six-joints-three-refs",
+        RUN + ["--urdf", "package://fara_drake/fara_at2_6dof.urdf"],
+        "reference",
+    ),
     case("urdf", "empty", RUN + ["--urdf", "e.urdf"], "arm.urdf", {"e.urdf": ""}),
     case("urdf", "a-toml-file", RUN + ["--urdf", "e.toml"], "arm.urdf", {"e.toml": "a = 1\n"}),
-    case("urdf", "unactuated-joint", RUN + ["--urdf", "u.urdf"], "arm.urdf",
-         {"u.urdf": UNACTUATED_URDF}),
-    case("urdf", "floating-joint", RUN + ["--urdf", "f.urdf"], "arm.urdf",
-         {"f.urdf": PRISMATIC_URDF}),
-    case("urdf", "weak-in-a-sweep", ["sweep", "s.toml"], "no moving joint",
-         {"s.toml": SWEEP.replace('"sinusoidal"', '"c.toml"'), "a.urdf": NO_BASE_URDF,
-          "c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n'}),
+    case(
+        "urdf",
+        "unactuated-joint",
+        RUN + ["--urdf", "u.urdf"],
+        "arm.urdf",
+        {"u.urdf": UNACTUATED_URDF},
+    ),
+    case(
+        "urdf",
+        "floating-joint",
+        RUN + ["--urdf", "f.urdf"],
+        "arm.urdf",
+        {"f.urdf": PRISMATIC_URDF},
+    ),
+    case(
+        "urdf",
+        "weak-in-a-sweep",
+        ["sweep", "s.toml"],
+        "no moving joint",
+        {
+            "s.toml": SWEEP.replace('"sinusoidal"', '"c.toml"'),
+            "a.urdf": NO_BASE_URDF,
+            "c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n',
+        },
+    ),
     # ---------------------------------------------------------------- sweep specs
     case("sweep", "axis-5", ["sweep", "s.toml"], "axis", {"s.toml": SWEEP + "axis = 5\n"}),
-    case("sweep", "axis-name-5", ["sweep", "s.toml"], "name",
-         {"s.toml": SWEEP + "[[axis]]\nname = 5\nvalues = [1]\n"}),
-    case("sweep", "range-inf", ["sweep", "s.toml"], "range",
-         {"s.toml": SWEEP + 'samples = 2\n[[axis]]\nname = "disturbance.scale"\nrange = [0, inf]\n'}),
-    case("sweep", "range-reversed", ["sweep", "s.toml"], "range",
-         {"s.toml": SWEEP + 'samples = 2\n[[axis]]\nname = "disturbance.scale"\nrange = [2, 1]\n'}),
-    case("sweep", "range-overflow", ["sweep", "s.toml"], "range",
-         {"s.toml": SWEEP + 'samples = 2\n[[axis]]\nname = "q0[0]"\nrange = [-1e308, 1e308]\n'}),
+    case(
+        "sweep",
+        "axis-name-5",
+        ["sweep", "s.toml"],
+        "name",
+        {"s.toml": SWEEP + "[[axis]]\nname = 5\nvalues = [1]\n"},
+    ),
+    case(
+        "sweep",
+        "range-inf",
+        ["sweep", "s.toml"],
+        "range",
+        {
+            "s.toml": SWEEP
+            + 'samples = 2\n[[axis]]\nname = "disturbance.scale"\nrange = [0, inf]\n'
+        },
+    ),
+    case(
+        "sweep",
+        "range-reversed",
+        ["sweep", "s.toml"],
+        "range",
+        {"s.toml": SWEEP + 'samples = 2\n[[axis]]\nname = "disturbance.scale"\nrange = [2, 1]\n'},
+    ),
+    case(
+        "sweep",
+        "range-overflow",
+        ["sweep", "s.toml"],
+        "range",
+        {"s.toml": SWEEP + 'samples = 2\n[[axis]]\nname = "q0[0]"\nrange = [-1e308, 1e308]\n'},
+    ),
     case("sweep", "spec-is-a-folder", ["sweep", "s.toml"], "s.toml", {"s.toml/keep.txt": "x"}),
     case("sweep", "spec-missing", ["sweep", "none.toml"], "none.toml"),
     case("sweep", "spec-binary", ["sweep", "s.toml"], "s.toml", {"s.toml": BINARY}),
-    case("sweep", "duration-true", ["sweep", "s.toml"], "duration",
-         {"s.toml": SWEEP.replace("duration = 2.0", "duration = true")}),
-    case("sweep", "methods-string", ["sweep", "s.toml"], "methods",
-         {"s.toml": SWEEP.replace('["A5"]', '"A5"')}),
-    case("sweep", "methods-unknown", ["sweep", "s.toml"], "methods",
-         {"s.toml": SWEEP.replace('["A5"]', '["A9"]')}),
-    case("sweep", "samples-1e12", ["sweep", "s.toml"], "samples",
-         {"s.toml": SWEEP + 'samples = 1000000000000\n[[axis]]\nname = "q0[0]"\nrange = [0, 1]\n'}),
-    case("sweep", "samples-negative", ["sweep", "s.toml"], "samples", {"s.toml": SWEEP + "samples = -1\n"}),
+    case(
+        "sweep",
+        "duration-true",
+        ["sweep", "s.toml"],
+        "duration",
+        {"s.toml": SWEEP.replace("duration = 2.0", "duration = true")},
+    ),
+    case(
+        "sweep",
+        "methods-string",
+        ["sweep", "s.toml"],
+        "methods",
+        {"s.toml": SWEEP.replace('["A5"]', '"A5"')},
+    ),
+    case(
+        "sweep",
+        "methods-unknown",
+        ["sweep", "s.toml"],
+        "methods",
+        {"s.toml": SWEEP.replace('["A5"]', '["A9"]')},
+    ),
+    case(
+        "sweep",
+        "samples-1e12",
+        ["sweep", "s.toml"],
+        "samples",
+        {"s.toml": SWEEP + 'samples = 1000000000000\n[[axis]]\nname = "q0[0]"\nrange = [0, 1]\n'},
+    ),
+    case(
+        "sweep",
+        "samples-negative",
+        ["sweep", "s.toml"],
+        "samples",
+        {"s.toml": SWEEP + "samples = -1\n"},
+    ),
     case("sweep", "grid-4e9", ["sweep", "s.toml"], "disturbance.scale", {"s.toml": BIG_GRID}),
-    case("sweep", "hours-of-work", ["sweep", "s.toml"], "--yes",
-         {"s.toml": SWEEP + 'samples = 100000\n[[axis]]\nname = "q0[0]"\nrange = [0, 1]\n'}),
-    case("sweep", "value-nan", ["sweep", "s.toml"], "disturbance.scale",
-         {"s.toml": SWEEP + '[[axis]]\nname = "disturbance.scale"\nvalues = [1.0, nan]\n'}),
-    case("sweep", "value-string", ["sweep", "s.toml"], "perturbations.noise_q",
-         {"s.toml": SWEEP + '[[axis]]\nname = "perturbations.noise_q"\nvalues = [0.0, "x"]\n'}),
-    case("sweep", "unknown-field", ["sweep", "s.toml"], "speed", {"s.toml": SWEEP + "speed = 1\n"}),
+    case(
+        "sweep",
+        "hours-of-work",
+        ["sweep", "s.toml"],
+        "--yes",
+        {"s.toml": SWEEP + 'samples = 100000\n[[axis]]\nname = "q0[0]"\nrange = [0, 1]\n'},
+    ),
+    case(
+        "sweep",
+        "value-nan",
+        ["sweep", "s.toml"],
+        "disturbance.scale",
+        {"s.toml": SWEEP + '[[axis]]\nname = "disturbance.scale"\nvalues = [1.0, nan]\n'},
+    ),
+    case(
+        "sweep",
+        "value-string",
+        ["sweep", "s.toml"],
+        "perturbations.noise_q",
+        {"s.toml": SWEEP + '[[axis]]\nname = "perturbations.noise_q"\nvalues = [0.0, "x"]\n'},
+    ),
+    case(
+        "sweep", "unknown-field", ["sweep", "s.toml"], "speed", {"s.toml": SWEEP + "speed = 1\n"}
+    ),
     case("sweep", "name-empty", ["sweep", "s.toml"], "name", {"s.toml": SWEEP + 'name = ""\n'}),
-    case("sweep", "base-number", ["sweep", "s.toml"], "base",
-         {"s.toml": SWEEP.replace('base = "sinusoidal"', "base = 5")}),
-    case("sweep", "base-link", ["sweep", "s.toml"], "arm.base_link",
-         {"s.toml": SWEEP.replace('"sinusoidal"', '"c.toml"'),
-          "c.toml": 'base = "sinusoidal"\n[arm]\nbase_link = "nope"\n'}),
+    case(
+        "sweep",
+        "base-number",
+        ["sweep", "s.toml"],
+        "base",
+        {"s.toml": SWEEP.replace('base = "sinusoidal"', "base = 5")},
+    ),
+    case(
+        "sweep",
+        "base-link",
+        ["sweep", "s.toml"],
+        "arm.base_link",
+        {
+            "s.toml": SWEEP.replace('"sinusoidal"', '"c.toml"'),
+            "c.toml": 'base = "sinusoidal"\n[arm]\nbase_link = "nope"\n',
+        },
+    ),
     case("sweep", "seed-string", ["sweep", "s.toml"], "seed", {"s.toml": SWEEP + 'seed = "x"\n'}),
-    case("sweep", "out-is-a-file", ["sweep", "s.toml", "--out", "afile"], "--out",
-         {"s.toml": SWEEP, "afile": "x"}),
+    case(
+        "sweep",
+        "out-is-a-file",
+        ["sweep", "s.toml", "--out", "afile"],
+        "--out",
+        {"s.toml": SWEEP, "afile": "x"},
+    ),
     # ------------------------------------------------------------------ tuning specs
     case("tune", "unknown-field", ["tune", "t.toml"], "speed", {"t.toml": TUNE + "speed = 1\n"}),
-    case("tune", "methods-unknown", ["tune", "t.toml"], "methods",
-         {"t.toml": TUNE.replace('["A5"]', '["A9"]')}),
-    case("tune", "objective-unknown", ["tune", "t.toml"], "objectives",
-         {"t.toml": TUNE.replace('["iae"]', '["speed"]')}),
-    case("tune", "space-unknown-parameter", ["tune", "t.toml"], "zz",
-         {"t.toml": TUNE + "[space.A5]\nzz = [0.1, 1.0]\n"}),
-    case("tune", "out-under-a-file", ["tune", "t.toml", "--out", "x/../afile/o"], "--out",
-         {"t.toml": TUNE, "afile": "x"}),
-    case("tune", "hours-of-work", ["tune", "t.toml", "--trials", "100000"], "--yes",
-         {"t.toml": TUNE}),
+    case(
+        "tune",
+        "methods-unknown",
+        ["tune", "t.toml"],
+        "methods",
+        {"t.toml": TUNE.replace('["A5"]', '["A9"]')},
+    ),
+    case(
+        "tune",
+        "objective-unknown",
+        ["tune", "t.toml"],
+        "objectives",
+        {"t.toml": TUNE.replace('["iae"]', '["speed"]')},
+    ),
+    case(
+        "tune",
+        "space-unknown-parameter",
+        ["tune", "t.toml"],
+        "zz",
+        {"t.toml": TUNE + "[space.A5]\nzz = [0.1, 1.0]\n"},
+    ),
+    case(
+        "tune",
+        "out-under-a-file",
+        ["tune", "t.toml", "--out", "x/../afile/o"],
+        "--out",
+        {"t.toml": TUNE, "afile": "x"},
+    ),
+    case(
+        "tune",
+        "hours-of-work",
+        ["tune", "t.toml", "--trials", "100000"],
+        "--yes",
+        {"t.toml": TUNE},
+    ),
 ]
 
 
@@ -270,8 +599,9 @@ def _read_only_dir(tmp_path: Path) -> Path:
 
 
 @pytest.mark.parametrize("argv, expect, files", CASES)
-def test_bad_input_exits_2_with_one_line_naming_the_field(tmp_path, monkeypatch, capsys, caplog,
-                                                          argv, expect, files):
+def test_bad_input_exits_2_with_one_line_naming_the_field(
+    tmp_path, monkeypatch, capsys, caplog, argv, expect, files
+):
     monkeypatch.chdir(tmp_path)
     for name, content in files.items():
         path = tmp_path / name
@@ -315,6 +645,7 @@ def test_reproduce_never_deletes_what_run_wrote(tmp_path, monkeypatch, capsys):
     assert "runs there was not made by reproduce" in capsys.readouterr().err
     # What reproduce made is replaced; anything else in its folder stays.
     from fara_drake.reproduce import MANIFEST, _swap
+
     paper = tmp_path / "results" / "paper"
     (paper / "runs" / "old").mkdir(parents=True)
     (paper / MANIFEST).write_text(json.dumps({"items": ["runs", "REPORT.md"]}))
@@ -328,8 +659,21 @@ def test_reproduce_never_deletes_what_run_wrote(tmp_path, monkeypatch, capsys):
     assert (mine / "metrics.json").read_text() == before
 
 
-@pytest.mark.parametrize("name", ["../../../../escaped", "/etc/passwd", "..", ".", "", "a/../../b",
-                                  ".hidden", "x" * 500, "C:\\Windows", "file.py:factory"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "../../../../escaped",
+        "/etc/passwd",
+        "..",
+        ".",
+        "",
+        "a/../../b",
+        ".hidden",
+        "x" * 500,
+        "C:\\Windows",
+        "file.py:factory",
+    ],
+)
 def test_no_name_leaves_its_output_root(tmp_path, name):
     folder = safe_name(name)
     assert folder and "/" not in folder and "\\" not in folder and not folder.startswith(".")
@@ -343,7 +687,9 @@ def test_scenario_sweep_and_controller_names_stay_under_results(tmp_path, monkey
     work = tmp_path / "a" / "b"
     work.mkdir(parents=True)
     monkeypatch.chdir(work)
-    (work / "c.toml").write_text('base = "sinusoidal"\nname = "../../../../escaped"\nduration = 1.6\n')
+    (work / "c.toml").write_text(
+        'base = "sinusoidal"\nname = "../../../../escaped"\nduration = 1.6\n'
+    )
     (work / "s.toml").write_text('name = "../../esc"\n' + SWEEP.replace("2.0", "1.6"))
     assert main(["run", "--case", "c.toml", "--controller", PD]) == 0
     assert main(["sweep", "s.toml", "--jobs", "1"]) == 0
@@ -375,12 +721,15 @@ def test_a_kill_between_the_renames_leaves_one_whole_folder(tmp_path):
     between the two renames leaves the old folder whole, and the next write restores it."""
     target = tmp_path / "run"
     replace_folder(target, {"metrics.json": b"old m", "timeseries.csv": b"old t"})
-    done = subprocess.run([sys.executable, "-c", KILL_BETWEEN_RENAMES, str(target)],
-                          cwd=REPO, capture_output=True)
+    done = subprocess.run(
+        [sys.executable, "-c", KILL_BETWEEN_RENAMES, str(target)], cwd=REPO, capture_output=True
+    )
     assert done.returncode == -signal.SIGKILL
     assert not target.exists()
-    wholes = sorted(sorted((p / n).read_bytes() for n in ("metrics.json", "timeseries.csv"))
-                    for p in tmp_path.iterdir())
+    wholes = sorted(
+        sorted((p / n).read_bytes() for n in ("metrics.json", "timeseries.csv"))
+        for p in tmp_path.iterdir()
+    )
     assert wholes == [[b"new m", b"new t"], [b"old m", b"old t"]]  # never a mix
     replace_folder(target, {"metrics.json": b"m3", "timeseries.csv": b"t3"})
     assert [p.name for p in tmp_path.iterdir()] == ["run"]  # leftovers cleaned up
@@ -412,17 +761,20 @@ def _dead_pid() -> int:
 def test_leftover_temporary_files_are_cleaned_up_by_the_next_write(tmp_path):
     """Issue 13: hidden .tmp files were never cleaned up."""
     from fara_drake.output.results import atomic_write_text
+
     dead, live = _dead_pid(), os.getpid()
     leftovers = [f".a.txt.tmp-{dead}-x1", f".run.staging-{dead}-x2", f".run.old-{dead}-x3"]
     for name in leftovers:
-        (tmp_path / name).mkdir() if "staging" in name or "old" in name else \
-            (tmp_path / name).write_text("partial")
+        (tmp_path / name).mkdir() if "staging" in name or "old" in name else (
+            tmp_path / name
+        ).write_text("partial")
     (tmp_path / f".a.txt.tmp-{live}-x4").write_text("being written")
     atomic_write_text(tmp_path / "a.txt", "whole")
     (tmp_path / "run").mkdir()
     replace_folder(tmp_path / "run", {"metrics.json": b"{}"})
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        ["a.txt", "run", f".a.txt.tmp-{live}-x4"])  # a live writer's file is left alone
+        ["a.txt", "run", f".a.txt.tmp-{live}-x4"]
+    )  # a live writer's file is left alone
 
 
 def test_output_checks_accept_what_they_should(tmp_path):
@@ -442,10 +794,27 @@ def test_a_slow_control_period_cannot_hide_a_divergence(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", "--case", str(case_file), "--controller", "A1", "--out", str(out)]) == 1
     err = capsys.readouterr().err  # first out of the arm's range (issue 19)
-    assert re.fullmatch(r"fara-drake: joint \d left its range \[\S+, \S+\] at t = \S+ s "
-                        r"\(q = \S+\)\n", err), err
-    assert main(["run", "--case", str(case_file), "--controller", "A1", "--out", str(out),
-                 "--set", "limits.stop=false"]) == 1
+    assert re.fullmatch(
+        r"fara-drake: joint \d left its range \[\S+, \S+\] at t = \S+ s "
+        r"\(q = \S+\)\n",
+        err,
+    ), err
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                str(case_file),
+                "--controller",
+                "A1",
+                "--out",
+                str(out),
+                "--set",
+                "limits.stop=false",
+            ]
+        )
+        == 1
+    )
     err = capsys.readouterr().err  # without the range: the guard's fixed bound
     assert "diverged at t = " in err and "beyond the limit 100" in err and err.count("\n") == 1
     assert not out.exists()
@@ -455,18 +824,34 @@ def test_the_first_sample_check_refuses_only_a_torque_that_is_not_finite():
     """`a = 1e308` overflows A5's law at t = 0: refused, naming the parameters that differ
     from the defaults, with noisy sensors too. A finite torque however large is clipped by
     the actuators and Drake's effort limits, so it runs (and is reported: effort flags)."""
-    from fara_drake.sim.preflight import check_buildable
     from fara_drake.config.scenario import PAPER_CASES, apply_overrides
+    from fara_drake.sim.preflight import check_buildable
     from fara_drake.sim.simulation import resolve_params, simulate
+
     case = PAPER_CASES["sinusoidal"].replace(duration=0.01)
-    noisy = apply_overrides(case, {"perturbations.noise_q": 1e-3, "perturbations.noise_v": 1e-2,
-                                   "perturbations.tde_delay": 0.002})
-    for scenario, listed in ((case, "a = 1e+308 (default 6)"), (noisy, "j = 0.002 (default 0.001)")):
+    noisy = apply_overrides(
+        case,
+        {
+            "perturbations.noise_q": 1e-3,
+            "perturbations.noise_v": 1e-2,
+            "perturbations.tde_delay": 0.002,
+        },
+    )
+    for scenario, listed in (
+        (case, "a = 1e+308 (default 6)"),
+        (noisy, "j = 0.002 (default 0.001)"),
+    ):
         params = resolve_params(scenario, "A5", {"a": 1e308})
-        with pytest.raises(ParameterError, match=r"A5: its first torque \(t = 0\) on joint 1 "
-                                                 r"is not finite, with .*" + re.escape(listed)):
+        with pytest.raises(
+            ParameterError,
+            match=r"A5: its first torque \(t = 0\) on joint 1 "
+            r"is not finite, with .*" + re.escape(listed),
+        ):
             check_buildable(scenario, "A5", params)
-    for scenario in (case, apply_overrides(case, {"perturbations.torque_limit": [65.0, 65.0, 18.0]})):
+    for scenario in (
+        case,
+        apply_overrides(case, {"perturbations.torque_limit": [65.0, 65.0, 18.0]}),
+    ):
         params = resolve_params(scenario, "A1", {"M0": 1e300})
         check_buildable(scenario, "A1", params)
         assert np.isfinite(simulate(scenario, "A1", params).q).all()
@@ -504,6 +889,7 @@ def test_the_paper_arm_is_inside_its_effort_limits(tmp_path, capsys):
 
 def test_work_above_the_threshold_runs_with_yes(tmp_path, monkeypatch, capsys):
     import fara_drake.sim.preflight as preflight
+
     monkeypatch.setattr(preflight, "MAX_CPU_SECONDS", 0.01)  # so a 2 s run counts as "hours"
     assert main(RUN + ["--out", str(tmp_path / "a")]) == 2
     assert "pass --yes" in capsys.readouterr().err
@@ -521,15 +907,26 @@ def test_an_unreachable_scheduler_fails_within_seconds(tmp_path, capsys):
     spec = tmp_path / "s.toml"
     spec.write_text(SWEEP)
     start = time.perf_counter()
-    assert main(["sweep", str(spec), "--out", str(tmp_path / "o"),
-                 "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
+    assert (
+        main(
+            [
+                "sweep",
+                str(spec),
+                "--out",
+                str(tmp_path / "o"),
+                "--scheduler",
+                f"tcp://127.0.0.1:{port}",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert time.perf_counter() - start < 15 and err.count("\n") == 1 and "--scheduler" in err
 
 
 CRASHY = textwrap.dedent(f"""
     import os, signal, sys
-    sys.path.insert(0, {str(REPO / 'examples')!r})
+    sys.path.insert(0, {str(REPO / "examples")!r})
     from pd_gravity import make_controller as pd
 
     def make_controller(*, num_joints, period, nominal, params):
@@ -548,9 +945,11 @@ def test_a_crashing_point_is_recorded_and_the_sweep_completes(tmp_path, capsys):
     results.csv, and every rerun died at the same point."""
     (tmp_path / "crashy.py").write_text(CRASHY)
     spec = tmp_path / "s.toml"
-    spec.write_text(f'base = "sinusoidal"\nmethods = ["{tmp_path / "crashy.py"}:make_controller"]\n'
-                    f'duration = 1.6\n[[axis]]\nname = "model_uncertainty"\n'
-                    f'values = [0.9, 0.5, 0.8, 0.6]\n')
+    spec.write_text(
+        f'base = "sinusoidal"\nmethods = ["{tmp_path / "crashy.py"}:make_controller"]\n'
+        f'duration = 1.6\n[[axis]]\nname = "model_uncertainty"\n'
+        f"values = [0.9, 0.5, 0.8, 0.6]\n"
+    )
     out = tmp_path / "out"
     assert main(["sweep", str(spec), "--out", str(out), "--jobs", "2"]) == 0
     rows = {r["model_uncertainty"]: r for r in read_table(out / "results.csv")}
@@ -566,7 +965,9 @@ def test_a_crashing_point_is_recorded_and_the_sweep_completes(tmp_path, capsys):
 SMALL_POINTS = 8
 SMALL_SWEEP = SWEEP.replace("2.0", "1.6") + (
     '[[axis]]\nname = "disturbance.scale"\nvalues = ['
-    + ", ".join(str(1.0 + 0.25 * i) for i in range(SMALL_POINTS)) + ']\n')
+    + ", ".join(str(1.0 + 0.25 * i) for i in range(SMALL_POINTS))
+    + "]\n"
+)
 
 
 def _start_sweep(tmp_path):
@@ -574,10 +975,25 @@ def _start_sweep(tmp_path):
     spec.write_text(SMALL_SWEEP)
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.Popen([sys.executable, "-m", "fara_drake.cli", "sweep", str(spec),
-                             "--out", str(out), "--jobs", "2"], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fara_drake.cli",
+            "sweep",
+            str(spec),
+            "--out",
+            str(out),
+            "--jobs",
+            "2",
+        ],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     deadline = time.time() + 60
     while not list((out / "points").glob("*.json")) and time.time() < deadline:
         time.sleep(0.05)
@@ -616,12 +1032,29 @@ def test_ctrl_c_exits_130_with_one_line_and_the_sweep_resumes(tmp_path):
     assert _wait_gone(proc.pid, 10) == []
     finished = len(list((out / "points").glob("*.json")))
     assert 1 <= finished < SMALL_POINTS
-    again = subprocess.run([sys.executable, "-m", "fara_drake.cli", "sweep", str(spec),
-                            "--out", str(out), "--jobs", "2"], cwd=tmp_path, capture_output=True,
-                           text=True, env=dict(os.environ, PYTHONPATH=str(REPO)), timeout=120)
+    again = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fara_drake.cli",
+            "sweep",
+            str(spec),
+            "--out",
+            str(out),
+            "--jobs",
+            "2",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+        timeout=120,
+    )
     assert again.returncode == 0, again.stderr
-    assert (f"{SMALL_POINTS} points, {finished} already done, {SMALL_POINTS - finished} to run"
-            in again.stdout)
+    assert (
+        f"{SMALL_POINTS} points, {finished} already done, {SMALL_POINTS - finished} to run"
+        in again.stdout
+    )
     assert len(read_table(out / "results.csv")) == SMALL_POINTS
 
 

@@ -10,9 +10,17 @@ import pytest
 from fara_drake.cli.main import main
 from fara_drake.output.results import read_timeseries
 
-SCHEMA = {"case": str, "controller": str, "duration": float, "control_period": float,
-          "rmse": list, "iae": list, "convergence_time": list, "chattering": list,
-          "max_abs_torque": list}
+SCHEMA = {
+    "case": str,
+    "controller": str,
+    "duration": float,
+    "control_period": float,
+    "rmse": list,
+    "iae": list,
+    "convergence_time": list,
+    "chattering": list,
+    "max_abs_torque": list,
+}
 HEADER = "t,q1,q2,q3,v1,v2,v3,qd1,qd2,qd3,tau1,tau2,tau3"
 
 
@@ -20,23 +28,39 @@ HEADER = "t,q1,q2,q3,v1,v2,v3,qd1,qd2,qd3,tau1,tau2,tau3"
 def test_run_writes_metrics_and_timeseries(tmp_path, controller, capsys):
     out = tmp_path / controller
     duration = 4.0 if controller == "CTC" else 2.5
-    assert main(["run", "--case", "sinusoidal", "--controller", controller,
-                 "--duration", str(duration), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                "sinusoidal",
+                "--controller",
+                controller,
+                "--duration",
+                str(duration),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     record = json.loads((out / "metrics.json").read_text())
     for key, kind in SCHEMA.items():
         assert isinstance(record[key], kind), key
         if kind is list:
             assert len(record[key]) == 3, key
     assert (record["case"], record["controller"], record["duration"]) == (
-        "sinusoidal", controller, duration)
+        "sinusoidal",
+        controller,
+        duration,
+    )
     lines = (out / "timeseries.csv").read_text().splitlines()
     assert lines[0] == HEADER and len(lines) == 1 + int(round(duration * 1000)) + 1
     data = read_timeseries(out / "timeseries.csv")
     e = np.column_stack([data[f"qd{i}"] - data[f"q{i}"] for i in (1, 2, 3)])
     # The metrics on file are the ones of the samples on file.
     window = data["t"] >= 1.5
-    np.testing.assert_allclose(record["rmse"], np.sqrt(np.mean(e[window] ** 2, axis=0)),
-                               rtol=1e-6)
+    np.testing.assert_allclose(record["rmse"], np.sqrt(np.mean(e[window] ** 2, axis=0)), rtol=1e-6)
     settle, bound = (3.0, 1e-2) if controller == "CTC" else (2.0, 5e-3)
     assert np.abs(e[data["t"] >= settle]).max() < bound
     printed = capsys.readouterr().out
@@ -45,18 +69,27 @@ def test_run_writes_metrics_and_timeseries(tmp_path, controller, capsys):
         assert "T_max (eq 44) = 1.167 s" in printed
 
 
-@pytest.mark.parametrize("args, message", [
-    (["run", "--case", "exponential", "--controller", "A9"], "controller = 'A9'"),
-    (["run", "--case", "nowhere.toml", "--controller", "A5"], "case = 'nowhere.toml'"),
-    (["run", "--case", "exponential", "--controller", "A5", "--param", "a=-1"],
-     "A5: parameter a = -1 is out of range (the paper requires a > 0)"),
-    (["run", "--case", "exponential", "--controller", "A3", "--param", "zeta=2"],
-     "A3: parameter zeta = 2 is out of range (the paper requires 0 < zeta < 1)"),
-    (["run", "--case", "exponential", "--controller", "A5", "--duration", "-3"],
-     "duration = -3.0: must be a positive number"),
-    (["run", "--case", "exponential"], "required: --controller"),
-    (["fly"], "invalid choice: 'fly'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["run", "--case", "exponential", "--controller", "A9"], "controller = 'A9'"),
+        (["run", "--case", "nowhere.toml", "--controller", "A5"], "case = 'nowhere.toml'"),
+        (
+            ["run", "--case", "exponential", "--controller", "A5", "--param", "a=-1"],
+            "A5: parameter a = -1 is out of range (the paper requires a > 0)",
+        ),
+        (
+            ["run", "--case", "exponential", "--controller", "A3", "--param", "zeta=2"],
+            "A3: parameter zeta = 2 is out of range (the paper requires 0 < zeta < 1)",
+        ),
+        (
+            ["run", "--case", "exponential", "--controller", "A5", "--duration", "-3"],
+            "duration = -3.0: must be a positive number",
+        ),
+        (["run", "--case", "exponential"], "required: --controller"),
+        (["fly"], "invalid choice: 'fly'"),
+    ],
+)
 def test_bad_arguments_get_one_line_and_exit_2(tmp_path, args, message, capsys):
     assert main(args + ["--out", str(tmp_path)] if args[0] == "run" else args) == 2
     err = capsys.readouterr().err
@@ -67,15 +100,20 @@ def test_bad_arguments_get_one_line_and_exit_2(tmp_path, args, message, capsys):
 def test_a_bad_parameter_in_a_scenario_file_is_named(tmp_path, capsys):
     case = tmp_path / "mine.toml"
     case.write_text('base = "exponential"\nname = "mine"\n[params.A2]\ntheta2 = 2.5\n')
-    assert main(["run", "--case", str(case), "--controller", "A2", "--out", str(tmp_path / "o")]) == 2
-    assert "A2: parameter theta2 = 2.5 is out of range (the paper requires 1 < theta2 < 2)" in \
-        capsys.readouterr().err
+    assert (
+        main(["run", "--case", str(case), "--controller", "A2", "--out", str(tmp_path / "o")]) == 2
+    )
+    assert (
+        "A2: parameter theta2 = 2.5 is out of range (the paper requires 1 < theta2 < 2)"
+        in capsys.readouterr().err
+    )
 
 
 @pytest.mark.parametrize("case", ["exponential", "sinusoidal"])
 def test_ctc_converges_on_both_paper_cases(case):
     from fara_drake.config.scenario import PAPER_CASES
     from fara_drake.sim.simulation import simulate
+
     run = simulate(PAPER_CASES[case].replace(duration=4.0), "CTC")
     assert np.abs(run.e[run.t >= 3.0]).max() < 1e-2
 
@@ -91,7 +129,21 @@ def test_a_diverging_run_says_when_and_which_joint_and_writes_nothing(tmp_path, 
 
 
 def test_console_script_is_installed(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "fara_drake.cli", "run", "--case", "exponential",
-                           "--controller", "A5", "--duration", "0.5"],
-                          capture_output=True, text=True, cwd=tmp_path)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fara_drake.cli",
+            "run",
+            "--case",
+            "exponential",
+            "--controller",
+            "A5",
+            "--duration",
+            "0.5",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert done.returncode == 2 and "the RMSE window starts at 1.5 s" in done.stderr

@@ -24,7 +24,7 @@ import pytest
 
 from fara_drake.cli import main
 
-PLUGIN = '''
+PLUGIN = """
 from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -60,7 +60,7 @@ def make_controller(*, num_joints, period, nominal, params):
 
 
 make_controller.params = P
-'''
+"""
 
 SEGFAULT = "import ctypes; ctypes.string_at(0)"
 HANG = "import time; time.sleep(1000)"
@@ -77,16 +77,23 @@ def plugin(folder: Path, top="", law="pass", factory="pass", name="ctl") -> str:
 def cli(*args, timeout=120, cwd=None):
     """`fara-drake ARGS` in a subprocess: (exit status, stdout, stderr, wall seconds)."""
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "fara_drake.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout, cwd=cwd)
+    done = subprocess.run(
+        [sys.executable, "-m", "fara_drake.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+    )
     return done.returncode, done.stdout, done.stderr, time.perf_counter() - start
 
 
 def tune_spec(folder: Path, methods, trials=2, extra="") -> Path:
     path = folder / "tune.toml"
     listed = ", ".join(json.dumps(m) for m in methods)
-    path.write_text(f'name = "h"\nmethods = [{listed}]\ntrials = {trials}\n'
-                    f'duration = 1.6\nprune_at = []\n{extra}')
+    path.write_text(
+        f'name = "h"\nmethods = [{listed}]\ntrials = {trials}\n'
+        f"duration = 1.6\nprune_at = []\n{extra}"
+    )
     return path
 
 
@@ -96,8 +103,10 @@ def one_line(err: str) -> bool:
 
 # --- wrong results: a resume may change only the budget -----------------------------------
 
+
 def test_a_resume_with_another_seed_or_train_content_is_refused_naming_it(tmp_path, capsys):
     from fara_drake.optimize.tune.run import _MethodState, default_storage, load_spec
+
     case = tmp_path / "case.toml"
     case.write_text('base = "exponential"\nname = "mine"\n')
     spec = tmp_path / "tune.toml"
@@ -118,25 +127,41 @@ def test_a_resume_with_another_seed_or_train_content_is_refused_naming_it(tmp_pa
 
 # --- faults --------------------------------------------------------------------------------
 
+
 def test_a_segfaulting_trial_is_a_failed_penalised_trial(tmp_path):
     ctl = plugin(tmp_path, law=SEGFAULT)
     out = tmp_path / "out"
-    status, _, err, _ = cli("tune", tune_spec(tmp_path, [ctl]), "--out", out, "--jobs", "1",
-                            timeout=120)
+    status, _, err, _ = cli(
+        "tune", tune_spec(tmp_path, [ctl]), "--out", out, "--jobs", "1", timeout=120
+    )
     assert status == 0, err
     study = optuna.load_study(study_name=f"h-{ctl}", storage=f"sqlite:///{out / 'study.db'}")
     trials = study.get_trials()
     assert len(trials) == 2 and all(t.state.name == "COMPLETE" for t in trials)
-    assert all(t.values == [float("inf")] and "SIGSEGV" in t.user_attrs["failure"]
-               for t in trials), [t.user_attrs for t in trials]
+    assert all(
+        t.values == [float("inf")] and "SIGSEGV" in t.user_attrs["failure"] for t in trials
+    ), [t.user_attrs for t in trials]
 
 
 def test_two_tunings_on_one_storage_the_second_is_refused_in_one_line(tmp_path, capsys):
     ctl = plugin(tmp_path, factory="import time; time.sleep(4)")
     spec, out = tune_spec(tmp_path, [ctl], trials=1), tmp_path / "out"
-    first = subprocess.Popen([sys.executable, "-m", "fara_drake.cli", "tune", str(spec),
-                              "--out", str(out), "--jobs", "1"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fara_drake.cli",
+            "tune",
+            str(spec),
+            "--out",
+            str(out),
+            "--jobs",
+            "1",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         db, deadline = out / "study.db", time.time() + 150  # a loaded machine starts slowly
         while time.time() < deadline and first.poll() is None:  # until its trial runs
@@ -154,8 +179,9 @@ def test_two_tunings_on_one_storage_the_second_is_refused_in_one_line(tmp_path, 
     finally:
         first.kill()
         first.wait()
-    trials = optuna.load_study(study_name=f"h-{ctl}",
-                               storage=f"sqlite:///{out / 'study.db'}").get_trials()
+    trials = optuna.load_study(
+        study_name=f"h-{ctl}", storage=f"sqlite:///{out / 'study.db'}"
+    ).get_trials()
     assert [t.state.name for t in trials] == ["COMPLETE"]
 
 
@@ -169,14 +195,23 @@ def _running(db: Path, name: str) -> bool:
 
 def test_a_claim_left_by_a_killed_process_is_taken_over(tmp_path):
     from fara_drake.optimize.storage import LOCK_SUFFIX, claimed
+
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(f"""
         import time
         from fara_drake.optimize.storage import claimed
         with claimed({storage!r}, ["s"]):
             print("held", flush=True)
             time.sleep(60)
-    """)], stdout=subprocess.PIPE, text=True)
+    """),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(ValueError, match=f"pid {holder.pid} on"):
@@ -208,15 +243,19 @@ def test_a_database_that_is_not_an_optuna_storage_is_refused(tmp_path, tables, c
             con.execute(f"CREATE TABLE {t} (id INTEGER PRIMARY KEY, note TEXT)")
     before = db.read_bytes()
     spec = tune_spec(tmp_path, ["A1"])
-    assert main(["tune", str(spec), "--out", str(tmp_path / "o"),
-                 "--storage", f"sqlite:///{db}"]) == 2
+    assert (
+        main(["tune", str(spec), "--out", str(tmp_path / "o"), "--storage", f"sqlite:///{db}"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "is not an Optuna storage" in err and one_line(err), err
     assert db.read_bytes() == before  # not one Optuna table added
     text = tmp_path / "notes.db"
     text.write_text("my notes\n")
-    assert main(["tune", str(spec), "--out", str(tmp_path / "o"),
-                 "--storage", f"sqlite:///{text}"]) == 2
+    assert (
+        main(["tune", str(spec), "--out", str(tmp_path / "o"), "--storage", f"sqlite:///{text}"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "is not an SQLite database" in err and one_line(err), err
     assert text.read_text() == "my notes\n"
@@ -224,6 +263,7 @@ def test_a_database_that_is_not_an_optuna_storage_is_refused(tmp_path, tables, c
 
 def test_an_optuna_storage_made_elsewhere_is_accepted(tmp_path):
     from fara_drake.optimize.storage import check_storage
+
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     optuna.create_study(storage=storage, study_name="someone-else")
     check_storage(storage)
@@ -233,10 +273,12 @@ def test_an_optuna_storage_made_elsewhere_is_accepted(tmp_path):
 
 # --- hangs and resources -------------------------------------------------------------------
 
+
 def test_the_default_limit_follows_the_cost_estimate():
+    from fara_drake.config.scenario import PAPER_CASES
     from fara_drake.runtime.deadline import MIN_SECONDS, default_timeout
     from fara_drake.sim.preflight import run_cost
-    from fara_drake.config.scenario import PAPER_CASES
+
     # 15 s at max_step_size = 2.5e-4 s: 60 000 steps x 6e-5 s = 3.6 s; 120 + 50 x 3.6 = 300
     cost = run_cost(PAPER_CASES["sinusoidal"])
     assert cost.seconds == pytest.approx(3.6)
@@ -248,8 +290,19 @@ def test_the_default_limit_follows_the_cost_estimate():
 def test_a_hanging_controller_stops_run_with_a_clear_message(tmp_path, where):
     kinds = {"import": {"top": HANG}, "factory": {"factory": HANG}, "law": {"law": SPIN}}
     ctl = plugin(tmp_path, **kinds[where])
-    status, _, err, wall = cli("run", "--case", "sinusoidal", "--controller", ctl,
-                               "--duration", "1.6", "--out", tmp_path / "o", "--timeout", "2")
+    status, _, err, wall = cli(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        ctl,
+        "--duration",
+        "1.6",
+        "--out",
+        tmp_path / "o",
+        "--timeout",
+        "2",
+    )
     assert status == 1 and "timed out after 2 s of wall-clock time" in err, err
     assert one_line(err) and wall < 60
     assert not (tmp_path / "o").exists()
@@ -257,11 +310,23 @@ def test_a_hanging_controller_stops_run_with_a_clear_message(tmp_path, where):
 
 def test_a_hang_outside_python_is_stopped(tmp_path):
     # The timer's Python handler replaced, as a hang in compiled code never runs it.
-    block = "import signal; signal.signal(signal.SIGALRM, signal.SIG_IGN)\n" \
-            "        while True: pass"
+    block = (
+        "import signal; signal.signal(signal.SIGALRM, signal.SIG_IGN)\n        while True: pass"
+    )
     ctl = plugin(tmp_path, law=block)
-    status, _, err, wall = cli("run", "--case", "sinusoidal", "--controller", ctl,
-                               "--duration", "1.6", "--out", tmp_path / "o", "--timeout", "1")
+    status, _, err, wall = cli(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        ctl,
+        "--duration",
+        "1.6",
+        "--out",
+        tmp_path / "o",
+        "--timeout",
+        "1",
+    )
     # `run` simulates in a child process (sim.isolation): the parent's own timer ends it.
     assert status == 1 and "timed out after 1 s" in err and one_line(err), err
     assert wall < 60
@@ -270,16 +335,21 @@ def test_a_hang_outside_python_is_stopped(tmp_path):
 def test_a_hanging_point_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
     ctl = plugin(tmp_path, law=SPIN)
     spec = tmp_path / "s.toml"
-    spec.write_text(f'base = "exponential"\nmethods = ["A1", {json.dumps(ctl)}]\n'
-                    f'duration = 1.6\n[[axis]]\nname = "disturbance.scale"\nvalues = [1.0]\n')
+    spec.write_text(
+        f'base = "exponential"\nmethods = ["A1", {json.dumps(ctl)}]\n'
+        f'duration = 1.6\n[[axis]]\nname = "disturbance.scale"\nvalues = [1.0]\n'
+    )
     out = tmp_path / "out"
     # A1's point takes 2 s alone, 10-15 s on a loaded machine; one job, so that the hanging
     # point never shares its time.
-    status, _, err, wall = cli("sweep", spec, "--out", out, "--jobs", "1", "--timeout", "20",
-                               timeout=180)
+    status, _, err, wall = cli(
+        "sweep", spec, "--out", out, "--jobs", "1", "--timeout", "20", timeout=180
+    )
     assert status == 0, err
-    rows = {r["method"]: r for r in (json.loads(p.read_text())
-                                     for p in (out / "points").glob("*.json"))}
+    rows = {
+        r["method"]: r
+        for r in (json.loads(p.read_text()) for p in (out / "points").glob("*.json"))
+    }
     assert rows["A1"]["status"] == "ok", rows["A1"]["error"]
     assert rows[ctl]["status"] == "error" and "timed out after 20 s" in rows[ctl]["error"]
 
@@ -287,42 +357,106 @@ def test_a_hanging_point_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
 def test_a_hanging_trial_is_a_failed_trial(tmp_path):
     ctl = plugin(tmp_path, law=SPIN)
     out = tmp_path / "out"
-    status, _, err, _ = cli("tune", tune_spec(tmp_path, [ctl], trials=1), "--out", out,
-                            "--jobs", "1", "--timeout", "2", timeout=90)
+    status, _, err, _ = cli(
+        "tune",
+        tune_spec(tmp_path, [ctl], trials=1),
+        "--out",
+        out,
+        "--jobs",
+        "1",
+        "--timeout",
+        "2",
+        timeout=90,
+    )
     assert status == 0, err
-    trial, = optuna.load_study(study_name=f"h-{ctl}",
-                               storage=f"sqlite:///{out / 'study.db'}").get_trials()
+    (trial,) = optuna.load_study(
+        study_name=f"h-{ctl}", storage=f"sqlite:///{out / 'study.db'}"
+    ).get_trials()
     assert "timed out after 2 s" in trial.user_attrs["failure"]
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "1e300", "x"])
 def test_a_bad_timeout_is_bad_input(tmp_path, value, capsys):
-    assert main(["run", "--case", "sinusoidal", "--controller", "A1", "--timeout", value,
-                 "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                "sinusoidal",
+                "--controller",
+                "A1",
+                "--timeout",
+                value,
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "--timeout" in err and one_line(err), err
     assert "must be a number of seconds > 0" in err or "is not a number" in err, err
 
 
 def test_a_sensor_delay_as_long_as_the_run_is_refused(tmp_path):
-    status, _, err, wall = cli("run", "--case", "sinusoidal", "--controller", "A1",
-                               "--duration", "1.6", "--sensor-delay", "1000000",
-                               "--out", tmp_path / "o", timeout=60)
+    status, _, err, wall = cli(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        "A1",
+        "--duration",
+        "1.6",
+        "--sensor-delay",
+        "1000000",
+        "--out",
+        tmp_path / "o",
+        timeout=60,
+    )
     assert status == 2 and one_line(err), err
     assert "sensors.delay = 1000000 control periods: must be fewer than" in err
     assert wall < 60 and not (tmp_path / "o").exists()
-    status, _, err, _ = cli("run", "--case", "sinusoidal", "--controller", "A1",
-                            "--duration", "1.6", "--sensor-delay", "1600", "--out", tmp_path / "o")
+    status, _, err, _ = cli(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        "A1",
+        "--duration",
+        "1.6",
+        "--sensor-delay",
+        "1600",
+        "--out",
+        tmp_path / "o",
+    )
     assert status == 2 and "must be fewer than duration / control_period = 1600" in err, err
-    assert main(["run", "--case", "sinusoidal", "--controller", "A1", "--duration", "1.6",
-                 "--sensor-delay", "5", "--out", str(tmp_path / "ok")]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                "sinusoidal",
+                "--controller",
+                "A1",
+                "--duration",
+                "1.6",
+                "--sensor-delay",
+                "5",
+                "--out",
+                str(tmp_path / "ok"),
+            ]
+        )
+        == 0
+    )
 
 
 def test_a_million_value_axis_is_refused_before_its_values_are_checked(tmp_path):
     spec = tmp_path / "big.toml"
     values = ", ".join(map(str, range(1, 10**6 + 1)))
-    spec.write_text(f'base = "exponential"\nmethods = ["A1"]\nduration = 1.6\n[[axis]]\n'
-                    f'name = "disturbance.scale"\nvalues = [{values}]\n')
+    spec.write_text(
+        f'base = "exponential"\nmethods = ["A1"]\nduration = 1.6\n[[axis]]\n'
+        f'name = "disturbance.scale"\nvalues = [{values}]\n'
+    )
     status, _, err, wall = cli("sweep", spec, "--out", tmp_path / "o", timeout=200)
     assert status == 2 and one_line(err), err
     assert "1000000 points at the base run's cost" in err and "pass --yes" in err
@@ -338,7 +472,7 @@ def test_a_spec_that_is_a_fifo_is_refused_without_blocking(tmp_path):
 
 def _bomb(levels: int) -> str:
     items = ['&a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
-    for prev, name in zip("abcdefghij", "bcdefghijk"[:levels - 1]):
+    for prev, name in zip("abcdefghij", "bcdefghijk"[: levels - 1]):
         items.append(f"&{name} [" + ", ".join([f"*{prev}"] * 9) + "]")
     return "base: sinusoidal\nname: bomb\nq0: [[" + ", ".join(items) + "]]\n"
 
@@ -348,17 +482,22 @@ def test_a_yaml_alias_bomb_is_refused_in_one_short_line(tmp_path, levels):
     case = tmp_path / "bomb.yaml"
     case.write_text(_bomb(levels))
     assert len(case.read_bytes()) < 1024
-    status, _, err, wall = cli("run", "--case", case, "--controller", "A5",
-                               "--out", tmp_path / "o", timeout=60)
+    status, _, err, wall = cli(
+        "run", "--case", case, "--controller", "A5", "--out", tmp_path / "o", timeout=60
+    )
     assert status == 2 and "alias bomb" in err and one_line(err), err[:300]
     assert wall < 60
 
 
 def test_every_message_is_bounded(tmp_path, capsys):
     case = tmp_path / "long.toml"
-    case.write_text('base = "sinusoidal"\nname = "long"\nq0 = [[' + ", ".join(["1.0"] * 5000)
-                    + "], 0.0, 0.0]\n")
-    assert main(["run", "--case", str(case), "--controller", "A1",
-                 "--out", str(tmp_path / "o")]) == 2
+    case.write_text(
+        'base = "sinusoidal"\nname = "long"\nq0 = [['
+        + ", ".join(["1.0"] * 5000)
+        + "], 0.0, 0.0]\n"
+    )
+    assert (
+        main(["run", "--case", str(case), "--controller", "A1", "--out", str(tmp_path / "o")]) == 2
+    )
     err = capsys.readouterr().err
     assert one_line(err) and "more characters)" in err, err[:300]

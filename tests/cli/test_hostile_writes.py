@@ -21,10 +21,14 @@ from fara_drake.output.results import check_output_dir
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "examples" / "pd_gravity.py"
-SWEEP = ('base = "sinusoidal"\nmethods = ["A5"]\nduration = 2.0\n'
-         '[[axis]]\nname = "q0[0]"\nvalues = [-0.2]\n')
-TUNE = ('name = "t"\nmethods = ["A5"]\ntrials = 2\nobjectives = ["iae"]\n'
-        'train = ["exponential"]\nduration = 2.0\n')
+SWEEP = (
+    'base = "sinusoidal"\nmethods = ["A5"]\nduration = 2.0\n'
+    '[[axis]]\nname = "q0[0]"\nvalues = [-0.2]\n'
+)
+TUNE = (
+    'name = "t"\nmethods = ["A5"]\ntrials = 2\nobjectives = ["iae"]\n'
+    'train = ["exponential"]\nduration = 2.0\n'
+)
 CALIBRATE = REPO / "scenarios" / "calibrate" / "lag.toml"
 
 
@@ -51,9 +55,14 @@ def one_line(capsys) -> str:
 def _reproduced(out: Path, tmp_path: Path) -> None:
     """`out` as reproduce leaves it: its parts moved in by reproduce's own swap."""
     from fara_drake.reproduce import _swap
+
     stage = tmp_path / "stage"
-    for rel in ("REPORT.md", "tables/table2_rmse_exponential.csv",
-                "figures/fig04_tracking_exponential.png", "runs/exponential-A5/metrics.json"):
+    for rel in (
+        "REPORT.md",
+        "tables/table2_rmse_exponential.csv",
+        "figures/fig04_tracking_exponential.png",
+        "runs/exponential-A5/metrics.json",
+    ):
         (stage / rel).parent.mkdir(parents=True, exist_ok=True)
         (stage / rel).write_text(f"made by reproduce: {rel}\n")
     _swap(stage, out)
@@ -64,6 +73,7 @@ def test_reproduce_refuses_a_folder_whose_subfolder_holds_a_users_file(tmp_path,
     """Probe: `reproduce --out rq` run twice deleted the user's rq/tables/mine.csv (and in
     figures/ and runs/); only a top-level file survived."""
     from fara_drake.reproduce import check_reproduce_dir
+
     out = tmp_path / "rq"
     _reproduced(out, tmp_path)
     (out / sub / "mine.csv").write_text("the user's own\n")
@@ -77,6 +87,7 @@ def test_reproduce_refuses_a_folder_whose_subfolder_holds_a_users_file(tmp_path,
 
 def test_reproduce_lists_every_file_it_made_and_replaces_only_those(tmp_path):
     from fara_drake.reproduce import MANIFEST, _swap, check_reproduce_dir
+
     out = tmp_path / "rq"
     _reproduced(out, tmp_path)
     (out / "notes.txt").write_text("mine, at the top")
@@ -139,20 +150,30 @@ SAME_VALUE = [
 ]
 
 
-@pytest.mark.parametrize("first, second, shown", [c[1:] for c in SAME_VALUE],
-                         ids=[c[0] for c in SAME_VALUE])
-def test_a_sweep_refuses_two_axes_that_set_one_value(tmp_path, monkeypatch, capsys,
-                                                     first, second, shown):
+@pytest.mark.parametrize(
+    "first, second, shown", [c[1:] for c in SAME_VALUE], ids=[c[0] for c in SAME_VALUE]
+)
+def test_a_sweep_refuses_two_axes_that_set_one_value(
+    tmp_path, monkeypatch, capsys, first, second, shown
+):
     """Probe: with the same axis twice, or q0[0] beside initial_error[0], the first axis
     was silently dropped and the CSV labelled the wrong values."""
     monkeypatch.chdir(tmp_path)
-    values = {"q0": ["[[-0.2, -0.1, 0.0]]"], "perturbations.tde_delay": ["[0.002]"],
-              "params.j": ["[0.001]"], "params.lambda": ["[1.5]"], "params.lambda_": ["[1.6]"],
-              "params.Hbar": ["[0.5]"]}
-    axes = [f'[[axis]]\nname = "{name}"\nvalues = {values.get(name, [v])[0]}\n'
-            for name, v in ((first, "[0.1, 0.2]"), (second, "[0.3]"))]
-    Path("s.toml").write_text('base = "sinusoidal"\nmethods = ["A5"]\nduration = 2.0\n'
-                              + "".join(axes))
+    values = {
+        "q0": ["[[-0.2, -0.1, 0.0]]"],
+        "perturbations.tde_delay": ["[0.002]"],
+        "params.j": ["[0.001]"],
+        "params.lambda": ["[1.5]"],
+        "params.lambda_": ["[1.6]"],
+        "params.Hbar": ["[0.5]"],
+    }
+    axes = [
+        f'[[axis]]\nname = "{name}"\nvalues = {values.get(name, [v])[0]}\n'
+        for name, v in ((first, "[0.1, 0.2]"), (second, "[0.3]"))
+    ]
+    Path("s.toml").write_text(
+        'base = "sinusoidal"\nmethods = ["A5"]\nduration = 2.0\n' + "".join(axes)
+    )
     assert main(["sweep", "s.toml", "--out", "o", "--jobs", "1"]) == 2
     err = one_line(capsys)
     assert f"axis[1] {second!r}" in err and f"axis[0] {first!r}" in err and shown in err, err
@@ -179,8 +200,20 @@ def test_a_plugin_named_by_its_path_is_tuned_inside_its_folder(tmp_path, monkeyp
         data = tomllib.loads(path.read_text())  # valid TOML, with the method's own table
         assert method in data["params"]
         capsys.readouterr()
-        assert main(["run", "--case", str(path), "--controller", method,
-                     "--out", str(work / "runs" / path.stem)]) == 0, capsys.readouterr().err
+        assert (
+            main(
+                [
+                    "run",
+                    "--case",
+                    str(path),
+                    "--controller",
+                    method,
+                    "--out",
+                    str(work / "runs" / path.stem),
+                ]
+            )
+            == 0
+        ), capsys.readouterr().err
     outside = {p for p in tmp_path.rglob("*") if p.is_file()} - set(work.rglob("*"))
     assert outside == {plugin}
 
@@ -195,10 +228,18 @@ def test_the_root_folder_is_never_an_output():
         check_output_dir("/", "--out")
 
 
-@pytest.mark.parametrize("argv", [
-    ["sweep", "s.toml"], ["study", "noise"], ["tune", "t.toml"],
-    ["calibrate", str(CALIBRATE)], ["run", "--case", "sinusoidal", "--controller", "A5"],
-    ["reproduce", "--quick"]], ids=lambda a: a[0])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sweep", "s.toml"],
+        ["study", "noise"],
+        ["tune", "t.toml"],
+        ["calibrate", str(CALIBRATE)],
+        ["run", "--case", "sinusoidal", "--controller", "A5"],
+        ["reproduce", "--quick"],
+    ],
+    ids=lambda a: a[0],
+)
 def test_every_command_refuses_the_root_folder(tmp_path, monkeypatch, capsys, argv):
     with pytest.raises(InputError):
         check_output_dir("/", "--out")  # without this rule, the command below writes in /
@@ -222,15 +263,31 @@ def test_a_refused_storage_leaves_no_output_folder(tmp_path, monkeypatch, capsys
     before = tree(tmp_path)
     assert main([command, spec, "--storage", "nosuch://host/db"]) == 2
     assert "--storage 'nosuch://host/db'" in one_line(capsys)
-    assert main([command, spec, "--out", "given", "--storage",
-                 f"sqlite:///{tmp_path}/no/such/folder/x.db"]) == 2
+    assert (
+        main(
+            [
+                command,
+                spec,
+                "--out",
+                "given",
+                "--storage",
+                f"sqlite:///{tmp_path}/no/such/folder/x.db",
+            ]
+        )
+        == 2
+    )
     assert "--storage" in one_line(capsys)
     assert tree(tmp_path) == before and sorted(os.listdir(tmp_path)) == ["t.toml"]
 
 
-@pytest.mark.parametrize("argv", [
-    ["run", "--case", "sinusoidal", "--controller", "A5", "--duration", "2"],
-    ["sweep", "s.toml", "--jobs", "1"]], ids=lambda a: a[0])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--case", "sinusoidal", "--controller", "A5", "--duration", "2"],
+        ["sweep", "s.toml", "--jobs", "1"],
+    ],
+    ids=lambda a: a[0],
+)
 def test_an_out_through_a_missing_folder_leaves_no_stray_folder(tmp_path, monkeypatch, argv):
     """Probe: `--out nonexist/../x` left a stray nonexist/."""
     monkeypatch.chdir(tmp_path)

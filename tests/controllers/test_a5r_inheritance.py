@@ -32,10 +32,26 @@ def test_a5r_on_the_six_joint_scenario_takes_a5s_hbar():
 def test_a5r_runs_the_six_joint_scenario_from_the_command_line(tmp_path):
     """Before, this exited 2 ("Hbar has 3 values; the arm has 6 joints")."""
     out = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "fara_drake.cli", "run", "--case",
-                           str(SIX_JOINT), "--controller", "A5R", "--duration", "2",
-                           "--out", str(out), "--no-figure"],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fara_drake.cli",
+            "run",
+            "--case",
+            str(SIX_JOINT),
+            "--controller",
+            "A5R",
+            "--duration",
+            "2",
+            "--out",
+            str(out),
+            "--no-figure",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "metrics.json").read_text())
     assert record["params"]["Hbar"] == list(SIX_HBAR)
@@ -47,8 +63,13 @@ def test_a5r_with_a5s_hbar_computes_a5s_first_torque():
     """With its additions off, A5R is A5 (a5r_robust's docstring); so with A5's table
     inherited, the first torques agree: the inherited Hbar is the one the law uses."""
     scenario = load_scenario(SIX_JOINT).replace(duration=0.005)
-    off = {"anti_windup": 0, "tde_filter": 0.0, "velocity_filter": 0.0,
-           "bumpless_start": 0, "delay_compensation": 0}
+    off = {
+        "anti_windup": 0,
+        "tde_filter": 0.0,
+        "velocity_filter": 0.0,
+        "bumpless_start": 0,
+        "delay_compensation": 0,
+    }
     a5r = simulate(scenario, "A5R", resolve_params(scenario, "A5R", off))
     a5 = simulate(scenario, "A5")
     np.testing.assert_array_equal(a5r.tau, a5.tau)

@@ -25,22 +25,25 @@ def test_kappa_at_zero_takes_the_linear_branch():
     assert kappa(0.0, 0.8) == 0.0 and kappa(0.0, 1.25) == 0.0
     assert kappa_rate(0.0, 0.3, 0.8) == 0.3 and kappa_rate(0.0, -2.0, 1.25) == -2.0
     # Off zero the nonlinear branch holds, and stays finite even very close to zero.
-    assert kappa_rate(1e-12, 1.0, 0.8) == pytest.approx(0.8 * 1e-12 ** -0.2)
-    assert kappa(-0.5, 0.8) == pytest.approx(-(0.5 ** 0.8))
+    assert kappa_rate(1e-12, 1.0, 0.8) == pytest.approx(0.8 * 1e-12**-0.2)
+    assert kappa(-0.5, 0.8) == pytest.approx(-(0.5**0.8))
 
 
 def test_a5_law_at_zero_error():
     edot = [0.1, -0.2, 0.0]
     _, s, psi = a5_law(GAINS, [0.0] * 3, edot, [0.0] * 3, [0.0] * 3)
-    np.testing.assert_array_equal(s, edot)           # kappa(0) = 0
+    np.testing.assert_array_equal(s, edot)  # kappa(0) = 0
     np.testing.assert_allclose(psi, 2 * 6.0 * np.array(edot))  # z(0) = 1, kappa_dot = edot
 
 
-@pytest.mark.parametrize("e, edot", [
-    ([0.3, -1.7, 0.002], [0.5, 0.2, -0.01]),
-    ([1.2, -0.05, 2.5], [-3.0, 0.0, 1.0]),
-    ([-0.6, 0.9, -1e-4], [0.01, -0.4, 0.02]),
-])
+@pytest.mark.parametrize(
+    "e, edot",
+    [
+        ([0.3, -1.7, 0.002], [0.5, 0.2, -0.01]),
+        ([1.2, -0.05, 2.5], [-3.0, 0.0, 1.0]),
+        ([-0.6, 0.9, -1e-4], [0.01, -0.4, 0.02]),
+    ],
+)
 def test_a5_law_obeys_the_reaching_law(e, edot):
     """With phi_hat = phi (exact TDE) the closed loop has s_dot = -phi_bar sign(s) - K[s]^w
     (eq 39 with phi_tilde = 0). s_dot is measured by differentiating the surface (22)
@@ -53,7 +56,9 @@ def test_a5_law_obeys_the_reaching_law(e, edot):
     qddot = (tau - phi) / HBAR
     eddot = qddot_d - qddot
     h = 1e-7
-    s_dot = (surface(e + h * edot, edot + h * eddot) - surface(e - h * edot, edot - h * eddot)) / (2 * h)
+    s_dot = (surface(e + h * edot, edot + h * eddot) - surface(e - h * edot, edot - h * eddot)) / (
+        2 * h
+    )
     delta = 0.5 + 0.5 * np.exp(-6.0 * np.abs(s))
     omega = 1.25 ** np.sign(np.abs(s) - 1)
     expected = -0.01 * np.sign(s) - 2 * 6.0 / delta * np.abs(s) ** omega * np.sign(s)
@@ -68,7 +73,7 @@ def test_a4_omega_is_c1_at_l():
         e_in, e_out = [side * l * (1 - 1e-9)] * 3, [side * l * (1 + 1e-9)] * 3
         s_in, phi_in = ctrl.sliding_terms(e_in, [1.0] * 3)
         s_out, phi_out = ctrl.sliding_terms(e_out, [1.0] * 3)
-        np.testing.assert_allclose(s_in, s_out, rtol=1e-6)    # omega continuous
+        np.testing.assert_allclose(s_in, s_out, rtol=1e-6)  # omega continuous
         np.testing.assert_allclose(phi_in, phi_out, rtol=1e-6)  # omega_dot continuous
     i1, i2, i3 = iota(0.8, l)
     assert i1 * l + i2 * l * l + i3 * l**3 == pytest.approx(l**0.8)
@@ -90,7 +95,7 @@ def run_observer(scaling, xi, seconds, v0=0.0, max_substeps=32):
     ctrl = A4Controller(params, NominalModel(ArmSpec(), 0.9), 1e-3)
     memory, v = [0.0] * 6, np.full(3, v0)
     estimates = []
-    for k in range(int(seconds / 1e-3)):
+    for _ in range(int(seconds / 1e-3)):
         memory = ctrl.observe(v.tolist(), memory[:3], memory[3:], [0.0] * 3)
         v = v + 1e-3 * xi
         estimates.append(memory[3:])

@@ -9,9 +9,16 @@ import math
 
 import numpy as np
 import pytest
+from paper_equations import (
+    paper_a1,
+    paper_a2,
+    paper_a3,
+    paper_a4,
+    paper_a5,
+    paper_inverse_dynamics,
+)
 
 from fara_drake.controllers import make_controller
-from fara_drake.errors import ParameterError
 from fara_drake.controllers.a1_smc import A1Controller, A1Params
 from fara_drake.controllers.a2_finite_time import A2Controller, A2Params
 from fara_drake.controllers.a3_approx_fixed_time import A3Controller, A3Params
@@ -19,11 +26,9 @@ from fara_drake.controllers.a4_global_fixed_time import A4Controller, A4Params
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Controller, A5Params, a5_law
 from fara_drake.controllers.ctc import CTCParams
 from fara_drake.controllers.shaping import adaptive_exponent, sign
-from fara_drake.errors import SimulationDiverged
+from fara_drake.errors import ParameterError, SimulationDiverged
 from fara_drake.plant.model import ArmSpec
 from fara_drake.plant.nominal import NominalModel
-from paper_equations import (paper_a1, paper_a2, paper_a3, paper_a4, paper_a5,
-                             paper_inverse_dynamics)
 
 T = 1e-3
 
@@ -31,19 +36,50 @@ T = 1e-3
 # ---------------------------------------------------------------- parameter sets
 
 P1 = A1Params(C0=(2.0, 3.0, 4.0), M0=(10.0, 11.0, 12.0), M1=(5.0, 6.0, 7.0))
-P2 = A2Params(C1=(5.0, 6.0, 7.0), C2=(0.7, 0.8, 0.9), theta1=(1.3, 1.2, 1.15),
-              theta2=(1.08, 1.1, 1.05), M0=(9.0, 10.0, 11.0), M1=(4.0, 6.0, 8.0))
-P3 = A3Params(C3=(5.0, 6.0, 7.0), C4=(3.0, 4.0, 8.0), theta3=(0.7, 0.8, 0.9),
-              theta4=(1.1, 1.3, 1.2), zeta=(0.002, 0.01, 0.05), M0=(9.0, 10.0, 11.0),
-              M2=(4.0, 6.0, 8.0), chi2=(1.1, 1.3, 1.5))
-P4 = A4Params(C5=(5.0, 6.0, 7.0), C6=(2.0, 3.0, 4.0), C7=(6.0, 8.0, 9.0),
-              theta5=(1.1, 1.3, 1.2), theta7=(0.8, 0.7, 0.9), l=(0.002, 0.01, 0.05),
-              M3=(0.05, 0.1, 0.2), M4=(3.0, 4.0, 5.0), M5=(2.0, 3.0, 6.0), M6=(1.0, 3.0, 7.0),
-              chi4=(1.1, 1.4, 1.2), chi6=(0.8, 0.6, 0.7))
-P5 = A5Params(a=(6.0, 5.0, 4.0), vartheta=(0.5, 0.3, 0.7), varsigma=(6.0, 2.0, 1.0),
-              alpha=(1.25, 1.5, 1.1), phi_bar=(0.01, 0.02, 0.05), b=(6.0, 3.0, 8.0),
-              mu=(0.5, 0.2, 0.8), epsilon=(6.0, 1.0, 3.0), lambda_=(1.25, 1.6, 2.5),
-              Hbar=(0.4, 0.8, 0.2))
+P2 = A2Params(
+    C1=(5.0, 6.0, 7.0),
+    C2=(0.7, 0.8, 0.9),
+    theta1=(1.3, 1.2, 1.15),
+    theta2=(1.08, 1.1, 1.05),
+    M0=(9.0, 10.0, 11.0),
+    M1=(4.0, 6.0, 8.0),
+)
+P3 = A3Params(
+    C3=(5.0, 6.0, 7.0),
+    C4=(3.0, 4.0, 8.0),
+    theta3=(0.7, 0.8, 0.9),
+    theta4=(1.1, 1.3, 1.2),
+    zeta=(0.002, 0.01, 0.05),
+    M0=(9.0, 10.0, 11.0),
+    M2=(4.0, 6.0, 8.0),
+    chi2=(1.1, 1.3, 1.5),
+)
+P4 = A4Params(
+    C5=(5.0, 6.0, 7.0),
+    C6=(2.0, 3.0, 4.0),
+    C7=(6.0, 8.0, 9.0),
+    theta5=(1.1, 1.3, 1.2),
+    theta7=(0.8, 0.7, 0.9),
+    l=(0.002, 0.01, 0.05),
+    M3=(0.05, 0.1, 0.2),
+    M4=(3.0, 4.0, 5.0),
+    M5=(2.0, 3.0, 6.0),
+    M6=(1.0, 3.0, 7.0),
+    chi4=(1.1, 1.4, 1.2),
+    chi6=(0.8, 0.6, 0.7),
+)
+P5 = A5Params(
+    a=(6.0, 5.0, 4.0),
+    vartheta=(0.5, 0.3, 0.7),
+    varsigma=(6.0, 2.0, 1.0),
+    alpha=(1.25, 1.5, 1.1),
+    phi_bar=(0.01, 0.02, 0.05),
+    b=(6.0, 3.0, 8.0),
+    mu=(0.5, 0.2, 0.8),
+    epsilon=(6.0, 1.0, 3.0),
+    lambda_=(1.25, 1.6, 2.5),
+    Hbar=(0.4, 0.8, 0.2),
+)
 
 
 @pytest.fixture(scope="module")
@@ -53,10 +89,12 @@ def nominal():
 
 @pytest.fixture(scope="module")
 def laws(nominal):
-    return {"A1": (A1Controller(P1, nominal, T), P1, paper_a1),
-            "A2": (A2Controller(P2, nominal, T), P2, paper_a2),
-            "A3": (A3Controller(P3, nominal, T), P3, paper_a3),
-            "A4": (A4Controller(P4, nominal, T), P4, paper_a4)}
+    return {
+        "A1": (A1Controller(P1, nominal, T), P1, paper_a1),
+        "A2": (A2Controller(P2, nominal, T), P2, paper_a2),
+        "A3": (A3Controller(P3, nominal, T), P3, paper_a3),
+        "A4": (A4Controller(P4, nominal, T), P4, paper_a4),
+    }
 
 
 # Per joint (e, edot); the zeta / l edges of joints 1-3 are 0.002, 0.01, 0.05.
@@ -108,16 +146,16 @@ def test_a3_branch_edge_at_zeta():
     phi3 differs between the branches by C3 (1 - theta3) zeta^-0.2 edot."""
     ctrl = A3Controller(A3Params(), NominalModel(ArmSpec(), 0.9), T)
     zeta, edot = 0.002, 0.1
-    slope = zeta ** -0.2
+    slope = zeta**-0.2
     for e in (zeta, -zeta):
         _, s = ctrl.virtual_acceleration([e] * 3, [edot] * 3)
-        v = math.copysign(zeta ** 0.8, e)
-        assert s[0] == pytest.approx(edot + 6 * v + 6 * math.copysign(zeta ** 1.1, e), rel=1e-14)
+        v = math.copysign(zeta**0.8, e)
+        assert s[0] == pytest.approx(edot + 6 * v + 6 * math.copysign(zeta**1.1, e), rel=1e-14)
     w_on, s_on = ctrl.virtual_acceleration([zeta] * 3, [edot] * 3)
     w_in, s_in = ctrl.virtual_acceleration([zeta * (1 - 1e-12)] * 3, [edot] * 3)
-    assert s_on[0] == pytest.approx(s_in[0], rel=1e-9)             # v continuous
+    assert s_on[0] == pytest.approx(s_in[0], rel=1e-9)  # v continuous
     jump = 6 * (1 - 0.8) * slope * edot
-    assert w_in[0] - w_on[0] == pytest.approx(jump, rel=1e-6)      # v_dot jumps on the edge
+    assert w_in[0] - w_on[0] == pytest.approx(jump, rel=1e-6)  # v_dot jumps on the edge
 
 
 def test_a4_omega_branch_at_l_and_inside():
@@ -126,21 +164,21 @@ def test_a4_omega_branch_at_l_and_inside():
     = l^0.8: the branches meet at the edge. C5 = C6 = C7 = 6, theta5 = 1.1."""
     ctrl = A4Controller(A4Params(), NominalModel(ArmSpec(), 0.9), T)
     l = 0.002
-    i1, i2, i3 = 1.32 * l ** -0.2, -0.44 * l ** -1.2, 0.12 * l ** -2.2
+    i1, i2, i3 = 1.32 * l**-0.2, -0.44 * l**-1.2, 0.12 * l**-2.2
     for e in (l / 2, -l / 4):
         edot = 0.3
         s, phi4 = ctrl.sliding_terms([e] * 3, [edot] * 3)
-        omega = i1 * e + i2 * abs(e) * e + i3 * e ** 3
+        omega = i1 * e + i2 * abs(e) * e + i3 * e**3
         omega_dot = (i1 + 2 * i2 * abs(e) + 3 * i3 * e * e) * edot
         sig5 = math.copysign(abs(e) ** 1.1, e)
         assert s[0] == pytest.approx(edot + 6 * sig5 + 6 * e + 6 * omega, rel=1e-12)
-        assert phi4[0] == pytest.approx(6 * 1.1 * abs(e) ** 0.1 * edot + 6 * edot
-                                        + 6 * omega_dot, rel=1e-12)
+        assert phi4[0] == pytest.approx(
+            6 * 1.1 * abs(e) ** 0.1 * edot + 6 * edot + 6 * omega_dot, rel=1e-12
+        )
     s, phi4 = ctrl.sliding_terms([l, -l, 0.0], [0.3, 0.3, 0.3])
-    assert s[0] == pytest.approx(0.3 + 6 * l ** 1.1 + 6 * l + 6 * l ** 0.8, rel=1e-12)
-    assert s[1] == pytest.approx(0.3 - 6 * l ** 1.1 - 6 * l - 6 * l ** 0.8, rel=1e-12)
-    assert phi4[0] == pytest.approx(0.3 * (6 * 1.1 * l ** 0.1 + 6 + 6 * 0.8 * l ** -0.2),
-                                    rel=1e-12)
+    assert s[0] == pytest.approx(0.3 + 6 * l**1.1 + 6 * l + 6 * l**0.8, rel=1e-12)
+    assert s[1] == pytest.approx(0.3 - 6 * l**1.1 - 6 * l - 6 * l**0.8, rel=1e-12)
+    assert phi4[0] == pytest.approx(0.3 * (6 * 1.1 * l**0.1 + 6 + 6 * 0.8 * l**-0.2), rel=1e-12)
     # e = 0: omega = 0 and omega_dot = iota1 edot, the linear part.
     assert s[2] == 0.3 and phi4[2] == pytest.approx(0.3 * (6 + 6 * i1), rel=1e-12)
 
@@ -177,7 +215,7 @@ def test_a5_on_the_unit_circle_the_exponent_is_one():
     _, s, psi = a5_law(gains, [1.0, -1.0, 0.5], [0.2, 0.2, 0.2], [0.0] * 3, [0.0] * 3)
     z = 0.5 + 0.5 * math.exp(-6.0)
     z_dot = -6 * 0.5 * math.exp(-6.0) * 0.2
-    assert psi[0] == pytest.approx(12 / z ** 2 * (0.2 * z - z_dot), rel=1e-13)
+    assert psi[0] == pytest.approx(12 / z**2 * (0.2 * z - z_dot), rel=1e-13)
     # kappa and z_dot both flip sign with e: psi is even in e.
     assert psi[1] == pytest.approx(psi[0], rel=1e-15)
     assert s[0] == pytest.approx(0.2 + 12 / z, rel=1e-14)
@@ -191,7 +229,7 @@ def test_a5_torque_by_hand_at_zero_error():
     gains = A5Controller(A5Params(), 3, T).gains
     tau, s, psi = a5_law(gains, [0.0] * 3, [0.1] * 3, [0.5] * 3, [2.0] * 3)
     K = 12 / (0.5 + 0.5 * math.exp(-0.6))
-    expected = [2.0 + h * (0.5 + 1.2 + 0.01 + K * 0.1 ** 0.8) for h in (0.4, 0.8, 0.2)]
+    expected = [2.0 + h * (0.5 + 1.2 + 0.01 + K * 0.1**0.8) for h in (0.4, 0.8, 0.2)]
     assert s == pytest.approx([0.1] * 3, abs=0) and psi == pytest.approx([1.2] * 3, rel=1e-14)
     assert tau == pytest.approx(expected, rel=1e-14)
 
@@ -201,6 +239,7 @@ def test_sign_and_sign_power_at_zero():
 
 
 # ---------------------------------------------------------------- the sampled systems
+
 
 def update(system, t, state, reference, memory=None):
     """One periodic update of a controller at time t: (torque, sliding_surface, memory)."""
@@ -237,12 +276,14 @@ def test_a4_torque_subtracts_the_disturbance_estimate(laws):
     xi = np.array([1.5, -2.0, 0.7])
     tau, _, _ = update(ctrl, 0.0, np.r_[Q, V], np.r_[Q_D, V_D, A_D], np.r_[V, xi])
     w, _ = paper(params, Q_D - Q, V_D - V)
-    np.testing.assert_allclose(tau, paper_inverse_dynamics(Q, V, A_D + w - xi), rtol=1e-9,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        tau, paper_inverse_dynamics(Q, V, A_D + w - xi), rtol=1e-9, atol=1e-9
+    )
 
 
-@pytest.mark.parametrize("method, paper", [("A1", paper_a1), ("A2", paper_a2),
-                                           ("A3", paper_a3), ("A4", paper_a4)])
+@pytest.mark.parametrize(
+    "method, paper", [("A1", paper_a1), ("A2", paper_a2), ("A3", paper_a3), ("A4", paper_a4)]
+)
 def test_make_controller_passes_the_uncertainty_to_the_model(method, paper):
     """make_controller builds each model-based method on a nominal model scaled by the given
     factor (here 0.7), with Table 1's gains when no parameters are given."""
@@ -254,8 +295,10 @@ def test_make_controller_passes_the_uncertainty_to_the_model(method, paper):
 
 def _scenario(model_uncertainty):
     from fara_drake.config.scenario import PAPER_CASES, apply_overrides
-    return apply_overrides(PAPER_CASES["sinusoidal"], {"model_uncertainty": model_uncertainty,
-                                                       "control_period": T})
+
+    return apply_overrides(
+        PAPER_CASES["sinusoidal"], {"model_uncertainty": model_uncertainty, "control_period": T}
+    )
 
 
 def _table1(method):
@@ -281,18 +324,26 @@ def test_ctc_outer_loop():
     e, edot = Q_D - Q, V_D - V
     ctc = make_controller("CTC", CTCParams(), scenario=_scenario(0.9))
     tau, pd, integral = update(ctc, 0.0, np.r_[Q, V], np.r_[Q_D, V_D, A_D])
-    np.testing.assert_allclose(tau, paper_inverse_dynamics(Q, V, A_D + 900 * e + 60 * edot),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        tau, paper_inverse_dynamics(Q, V, A_D + 900 * e + 60 * edot), rtol=1e-9
+    )
     np.testing.assert_allclose(pd, 900 * e + 60 * edot, rtol=1e-12)
     np.testing.assert_allclose(integral, T * e, rtol=1e-12)
     before = np.array([0.02, -0.01, 0.03])  # ki = 0 by default: the integral does not act
     later, _, _ = update(ctc, 0.5, np.r_[Q, V], np.r_[Q_D, V_D, A_D], memory=before)
     np.testing.assert_allclose(later, tau, rtol=1e-12)
-    ctc = make_controller("CTC", CTCParams(kp=(100.0, 200.0, 300.0), kd=5.0, ki=(40.0, 0.0, 7.0)),
-                          scenario=_scenario(0.9))
+    ctc = make_controller(
+        "CTC",
+        CTCParams(kp=(100.0, 200.0, 300.0), kd=5.0, ki=(40.0, 0.0, 7.0)),
+        scenario=_scenario(0.9),
+    )
     tau, _, integral = update(ctc, 0.5, np.r_[Q, V], np.r_[Q_D, V_D, A_D], memory=before)
-    acceleration = A_D + np.array([100.0, 200.0, 300.0]) * e + 5.0 * edot \
+    acceleration = (
+        A_D
+        + np.array([100.0, 200.0, 300.0]) * e
+        + 5.0 * edot
         + np.array([40.0, 0.0, 7.0]) * before
+    )
     np.testing.assert_allclose(tau, paper_inverse_dynamics(Q, V, acceleration), rtol=1e-9)
     np.testing.assert_allclose(integral, before + T * e, rtol=1e-12)
 
@@ -300,6 +351,7 @@ def test_ctc_outer_loop():
 def test_ctc_reads_the_reference_of_its_own_sample():
     """In a closed loop the first torque (t = 0) acts on e(0), not on a zero reference."""
     from fara_drake.sim.simulation import simulate
+
     case = _scenario(0.9).replace(duration=0.002)
     run = simulate(case, "CTC")
     e0, edot0 = run.q_d[0] - run.q[0], run.v_d[0] - run.v[0]
@@ -321,6 +373,7 @@ def test_controllers_sample_at_every_period_from_t_zero():
     """Digital control at t_k = k T (paper-notes, open choices): the first torque is computed
     at t = 0, the next at t = T, and held in between."""
     from pydrake.systems.analysis import Simulator
+
     ctrl = A1Controller(A1Params(), NominalModel(ArmSpec(), 0.9), T)
     simulator = Simulator(ctrl)
     context = simulator.get_mutable_context()
@@ -330,12 +383,13 @@ def test_controllers_sample_at_every_period_from_t_zero():
     simulator.AdvanceTo(0.5 * T)
     first = paper_inverse_dynamics(Q, V, A_D + w)
     np.testing.assert_allclose(ctrl.GetOutputPort("torque").Eval(context), first, rtol=1e-9)
-    reference.GetMutableData().set_value(np.r_[Q, V, A_D])   # e = edot = 0 from now on
+    reference.GetMutableData().set_value(np.r_[Q, V, A_D])  # e = edot = 0 from now on
     simulator.AdvanceTo(0.99 * T)
     np.testing.assert_allclose(ctrl.GetOutputPort("torque").Eval(context), first, rtol=1e-9)
     simulator.AdvanceTo(1.01 * T)
-    np.testing.assert_allclose(ctrl.GetOutputPort("torque").Eval(context),
-                               paper_inverse_dynamics(Q, V, A_D), rtol=1e-9)
+    np.testing.assert_allclose(
+        ctrl.GetOutputPort("torque").Eval(context), paper_inverse_dynamics(Q, V, A_D), rtol=1e-9
+    )
 
 
 def test_period_must_be_positive(nominal):

@@ -6,23 +6,28 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fara_drake.controllers import METHODS, get_method
 from fara_drake.controllers.params import ParameterError, parse_override
 
-RULED = [(name, f.name, f.metadata["rule"]) for name, m in METHODS.items()
-         for f in dataclasses.fields(m.params) if "rule" in f.metadata]
+RULED = [
+    (name, f.name, f.metadata["rule"])
+    for name, m in METHODS.items()
+    for f in dataclasses.fields(m.params)
+    if "rule" in f.metadata
+]
 
 # Relations between parameters, given as the in-range value a draw must respect.
 RELATIONS = {
-    ("A2", "theta1"): lambda p: (p.theta2, None),      # theta1 > theta2
+    ("A2", "theta1"): lambda p: (p.theta2, None),  # theta1 > theta2
     ("A2", "theta2"): lambda p: (None, p.theta1),
     ("A4", "C8"): lambda p: (2 * math.sqrt(p.C9), None),  # C8 >= 2 sqrt(C9)
-    ("A4", "C9"): lambda p: (None, (p.C8 / 2) ** 2),    # the same, solved for C9
-    ("A5", "P"): lambda p: (2 * p.j, None),            # P >= 2 j
+    ("A4", "C9"): lambda p: (None, (p.C8 / 2) ** 2),  # the same, solved for C9
+    ("A5", "P"): lambda p: (2 * p.j, None),  # P >= 2 j
     ("A5", "j"): lambda p: (None, p.P / 2),
-    ("A5R", "P"): lambda p: (2 * p.j, None),           # A5R inherits A5's P >= 2 j
+    ("A5R", "P"): lambda p: (2 * p.j, None),  # A5R inherits A5's P >= 2 j
     ("A5R", "j"): lambda p: (None, p.P / 2),
 }
 
@@ -38,8 +43,7 @@ def bounds(method, field_name, rule):
     return low, high
 
 
-@pytest.mark.parametrize("method, field_name, rule", RULED,
-                         ids=[f"{m}-{f}" for m, f, _ in RULED])
+@pytest.mark.parametrize("method, field_name, rule", RULED, ids=[f"{m}-{f}" for m, f, _ in RULED])
 @settings(max_examples=25, deadline=None)
 @given(fraction=st.floats(0.0, 1.0))
 def test_in_range_values_are_accepted(method, field_name, rule, fraction):
@@ -49,8 +53,7 @@ def test_in_range_values_are_accepted(method, field_name, rule, fraction):
     assert getattr(params, field_name) == pytest.approx(value)
 
 
-@pytest.mark.parametrize("method, field_name, rule", RULED,
-                         ids=[f"{m}-{f}" for m, f, _ in RULED])
+@pytest.mark.parametrize("method, field_name, rule", RULED, ids=[f"{m}-{f}" for m, f, _ in RULED])
 @settings(max_examples=25, deadline=None)
 @given(distance=st.floats(1e-6, 1e3), above=st.booleans())
 def test_out_of_range_values_are_rejected_by_name(method, field_name, rule, distance, above):
@@ -68,16 +71,19 @@ def test_out_of_range_values_are_rejected_by_name(method, field_name, rule, dist
             params_cls().with_overrides({field_name: edge})
 
 
-@pytest.mark.parametrize("method, overrides, message", [
-    ("A2", {"theta1": 1.05}, "theta1 > theta2"),
-    ("A4", {"C8": 4.0}, r"C8 >= 2 sqrt\(C9\)"),
-    ("A5", {"P": 0.0015}, "P >= 2 j"),
-    ("A5", {"Hbar": (0.4, -0.8, 0.2)}, r"Hbar = \(0.4, -0.8, 0.2\)"),
-    ("A5", {"a": float("nan")}, "a = nan is not finite"),
-    ("A5", {"a": "big"}, "a = 'big' is not a number"),
-    ("A5", {"gamma": 1.0}, "unknown parameter 'gamma'"),
-    ("A4", {"observer_scaling": "fast"}, "observer_scaling = 'fast'"),
-])
+@pytest.mark.parametrize(
+    "method, overrides, message",
+    [
+        ("A2", {"theta1": 1.05}, "theta1 > theta2"),
+        ("A4", {"C8": 4.0}, r"C8 >= 2 sqrt\(C9\)"),
+        ("A5", {"P": 0.0015}, "P >= 2 j"),
+        ("A5", {"Hbar": (0.4, -0.8, 0.2)}, r"Hbar = \(0.4, -0.8, 0.2\)"),
+        ("A5", {"a": float("nan")}, "a = nan is not finite"),
+        ("A5", {"a": "big"}, "a = 'big' is not a number"),
+        ("A5", {"gamma": 1.0}, "unknown parameter 'gamma'"),
+        ("A4", {"observer_scaling": "fast"}, "observer_scaling = 'fast'"),
+    ],
+)
 def test_relations_and_bad_types(method, overrides, message):
     with pytest.raises(ValueError, match=message):
         get_method(method).params().with_overrides(overrides)
@@ -98,11 +104,15 @@ def test_per_joint_values_and_broadcasting():
         params.per_joint("C0", 6)
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("a=4", ("a", 4)), ("lambda=1.3", ("lambda", 1.3)),
-    ("Hbar=0.5,0.9,0.3", ("Hbar", (0.5, 0.9, 0.3))),
-    ("observer_scaling=as_printed", ("observer_scaling", "as_printed")),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("a=4", ("a", 4)),
+        ("lambda=1.3", ("lambda", 1.3)),
+        ("Hbar=0.5,0.9,0.3", ("Hbar", (0.5, 0.9, 0.3))),
+        ("observer_scaling=as_printed", ("observer_scaling", "as_printed")),
+    ],
+)
 def test_parse_override(text, expected):
     assert parse_override(text) == expected
 
@@ -123,6 +133,7 @@ def test_a_value_containing_an_equals_sign_is_refused_by_name():
 
 def test_rule_edges_open_and_closed():
     from fara_drake.controllers.params import Rule
+
     closed = Rule(low=0.0, high=1.0, low_closed=True, high_closed=True)
     assert closed.holds(0.0) and closed.holds(1.0) and not closed.holds(1.0 + 1e-12)
     assert not closed.holds(-1e-12) and closed.text("x") == "0 <= x <= 1"

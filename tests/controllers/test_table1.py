@@ -12,9 +12,9 @@ from fara_drake.controllers import get_method
 from fara_drake.controllers.params import ParameterError
 
 # (low, low closed, high, high closed); None = unbounded.
-POS = (0.0, False, None, False)          # "positive", "> 0"
-UNIT = (0.0, False, 1.0, False)          # "0 < x < 1"
-ABOVE_ONE = (1.0, False, None, False)    # "> 1"
+POS = (0.0, False, None, False)  # "positive", "> 0"
+UNIT = (0.0, False, 1.0, False)  # "0 < x < 1"
+ABOVE_ONE = (1.0, False, None, False)  # "> 1"
 AT_LEAST_ONE = (1.0, True, None, False)  # ">= 1"
 
 # method -> paper symbol -> (Table 1 value, range as printed, where it is printed)
@@ -81,20 +81,31 @@ TABLE1 = {
 }
 
 # The project's documented departures from a printed range (docs/paper-notes.md).
-TAKEN = {("A4", "theta8"): (0.5, False, 1.0, False)}   # reading 14
+TAKEN = {("A4", "theta8"): (0.5, False, 1.0, False)}  # reading 14
 
 # Settings that are not in the paper (numerical choices, documented in the class).
-EXTRAS = {"A4": {"observer_scaling": "time_scaled", "observer_max_substeps": 32},
-          "A5": {"tde_torque": "commanded"}}  # issue 12: eq (33) read for saturated actuators
+EXTRAS = {
+    "A4": {"observer_scaling": "time_scaled", "observer_max_substeps": 32},
+    "A5": {"tde_torque": "commanded"},
+}  # issue 12: eq (33) read for saturated actuators
 
 # Values of the other parameters that keep a relation out of the way of the bound tried.
-COMPANIONS = {("A2", "theta2"): {"theta1": 3.0}, ("A4", "C8"): {"C9": 1e-30},
-              ("A4", "C9"): {"C8": 1e4}, ("A5", "j"): {"P": 1e7}, ("A5", "P"): {"j": 1e-13}}
+COMPANIONS = {
+    ("A2", "theta2"): {"theta1": 3.0},
+    ("A4", "C8"): {"C9": 1e-30},
+    ("A4", "C9"): {"C8": 1e4},
+    ("A5", "j"): {"P": 1e7},
+    ("A5", "P"): {"j": 1e-13},
+}
 
 
 def table_rows(ranged_only=False):
-    return [(m, sym) for m, fields in TABLE1.items() for sym in fields
-            if not ranged_only or fields[sym][1] is not None]
+    return [
+        (m, sym)
+        for m, fields in TABLE1.items()
+        for sym in fields
+        if not ranged_only or fields[sym][1] is not None
+    ]
 
 
 @pytest.mark.parametrize("method", TABLE1)
@@ -121,8 +132,11 @@ def nudge(x, up):
 
 
 def rejected(method, sym, value):
-    with pytest.raises(ParameterError, match=rf"^{method}: parameter {sym} = .* out of range "
-                                             r"\(the paper requires"):
+    with pytest.raises(
+        ParameterError,
+        match=rf"^{method}: parameter {sym} = .* out of range "
+        r"\(the paper requires",
+    ):
         make(method, sym, value)
 
 
@@ -158,11 +172,14 @@ def test_every_joint_is_checked(method, sym):
     rejected(method, sym, (good, bad, good))
 
 
-@pytest.mark.parametrize("method, sym, companions, edge, relation", [
-    ("A2", "theta1", {"theta2": 1.3}, 1.3, "theta1 > theta2"),
-    ("A4", "C8", {"C9": 7.0}, 2.0 * math.sqrt(7.0), r"C8 >= 2 sqrt\(C9\)"),
-    ("A5", "P", {"j": 0.003}, 0.006, "P >= 2 j"),
-])
+@pytest.mark.parametrize(
+    "method, sym, companions, edge, relation",
+    [
+        ("A2", "theta1", {"theta2": 1.3}, 1.3, "theta1 > theta2"),
+        ("A4", "C8", {"C9": 7.0}, 2.0 * math.sqrt(7.0), r"C8 >= 2 sqrt\(C9\)"),
+        ("A5", "P", {"j": 0.003}, 0.006, "P >= 2 j"),
+    ],
+)
 def test_relations_between_parameters(method, sym, companions, edge, relation):
     """theta1 > theta2 (below 48), C8 >= 2 sqrt(C9) (below 52), P >= 2j (below 34): the edge
     itself is accepted where the relation is closed, and a hair beyond it rejected."""

@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from paper_equations import paper_a4, paper_a5, spow
 
 from fara_drake.controllers.a4_global_fixed_time import A4Controller, A4Params
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Controller, A5Params, tde_estimate
 from fara_drake.plant.model import ArmSpec
 from fara_drake.plant.nominal import NominalModel
-from paper_equations import paper_a4, paper_a5, spow
 
 T = 1e-3
 HBAR = np.array([0.4, 0.8, 0.2])
@@ -28,8 +28,7 @@ class Driver:
         context = self.context
         context.SetTime(t)
         self.system.GetInputPort("state").FixValue(context, np.asarray(state, dtype=float))
-        self.system.GetInputPort("reference").FixValue(context,
-                                                       np.asarray(reference, dtype=float))
+        self.system.GetInputPort("reference").FixValue(context, np.asarray(reference, dtype=float))
         context.SetDiscreteState(self.system.EvalUniquePeriodicDiscreteUpdate(context))
         return self.system.GetOutputPort("torque").Eval(context).copy()
 
@@ -39,10 +38,11 @@ class Driver:
 
 # ---------------------------------------------------------------- TDE, eqs (33)-(34)
 
+
 def q_sequence(steps):
     """Joint positions with a non-zero, changing second difference."""
     k = np.arange(steps)[:, None]
-    return 0.1 * np.sin(0.3 * k + np.array([0.0, 1.0, 2.0])) + 1e-3 * k ** 2 * [1, -2, 3]
+    return 0.1 * np.sin(0.3 * k + np.array([0.0, 1.0, 2.0])) + 1e-3 * k**2 * [1, -2, 3]
 
 
 def a_sequence(steps):
@@ -62,14 +62,15 @@ def test_tde_delay_line_matches_eq_33_34(periods, P):
     q, qddot_d = q_sequence(steps), a_sequence(steps)
     v = np.full(3, 0.05)
     driver = Driver(ctrl)
-    measured = [driver.step(k * T, np.r_[q[k], v], np.r_[q[k], v, qddot_d[k]])
-                for k in range(steps)]
+    measured = [
+        driver.step(k * T, np.r_[q[k], v], np.r_[q[k], v, qddot_d[k]]) for k in range(steps)
+    ]
     expected = []
     for k in range(steps):
         tau_delayed = expected[k - periods] if k >= periods else np.zeros(3)
         phi_hat = tau_delayed.copy()
         if k * T > P + 1e-12:  # eq (34): the delayed acceleration is 0 while t <= P
-            phi_hat -= HBAR * (q[k] - 2 * q[k - periods] + q[k - 2 * periods]) / j ** 2
+            phi_hat -= HBAR * (q[k] - 2 * q[k - periods] + q[k - 2 * periods]) / j**2
         expected.append(phi_hat + HBAR * qddot_d[k])
     np.testing.assert_allclose(measured, expected, rtol=1e-11, atol=1e-9)
     # The estimate really switches on: the acceleration term is large after P.
@@ -85,8 +86,10 @@ def test_tde_by_hand_one_period():
     k = 4, q4 = 0.004: phi_hat = -400 - 0.4 (0.004 - 0.008 + 0.002) / 1e-6 = -400 + 800 = 400."""
     driver = Driver(A5Controller(A5Params(), 3, T))
     qs = [0.0, 0.001, 0.002, 0.004, 0.004]
-    taus = [driver.step(k * T, [x, 0, 0, 0, 0, 0], [x, 0, 0, 0, 0, 0, 0, 0, 0])[0]
-            for k, x in enumerate(qs)]
+    taus = [
+        driver.step(k * T, [x, 0, 0, 0, 0, 0], [x, 0, 0, 0, 0, 0, 0, 0, 0])[0]
+        for k, x in enumerate(qs)
+    ]
     assert taus == pytest.approx([0.0, 0.0, 0.0, -400.0, 400.0], abs=1e-9)
 
 
@@ -96,8 +99,12 @@ def test_tde_switch_time_is_decided_on_the_sample_not_the_float():
     assert tde_estimate(*args, started=False) == [1.0, 2.0]
     by_hand = [1.0 - 0.4 * (0.3 - 0.4 + 0.0) / 1e-6, 2.0 - 0.8 * (0.1 - 0.1 + 0.2) / 1e-6]
     assert tde_estimate(*args, started=True) == pytest.approx(by_hand, rel=1e-12)
-    for t, started in ((0.002, False), (0.002 + 1e-13, False), (0.002 - 1e-13, False),
-                       (0.003, True)):
+    for t, started in (
+        (0.002, False),
+        (0.002 + 1e-13, False),
+        (0.002 - 1e-13, False),
+        (0.003, True),
+    ):
         driver = Driver(A5Controller(A5Params(), 3, T))
         tau = driver.step(t, [1e-3, 0, 0, 0, 0, 0], [1e-3, 0, 0, 0, 0, 0, 0, 0, 0])
         # memory is empty, so the second difference is q_t = 1e-3: phi_hat = -0.4 (1e-3) / j^2.
@@ -113,7 +120,7 @@ def test_a5_update_with_tracking_error_uses_the_estimate():
     taus = [driver.step(k * T, np.r_[q[k], v], np.r_[q[k], v, 0, 0, 0]) for k in range(3)]
     q_d, v_d, a_d = q[3] + [0.05, -0.3, 1.2], v + [0.2, 0.1, -0.5], np.array([0.3, 0.2, -0.1])
     tau = driver.step(3 * T, np.r_[q[3], v], np.r_[q_d, v_d, a_d])
-    phi_hat = taus[2] - HBAR * (q[3] - 2 * q[2] + q[1]) / T ** 2
+    phi_hat = taus[2] - HBAR * (q[3] - 2 * q[2] + q[1]) / T**2
     expected, _, _ = paper_a5(A5Params(), q_d - q[3], v_d - v, a_d, phi_hat)
     np.testing.assert_allclose(tau, expected, rtol=1e-11)
 
@@ -126,13 +133,18 @@ def test_delay_must_be_whole_periods():
     with pytest.raises(ValueError, match="j = 0.001 must be a whole number"):  # 1e-9 s off
         A5Controller(A5Params(j=1.000001e-3, P=0.003), 3, T)
     assert A5Controller(A5Params(j=0.003, P=0.006), 3, T).k == 3
-    assert A5Controller(A5Params(j=3 * 0.1, P=0.6), 3, 0.1).k == 3   # 0.30000000000000004
+    assert A5Controller(A5Params(j=3 * 0.1, P=0.6), 3, 0.1).k == 3  # 0.30000000000000004
 
 
 # ---------------------------------------------------------------- A4's observer, eq (52)
 
-OBSERVER = dict(C8=(5.0, 6.0, 4.5), C9=(5.0, 8.0, 3.0), theta8=(0.8, 0.7, 0.9),
-                theta9=(1.2, 1.3, 1.1), o=(0.01, 0.02, 0.05))
+OBSERVER = dict(
+    C8=(5.0, 6.0, 4.5),
+    C9=(5.0, 8.0, 3.0),
+    theta8=(0.8, 0.7, 0.9),
+    theta9=(1.2, 1.3, 1.1),
+    o=(0.01, 0.02, 0.05),
+)
 
 
 def paper_observer(p, v, a, x2, xi, scaling="time_scaled", max_substeps=32):
@@ -141,8 +153,9 @@ def paper_observer(p, v, a, x2, xi, scaling="time_scaled", max_substeps=32):
     C9' = C9 / o (the observer in time t/o, paper-notes reading 7) or C9 as printed.
     Each 1 ms sample takes n Euler steps, n the least with (T/n) * (the theta9 channel's
     gain C8 th9 |u|^(th9-1) / o) <= 1, at most max_substeps. Returns the (x2, Xi) history."""
-    C8, C9, th8, th9, o = (np.asarray(p[k], dtype=float) for k in
-                           ("C8", "C9", "theta8", "theta9", "o"))
+    C8, C9, th8, th9, o = (
+        np.asarray(p[k], dtype=float) for k in ("C8", "C9", "theta8", "theta9", "o")
+    )
     rate = C9 / o if scaling == "time_scaled" else C9
     x2, xi = np.array(x2, dtype=float), np.array(xi, dtype=float)
     history = []
@@ -190,8 +203,9 @@ def test_observer_transient_matches_an_independent_euler_integration(scaling, v0
     assert np.max(np.abs(expected[-1, 3:] - [2.0, -5.0, 0.5])) > 0.05
 
 
-@pytest.mark.parametrize("name, factor", [("theta8", 0.95), ("theta9", 1.03), ("C8", 1.02),
-                                          ("C9", 1.02), ("o", 1.02)])
+@pytest.mark.parametrize(
+    "name, factor", [("theta8", 0.95), ("theta9", 1.03), ("C8", 1.02), ("C9", 1.02), ("o", 1.02)]
+)
 def test_observer_transient_depends_on_every_observer_parameter(name, factor):
     """The transient above would notice a wrong exponent or gain: a 2-5 % change of any one
     moves x2_hat or Xi_hat after 120 samples far beyond the tolerance used there."""
@@ -215,7 +229,8 @@ def test_observer_substep_counts_by_hand():
     C8, o = 2 * math.sqrt(6), 0.01
     for error, n in ((0.1, 1), (1.0, 2), (50.0, 4)):
         assert T * C8 * 1.2 * (error / o) ** 0.2 / o == pytest.approx(
-            {1: 0.932, 2: 1.477, 4: 3.229}[n], abs=1e-3)
+            {1: 0.932, 2: 1.477, 4: 3.229}[n], abs=1e-3
+        )
         x2, xi, a, h = 0.0, 0.3, -1.0, T / n
         for _ in range(n):
             u = (error - x2) / o  # may change sign: an Euler step can overshoot
@@ -237,8 +252,10 @@ def test_observer_single_step_limit_is_where_h_gain_is_one():
         x2, xi, h = 0.0, 0.0, T / n
         for _ in range(n):
             u = (error - x2) / o
-            x2, xi = (x2 + h * (C8 * (signed(u, 0.8) + signed(u, 1.2)) + xi),
-                      xi + h * 5.0 / o * (signed(u, 0.6) + signed(u, 1.4)))
+            x2, xi = (
+                x2 + h * (C8 * (signed(u, 0.8) + signed(u, 1.2)) + xi),
+                xi + h * 5.0 / o * (signed(u, 0.6) + signed(u, 1.4)),
+            )
         out = ctrl.observe([error] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3)
         assert out[0] == pytest.approx(x2, rel=1e-12) and out[3] == pytest.approx(xi, rel=1e-12)
 
@@ -250,8 +267,13 @@ def test_observer_substeps_follow_the_estimate_error_not_the_velocity(qdot, x2_h
     takes two steps; with one close to qdot, one."""
     v, a = np.array([[qdot] * 3]), np.array([[0.4, -0.2, 1.0]])
     x2, xi = np.full(3, x2_hat), np.array([0.5, -1.0, 2.0])
-    table1 = dict(C8=(2 * math.sqrt(6),) * 3, C9=(5.0,) * 3, theta8=(0.8,) * 3,
-                  theta9=(1.2,) * 3, o=(0.01,) * 3)
+    table1 = dict(
+        C8=(2 * math.sqrt(6),) * 3,
+        C9=(5.0,) * 3,
+        theta8=(0.8,) * 3,
+        theta9=(1.2,) * 3,
+        o=(0.01,) * 3,
+    )
     expected = paper_observer(table1, v, a, x2, xi)[-1]
     measured = code_observer(A4Params(), v, a, np.r_[x2, xi])[-1]
     np.testing.assert_allclose(measured, expected, rtol=1e-12)

@@ -4,10 +4,10 @@ actuators delivered (docs/paper-notes.md, "Saturated actuators")."""
 import numpy as np
 import pytest
 
+from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.controllers import get_method
 from fara_drake.controllers.params import ParameterError
 from fara_drake.sim.diagram import build_diagram
-from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.sim.simulation import resolve_params, simulate
 
 APPLIED = {"params.A5.tde_torque": "applied"}
@@ -27,8 +27,9 @@ def test_without_limits_applied_and_commanded_are_the_same_run_bit_for_bit(case)
 
 
 def test_the_port_exists_only_when_asked_and_the_diagram_feeds_it_the_clamped_torque():
-    scenario = apply_overrides(PAPER_CASES["sinusoidal"], {"duration": 0.02,
-                                                            "perturbations.torque_limit": [150.0]})
+    scenario = apply_overrides(
+        PAPER_CASES["sinusoidal"], {"duration": 0.02, "perturbations.torque_limit": [150.0]}
+    )
     plain = build_diagram(scenario, "A5").controller
     assert not plain.HasInputPort("applied_torque")
     applied = apply_overrides(scenario, APPLIED)
@@ -39,6 +40,7 @@ def test_the_port_exists_only_when_asked_and_the_diagram_feeds_it_the_clamped_to
     # line of A5's memory after the update at t_k holds it for k-1 (j = 1 ms: one entry).
     assert np.abs(run.tau_applied).max() == 150.0 < np.abs(run.tau).max()
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
     simulator = Simulator(parts.diagram)
     ApplySimulatorConfig(applied.simulator, simulator)
     context = simulator.get_mutable_context()
@@ -49,14 +51,16 @@ def test_the_port_exists_only_when_asked_and_the_diagram_feeds_it_the_clamped_to
     ctrl_context = parts.controller.GetMyContextFromRoot(context)
     memory = ctrl_context.get_discrete_state(2).get_value()
     n = applied.num_joints
-    newest = memory[2 * n:3 * n]  # [q_k, q_(k-1), tau line]
+    newest = memory[2 * n : 3 * n]  # [q_k, q_(k-1), tau line]
     assert np.array_equal(newest, run.tau_applied[steps - 1])
     assert np.any(np.abs(run.tau[steps - 1]) > 150.0)  # a clamped sample, not a trivial one
 
 
 def test_binding_limits_change_what_the_estimate_reads():
-    scenario = apply_overrides(PAPER_CASES["sinusoidal"], {
-        "duration": 1.6, "perturbations.torque_limit": [150.0, 300.0, 100.0]})
+    scenario = apply_overrides(
+        PAPER_CASES["sinusoidal"],
+        {"duration": 1.6, "perturbations.torque_limit": [150.0, 300.0, 100.0]},
+    )
     commanded = simulate(scenario, "A5")
     applied = simulate(apply_overrides(scenario, APPLIED), "A5")
     assert not np.array_equal(commanded.q, applied.q)
@@ -65,8 +69,9 @@ def test_binding_limits_change_what_the_estimate_reads():
 
 
 def test_a_bad_setting_is_refused_by_name():
-    with pytest.raises(ParameterError, match="tde_torque = 'delivered' must be one of "
-                                             "'commanded', 'applied'"):
+    with pytest.raises(
+        ParameterError, match="tde_torque = 'delivered' must be one of 'commanded', 'applied'"
+    ):
         get_method("A5").params().with_overrides({"tde_torque": "delivered"})
     assert get_method("A5").params().tde_torque == "commanded"
 

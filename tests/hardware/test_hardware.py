@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from fara_drake.cli import main
+from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.hardware.link import LinkError, LinkSpec, check_url
 from fara_drake.hardware.safety import STOP_NONE, STOP_RANGE, STOP_WATCHDOG, DriverLatch
 from fara_drake.hardware.timing import distribution, jitter, misses
-from fara_drake.config.scenario import PAPER_CASES
 
 _ports = itertools.count()
 
@@ -35,14 +35,17 @@ def unique_url() -> str:
 # ------------------------------------------------------------------------- the link
 
 
-@pytest.mark.parametrize("url, says", [
-    ("bogus://x", "provider 'bogus' is not supported"),
-    ("udpm://239.255.76.67:99999?ttl=0", "port must be a whole number from 1 to 65535"),
-    ("udpm://10.0.0.1:7667?ttl=0", "'10.0.0.1' is not an IPv4 multicast group"),
-    ("udpm://239.255.76.67:7667?ttl=900", "option ttl = '900' must be a whole number from 0"),
-    ("udpm://239.255.76.67:7667?tll=0", "unknown option 'tll'"),
-    ("localhost:7667", "expected udpm://GROUP:PORT?ttl=0 or memq://"),
-])
+@pytest.mark.parametrize(
+    "url, says",
+    [
+        ("bogus://x", "provider 'bogus' is not supported"),
+        ("udpm://239.255.76.67:99999?ttl=0", "port must be a whole number from 1 to 65535"),
+        ("udpm://10.0.0.1:7667?ttl=0", "'10.0.0.1' is not an IPv4 multicast group"),
+        ("udpm://239.255.76.67:7667?ttl=900", "option ttl = '900' must be a whole number from 0"),
+        ("udpm://239.255.76.67:7667?tll=0", "unknown option 'tll'"),
+        ("localhost:7667", "expected udpm://GROUP:PORT?ttl=0 or memq://"),
+    ],
+)
 def test_a_bad_url_is_refused_naming_what_is_wrong(url, says):
     with pytest.raises(LinkError, match="--lcm") as err:
         check_url(url)
@@ -54,23 +57,29 @@ def test_good_urls_and_channels_pass():
     LinkSpec("memq://", "MY_ARM_STATUS", "MY_ARM_COMMAND")
 
 
-@pytest.mark.parametrize("status, command, says", [
-    ("has space", "IIWA_COMMAND", "--status-channel 'has space'"),
-    ("IIWA_STATUS", "", "--command-channel ''"),
-    ("X" * 64, "IIWA_COMMAND", "1 to 63 letters"),
-    ("SAME", "SAME", "must differ from --status-channel"),
-])
+@pytest.mark.parametrize(
+    "status, command, says",
+    [
+        ("has space", "IIWA_COMMAND", "--status-channel 'has space'"),
+        ("IIWA_STATUS", "", "--command-channel ''"),
+        ("X" * 64, "IIWA_COMMAND", "1 to 63 letters"),
+        ("SAME", "SAME", "must differ from --status-channel"),
+    ],
+)
 def test_a_bad_channel_is_refused(status, command, says):
     with pytest.raises(LinkError) as err:
         LinkSpec("memq://", status, command)
     assert says in str(err.value)
 
 
-@pytest.mark.parametrize("argv", [
-    ["serve", "--case", "sinusoidal", "--controller", "A4", "--lcm", "udpm://1.2.3.4:7667"],
-    ["plant", "--case", "sinusoidal", "--status-channel", "two words"],
-    ["plant", "--case", "sinusoidal", "--watchdog", "0.0001"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["serve", "--case", "sinusoidal", "--controller", "A4", "--lcm", "udpm://1.2.3.4:7667"],
+        ["plant", "--case", "sinusoidal", "--status-channel", "two words"],
+        ["plant", "--case", "sinusoidal", "--watchdog", "0.0001"],
+    ],
+)
 def test_the_commands_refuse_bad_input_in_one_line_with_status_2(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -143,19 +152,28 @@ def test_a_status_with_the_wrong_joint_count_is_refused():
 
     from fara_drake.hardware.serve import build_controller_side
     from fara_drake.hardware.serve_loop import ControllerLoop
+
     scenario = PAPER_CASES["sinusoidal"].replace(duration=2.0)
     link = LinkSpec("memq://")
     parts = build_controller_side(scenario, "A4", None, link)
     loop = ControllerLoop(parts, scenario, link, wait=1.0)
     m = lcmt_iiwa_status()
     m.num_joints = 7
-    for name in ("joint_position_measured", "joint_velocity_estimated",
-                 "joint_position_commanded", "joint_position_ipo", "joint_torque_measured",
-                 "joint_torque_commanded", "joint_torque_external"):
+    for name in (
+        "joint_position_measured",
+        "joint_velocity_estimated",
+        "joint_position_commanded",
+        "joint_position_ipo",
+        "joint_torque_measured",
+        "joint_torque_commanded",
+        "joint_torque_external",
+    ):
         setattr(m, name, [0.0] * 7)
     parts.lcm.Publish(link.status_channel, m.encode())
-    with pytest.raises(LinkError, match="a status on IIWA_STATUS: the message has 7 joints; "
-                                        "the scenario's arm has 3"):
+    with pytest.raises(
+        LinkError,
+        match="a status on IIWA_STATUS: the message has 7 joints; the scenario's arm has 3",
+    ):
         loop.run()
 
 
@@ -163,13 +181,16 @@ def test_a_command_with_the_wrong_joint_count_is_refused():
     from drake import lcmt_iiwa_command
 
     from fara_drake.hardware.arm import build_arm, wait_for_command
+
     link = LinkSpec("memq://")
     parts = build_arm(PAPER_CASES["sinusoidal"].replace(duration=2.0), link)
     m = lcmt_iiwa_command()
     m.num_joints, m.joint_position, m.num_torques, m.joint_torque = 0, [], 2, [0.0, 0.0]
     parts.lcm.Publish(link.command_channel, m.encode())
-    with pytest.raises(LinkError, match="a command on IIWA_COMMAND: the message has 2 joints; "
-                                        "the scenario's arm has 3"):
+    with pytest.raises(
+        LinkError,
+        match="a command on IIWA_COMMAND: the message has 2 joints; the scenario's arm has 3",
+    ):
         wait_for_command(parts, parts.diagram.CreateDefaultContext(), link, 1.0)
 
 
@@ -179,8 +200,19 @@ SESSION = 3.0  # s of real time per session
 
 
 def start(command, url, out, *extra):
-    argv = [sys.executable, "-m", "fara_drake.cli", command, "--case", "sinusoidal",
-            "--lcm", url, "--out", str(out), *extra]
+    argv = [
+        sys.executable,
+        "-m",
+        "fara_drake.cli",
+        command,
+        "--case",
+        "sinusoidal",
+        "--lcm",
+        url,
+        "--out",
+        str(out),
+        *extra,
+    ]
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -194,6 +226,7 @@ def in_process(method, ages=None):
     ages `ages` of the session, or all 0 (the in-process run with one period of delay)."""
     from fara_drake.hardware.replay import replay
     from fara_drake.sim.metrics import compute
+
     scenario = PAPER_CASES["sinusoidal"].replace(duration=SESSION)
     ages = np.zeros(round(SESSION / 1e-3) + 1) if ages is None else ages
     return np.array(compute(replay(scenario, method, ages)).rmse)
@@ -204,6 +237,7 @@ def test_the_replay_with_every_command_in_time_is_the_run_with_one_period_of_del
 
     from fara_drake.sim.metrics import compute
     from fara_drake.sim.simulation import simulate
+
     scenario = PAPER_CASES["sinusoidal"].replace(duration=SESSION)
     delayed = scenario.replace(sensors=replace(scenario.sensors, delay=1))
     assert np.array_equal(in_process("A4"), compute(simulate(delayed, "A4")).rmse)
@@ -214,6 +248,7 @@ def test_the_replay_holds_the_command_of_the_age_given():
     that instant's update (the command of t_k-1); over the period it holds the command of
     t_k - a_k T, also at t_k+1 before the next update (where an integrator stage ends)."""
     from fara_drake.hardware.replay import ReplayLatch
+
     latch = ReplayLatch(1, 0.001, [0, 0, 2, 1])
     context = latch.CreateDefaultContext()
     commands = [10.0, 11.0, 12.0, 13.0]  # the command of t_0, t_1, ...
@@ -234,10 +269,14 @@ OVERLOADED = 20  # periods: a command held this long means the machine stalled a
 LOST = 0.01  # of the statuses: more never reaching the controller, and the replay differs
 
 
-A5_CHAOTIC = pytest.mark.xfail(strict=False, reason=(
-    "A5 with one period of loop delay chatters at the effort limits (in-process it commands "
-    "3428 N m against 1500 N m), so its trajectory hangs on every rounding and a session "
-    "matches no replay reliably: measured 0.82-3.65x (docs/hardware.md, Known limits)"))
+A5_CHAOTIC = pytest.mark.xfail(
+    strict=False,
+    reason=(
+        "A5 with one period of loop delay chatters at the effort limits (in-process it commands "
+        "3428 N m against 1500 N m), so its trajectory hangs on every rounding and a session "
+        "matches no replay reliably: measured 0.82-3.65x (docs/hardware.md, Known limits)"
+    ),
+)
 
 
 @pytest.mark.parametrize("method", ["A4", pytest.param("A5", marks=A5_CHAOTIC), "A5R"])
@@ -256,8 +295,17 @@ def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
     cannot model (docs/hardware.md, "Known limits")."""
     url = unique_url()
     arm = start("plant", url, tmp_path / "arm", "--duration", str(SESSION), "--watchdog", "1")
-    ctrl = start("serve", url, tmp_path / "ctrl", "--controller", method,
-                 "--duration", str(SESSION), "--stale-periods", "1000")
+    ctrl = start(
+        "serve",
+        url,
+        tmp_path / "ctrl",
+        "--controller",
+        method,
+        "--duration",
+        str(SESSION),
+        "--stale-periods",
+        "1000",
+    )
     (ctrl_rc, ctrl_out, ctrl_err), (arm_rc, arm_out, arm_err) = finish(ctrl), finish(arm)
     rows = np.genfromtxt(tmp_path / "arm" / "timeseries.csv", delimiter=",", names=True)
     arm_metrics = _read(tmp_path / "arm" / "metrics.json")
@@ -265,16 +313,20 @@ def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
     assert missed["count"] == int(np.sum(rows["command_age"][1:] >= 1))
     assert missed["total"] == len(rows) - 1
     if arm_metrics["stopped"] and rows["command_age"].max() >= OVERLOADED:
-        pytest.xfail(f"{method}: {arm_metrics['stopped']} after a command held "
-                     f"{rows['command_age'].max():.0f} periods; {missed['count']} of "
-                     f"{missed['total']} latches missed")
+        pytest.xfail(
+            f"{method}: {arm_metrics['stopped']} after a command held "
+            f"{rows['command_age'].max():.0f} periods; {missed['count']} of "
+            f"{missed['total']} latches missed"
+        )
     assert (ctrl_rc, arm_rc) == (0, 0), ctrl_err + arm_err
     assert len(rows) == round(SESSION / 1e-3) + 1
     ctrl_timing = _read(tmp_path / "ctrl" / "metrics.json")["timing"]
     if ctrl_timing["lost_statuses"] > LOST * len(rows):
-        pytest.xfail(f"{method}: {ctrl_timing['lost_statuses']} statuses never reached the "
-                     f"controller (the machine stalled it); the replay is not the loop "
-                     f"that ran")
+        pytest.xfail(
+            f"{method}: {ctrl_timing['lost_statuses']} statuses never reached the "
+            f"controller (the machine stalled it); the replay is not the loop "
+            f"that ran"
+        )
     reference = in_process(method, rows["command_age"])
     measured = np.array(arm_metrics["rmse"])
     assert np.all(measured <= 2 * reference), (measured, reference, missed)
@@ -293,6 +345,7 @@ def _running(url, *processes, commands=1000, timeout=120.0):
     from pydrake.lcm import DrakeLcm
 
     from fara_drake.hardware.link import lcm_url
+
     lcm, heard = DrakeLcm(lcm_url(url)), []
     lcm.Subscribe("IIWA_COMMAND", heard.append)
     deadline = time.monotonic() + timeout
@@ -319,8 +372,9 @@ def test_a_killed_controller_trips_the_watchdog_in_its_stated_time(tmp_path):
     rc, out, err = finish(arm, timeout=60)
     ctrl.wait(timeout=10)
     assert rc == 1, err
-    assert err.strip().splitlines()[-1].startswith("fara-drake: watchdog: no new command for "
-                                                   "0.2 s")
+    assert (
+        err.strip().splitlines()[-1].startswith("fara-drake: watchdog: no new command for 0.2 s")
+    )
     stop = _read(tmp_path / "arm" / "metrics.json")["timing"]["stop"]
     assert stop["kind"] == "watchdog"
     assert stop["time"] - stop["last_command_time"] == pytest.approx(watchdog, abs=1.01e-3)
@@ -335,15 +389,27 @@ def test_a_killed_controller_trips_the_watchdog_in_its_stated_time(tmp_path):
 def test_a_killed_plant_is_reported_as_stale_status(tmp_path):
     url = unique_url()
     arm = start("plant", url, tmp_path / "arm", "--duration", "20")
-    ctrl = start("serve", url, tmp_path / "ctrl", "--controller", "A4", "--duration", "20",
-                 "--stale-periods", "200")
+    ctrl = start(
+        "serve",
+        url,
+        tmp_path / "ctrl",
+        "--controller",
+        "A4",
+        "--duration",
+        "20",
+        "--stale-periods",
+        "200",
+    )
     _running(url, arm, ctrl)
     arm.send_signal(signal.SIGKILL)
     rc, _, err = finish(ctrl, timeout=60)
     arm.wait(timeout=10)
     assert rc == 1, err
-    assert err.strip().splitlines()[-1].startswith(
-        "fara-drake: stale status: no new status on IIWA_STATUS for 0.2 s")
+    assert (
+        err.strip()
+        .splitlines()[-1]
+        .startswith("fara-drake: stale status: no new status on IIWA_STATUS for 0.2 s")
+    )
     assert _read(tmp_path / "ctrl" / "metrics.json")["stopped"].startswith("stale status")
 
 
@@ -362,10 +428,17 @@ def test_ctrl_c_stops_both_with_130_and_writes_nothing(tmp_path):
 
 def test_a_udpm_url_gets_a_receive_buffer_unless_it_sets_one():
     from fara_drake.hardware.link import RECEIVE_BUFFER, lcm_url
-    assert lcm_url("udpm://239.255.76.67:7667?ttl=0") == \
-        f"udpm://239.255.76.67:7667?ttl=0&recv_buf_size={RECEIVE_BUFFER}"
-    assert lcm_url("udpm://239.255.76.67:7667") == \
-        f"udpm://239.255.76.67:7667?recv_buf_size={RECEIVE_BUFFER}"
-    assert lcm_url("udpm://239.255.76.67:7667?recv_buf_size=1000") == \
-        "udpm://239.255.76.67:7667?recv_buf_size=1000"
+
+    assert (
+        lcm_url("udpm://239.255.76.67:7667?ttl=0")
+        == f"udpm://239.255.76.67:7667?ttl=0&recv_buf_size={RECEIVE_BUFFER}"
+    )
+    assert (
+        lcm_url("udpm://239.255.76.67:7667")
+        == f"udpm://239.255.76.67:7667?recv_buf_size={RECEIVE_BUFFER}"
+    )
+    assert (
+        lcm_url("udpm://239.255.76.67:7667?recv_buf_size=1000")
+        == "udpm://239.255.76.67:7667?recv_buf_size=1000"
+    )
     assert lcm_url("memq://") == "memq://"

@@ -15,12 +15,12 @@ import pytest
 from fara_drake.cli.main import main
 from fara_drake.config.presets import preset_overrides
 from fara_drake.config.scenario import apply_overrides, load_scenario
-from fara_drake.sim.simulation import simulate
-from fara_drake.optimize.tune.run import MethodResult, candidates, load_spec, spec_from_dict
 from fara_drake.optimize.tune.constraint import is_feasible, torque_constraint
+from fara_drake.optimize.tune.run import MethodResult, candidates, load_spec, spec_from_dict
+from fara_drake.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parent.parent.parent
-LIMITS = (65.0, 65.0, 18.0)     # scenarios/realistic.toml
+LIMITS = (65.0, 65.0, 18.0)  # scenarios/realistic.toml
 
 SPEC = """
 name = "fr"
@@ -44,16 +44,20 @@ def write(folder: Path, text: str) -> Path:
 
 
 def realistic(case: str, duration: float):
-    return apply_overrides(load_scenario(case),
-                           {**preset_overrides("realistic"), "duration": duration})
+    return apply_overrides(
+        load_scenario(case), {**preset_overrides("realistic"), "duration": duration}
+    )
 
 
 def test_torque_constraint_by_hand():
     """c_j = max_k |u_j(t_k)| / L_j - 1, the maximum over the runs of one set of gains."""
+
     def run(name, tau):
         tau = np.asarray(tau, dtype=float)
-        return SimpleNamespace(tau=tau, t=np.arange(len(tau)) * 1e-3,
-                               scenario=SimpleNamespace(name=name))
+        return SimpleNamespace(
+            tau=tau, t=np.arange(len(tau)) * 1e-3, scenario=SimpleNamespace(name=name)
+        )
+
     first = run("a", [[1.0, -30.0, 2.0], [-13.0, 10.0, 20.0]])
     second = run("b", [[6.5, 0.0, -9.0], [0.0, 0.0, 0.0]])
     c = torque_constraint([first, second], [LIMITS, LIMITS])
@@ -99,12 +103,15 @@ def test_a_short_realistic_tuning_reports_every_trial_with_its_constraint(tmp_pa
     first = a5["trials"][0]
     assert first["table1"] and first["kind"] == "complete" and not first["feasible"]
     assert all(math.isfinite(v) for v in first["values"])
-    assert "failure" not in optuna.load_study(study_name="fr-A5", storage=storage).trials[0] \
-        .user_attrs
-    run = simulate(realistic("exponential", 2.0), "A5")   # faithful, independently
+    assert (
+        "failure"
+        not in optuna.load_study(study_name="fr-A5", storage=storage).trials[0].user_attrs
+    )
+    run = simulate(realistic("exponential", 2.0), "A5")  # faithful, independently
     peak = np.max(np.abs(run.tau), axis=0)
     assert a5["train_constraint"]["table1"]["values"] == pytest.approx(
-        list(peak / np.array(LIMITS) - 1.0), rel=1e-9)
+        list(peak / np.array(LIMITS) - 1.0), rel=1e-9
+    )
     assert peak[2] > LIMITS[2]
     summary = (out / "SUMMARY.md").read_text()
     assert "## The torque constraint" in summary and "realistic preset" in summary
@@ -116,13 +123,19 @@ def test_a_short_realistic_tuning_reports_every_trial_with_its_constraint(tmp_pa
 
 
 def test_candidates_skip_infeasible_trials_and_an_infeasible_table1_is_no_reference():
-    trials = [(0, "complete", [1.0, 1.0], True), (1, "complete", [0.5, 0.9], False),
-              (2, "complete", [0.6, 2.0], False), (3, "complete", [0.1, 0.1], False)]
+    trials = [
+        (0, "complete", [1.0, 1.0], True),
+        (1, "complete", [0.5, 0.9], False),
+        (2, "complete", [0.6, 2.0], False),
+        (3, "complete", [0.1, 0.1], False),
+    ]
     feasible, over = {"values": [-0.5, -0.1, 0.0]}, {"values": [-0.5, 0.2, -1.0]}
 
     def result(constraints, pareto):
-        return MethodResult("A1", "s", None, {}, {}, None, 0, trials, pareto, {}, {},
-                            constraints=constraints)
+        return MethodResult(
+            "A1", "s", None, {}, {}, None, 0, trials, pareto, {}, {}, constraints=constraints
+        )
+
     # Trial 3 would dominate, but it is infeasible; trial 2 is worse than Table 1 on
     # chattering, so only trial 1 joins Table 1.
     r = result({0: feasible, 1: feasible, 2: feasible, 3: over}, [1, 2, 3])
@@ -132,28 +145,43 @@ def test_candidates_skip_infeasible_trials_and_an_infeasible_table1_is_no_refere
     assert candidates(r, multi=True) == [0, 1, 2]
 
 
-@pytest.mark.parametrize("text, message", [
-    ('preset = "fast"\n', "spec.toml: preset = 'fast': must be one of realistic"),
-    ('preset = 3\n', "spec.toml: preset = 3: must be one of realistic"),
-    ('torque_constraint = "yes"\n', "torque_constraint = 'yes': expected true or false"),
-    ('torque_constraint = true\nsampler = "cmaes"\n',
-     "torque_constraint = True: expected true or false; the cmaes sampler ignores "
-     "constraints, use tpe"),
-    (f'train = ["{ROOT / "scenarios" / "fara_at2_6dof.toml"}"]\npreset = "realistic"\n',
-     "preset = 'realistic' does not fit a scenario: perturbations.torque_limit has 3 values"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('preset = "fast"\n', "spec.toml: preset = 'fast': must be one of realistic"),
+        ("preset = 3\n", "spec.toml: preset = 3: must be one of realistic"),
+        ('torque_constraint = "yes"\n', "torque_constraint = 'yes': expected true or false"),
+        (
+            'torque_constraint = true\nsampler = "cmaes"\n',
+            "torque_constraint = True: expected true or false; the cmaes sampler ignores "
+            "constraints, use tpe",
+        ),
+        (
+            f'train = ["{ROOT / "scenarios" / "fara_at2_6dof.toml"}"]\npreset = "realistic"\n',
+            "preset = 'realistic' does not fit a scenario: "
+            "perturbations.torque_limit has 3 values",
+        ),
+    ],
+)
 def test_bad_preset_and_constraint_fields_are_named(tmp_path, text, message, capsys):
     out = tmp_path / "o"
-    assert main(["tune", str(write(tmp_path, 'methods = ["A1"]\n' + text)),
-                 "--out", str(out)]) == 2
+    assert (
+        main(["tune", str(write(tmp_path, 'methods = ["A1"]\n' + text)), "--out", str(out)]) == 2
+    )
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
     assert not out.exists()
 
 
 def test_the_preset_reaches_every_scenario_and_the_resume_check():
-    spec = spec_from_dict({"methods": ["A1"], "validate": ["sinusoidal"],
-                           "preset": "realistic", "torque_constraint": True})
+    spec = spec_from_dict(
+        {
+            "methods": ["A1"],
+            "validate": ["sinusoidal"],
+            "preset": "realistic",
+            "torque_constraint": True,
+        }
+    )
     for s in spec.train + spec.validate:
         assert s.perturbations.torque_limit == LIMITS and s.sensors.encoder_counts
         assert s.actuators.lag and s.actuators.slew_rate

@@ -20,9 +20,15 @@ from pydrake.geometry import Meshcat
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from fara_drake.output.recording import (PREFIX, camera_view, desired_tip_path,
-                                  release_meshcat_references, set_stage, write_recording)
 from fara_drake.config.scenario import PAPER_CASES, load_scenario
+from fara_drake.output.recording import (
+    PREFIX,
+    camera_view,
+    desired_tip_path,
+    release_meshcat_references,
+    set_stage,
+    write_recording,
+)
 from fara_drake.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,7 +46,9 @@ CHANGED = 0.1  # a pixel differs clearly when a channel moves by more than this 
 # Where a file would fetch something: tag attributes, CSS, and JS loading calls.
 FETCHING_URL = re.compile(
     r"""(?:\bsrc\s*=|<link[^>]*\bhref\s*=|url\(|@import|fetch\(|import\(|importScripts\("""
-    r"""|new\s+Worker\(|\.load\()\s*["']?https?://""", re.IGNORECASE)
+    r"""|new\s+Worker\(|\.load\()\s*["']?https?://""",
+    re.IGNORECASE,
+)
 ANY_URL = re.compile(r"https?://[^\s\"'<>()\\]+")
 
 
@@ -70,15 +78,30 @@ def screenshot(chromium: str, html: Path, png: Path) -> np.ndarray:
 def _render(chromium: str, html: Path, png: Path, profile: Path) -> bool:
     """One headless run; False if it hung. Network is off: the file must play offline."""
     command = [
-        chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-        "--enable-unsafe-swiftshader", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run",
-        "--host-resolver-rules=MAP * ~NOTFOUND", f"--user-data-dir={profile}",
+        chromium,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--use-gl=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--host-resolver-rules=MAP * ~NOTFOUND",
+        f"--user-data-dir={profile}",
         "--window-size=800,600",
         "--virtual-time-budget=3000",  # page time to load, draw, and play the 1 s clip
-        f"--screenshot={png}", html.as_uri()]
-    with subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                          text=True, start_new_session=True) as browser:
+        f"--screenshot={png}",
+        html.as_uri(),
+    ]
+    with subprocess.Popen(
+        command,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    ) as browser:
         try:
             _, log = browser.communicate(timeout=ATTEMPT_SECONDS)
         except subprocess.TimeoutExpired:
@@ -102,8 +125,7 @@ def short_run():
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory, short_run, meshcat):
-    return write_recording(short_run, tmp_path_factory.mktemp("rec") / "run.html",
-                           meshcat=meshcat)
+    return write_recording(short_run, tmp_path_factory.mktemp("rec") / "run.html", meshcat=meshcat)
 
 
 @pytest.fixture(scope="module")
@@ -139,7 +161,8 @@ def test_arm_fills_the_view_in_a_browser(recording, empty_scene, tmp_path):
     assert arm.shape == empty.shape
     changed = np.abs(arm - empty).max(axis=2) > CHANGED
     assert changed.mean() > MIN_CHANGED_FRACTION, (
-        f"only {changed.mean():.1%} of the pixels show the arm (screenshots in {tmp_path})")
+        f"only {changed.mean():.1%} of the pixels show the arm (screenshots in {tmp_path})"
+    )
 
 
 def flange_point(urdf: Path, q, link: str, offset) -> np.ndarray:

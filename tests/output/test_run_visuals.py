@@ -22,23 +22,34 @@ from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from fara_drake.output.capsules import add_link_capsules, capsule_radius, link_segments
-from fara_drake.sim.diagram import build_diagram
-from fara_drake.output.recording import camera_view, release_meshcat_references, set_stage
 from fara_drake.config.scenario import load_scenario
+from fara_drake.output.capsules import add_link_capsules, capsule_radius, link_segments
+from fara_drake.output.recording import camera_view, release_meshcat_references, set_stage
+from fara_drake.sim.diagram import build_diagram
 from fara_drake.sim.simulation import simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_recording import CHANGED, find_chromium, screenshot  # noqa: E402
 
-JOINTS = (("j1", "base_link", "l1", "0 0 0.2", "0 0 1"), ("j2", "l1", "l2", "0 0 0.25", "0 1 0"),
-          ("j3", "l2", "l3", "0 0 0.3", "0 1 0"))
-LINKS = (("base_link", 5.0, "0 0 0"), ("l1", 4.0, "0 0 0.1"), ("l2", 3.0, "0 0 0.15"),
-         ("l3", 2.0, "0.15 0 0"))
+JOINTS = (
+    ("j1", "base_link", "l1", "0 0 0.2", "0 0 1"),
+    ("j2", "l1", "l2", "0 0 0.25", "0 1 0"),
+    ("j3", "l2", "l3", "0 0 0.3", "0 1 0"),
+)
+LINKS = (
+    ("base_link", 5.0, "0 0 0"),
+    ("l1", 4.0, "0 0 0.1"),
+    ("l2", 3.0, "0 0 0.15"),
+    ("l3", 2.0, "0.15 0 0"),
+)
 # Segments by hand, in each link's frame: joint origin to the next joint's origin, the last
 # link to its centre of mass.
-SEGMENTS = {"base_link": [(0, 0, 0), (0, 0, 0.2)], "l1": [(0, 0, 0), (0, 0, 0.25)],
-            "l2": [(0, 0, 0), (0, 0, 0.3)], "l3": [(0, 0, 0), (0.15, 0, 0)]}
+SEGMENTS = {
+    "base_link": [(0, 0, 0), (0, 0, 0.2)],
+    "l1": [(0, 0, 0), (0, 0, 0.25)],
+    "l2": [(0, 0, 0), (0, 0, 0.3)],
+    "l3": [(0, 0, 0), (0.15, 0, 0)],
+}
 HEIGHTS = [0.15, 0.2, 0.25, 0.3]
 RADIUS = 0.04 * sum(HEIGHTS)  # capsules.RADIUS_PER_LENGTH x the summed lengths, 0.036 m
 # Measured at 800x600 on this bare arm (Chromium, SwiftShader): its capsules change 2.2 %
@@ -52,14 +63,16 @@ def bare_urdf() -> str:
     links = "".join(
         f'<link name="{n}"><inertial><origin xyz="{c}"/><mass value="{m}"/><inertia '
         f'ixx="0.03" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.02"/></inertial></link>\n'
-        for n, m, c in LINKS)
+        for n, m, c in LINKS
+    )
     joints = "".join(
         f'<joint name="{j}" type="revolute"><parent link="{p}"/><child link="{c}"/>'
         f'<origin xyz="{o}"/><axis xyz="{a}"/><limit lower="-2.5" upper="2.5" effort="500" '
         f'velocity="10"/></joint>\n<transmission name="t{j}"><type>transmission_interface/'
         f'SimpleTransmission</type><joint name="{j}"><hardwareInterface>EffortJointInterface'
         f'</hardwareInterface></joint><actuator name="m{j}"/></transmission>\n'
-        for j, p, c, o, a in JOINTS)
+        for j, p, c, o, a in JOINTS
+    )
     return f'<?xml version="1.0"?>\n<robot name="bare">\n{links}{joints}</robot>\n'
 
 
@@ -68,8 +81,9 @@ def bare_case(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("bare")
     (folder / "bare.urdf").write_text(bare_urdf())
     case = folder / "bare.toml"
-    case.write_text('base = "sinusoidal"\nname = "bare"\nduration = 2.0\n\n[arm]\n'
-                    'urdf = "bare.urdf"\n')
+    case.write_text(
+        'base = "sinusoidal"\nname = "bare"\nduration = 2.0\n\n[arm]\nurdf = "bare.urdf"\n'
+    )
     return case
 
 
@@ -85,8 +99,10 @@ def plant_of(path: Path):
 
 
 def segments_by_name(plant, instance) -> dict:
-    return {plant.get_body(b).name(): [(tuple(a), tuple(e)) for a, e in pairs]
-            for b, pairs in link_segments(plant, instance).items()}
+    return {
+        plant.get_body(b).name(): [(tuple(a), tuple(e)) for a, e in pairs]
+        for b, pairs in link_segments(plant, instance).items()
+    }
 
 
 def test_capsules_run_between_the_joint_frames(tmp_path):
@@ -114,8 +130,9 @@ def stripped(resource: str, tmp_path: Path) -> Path:
 def test_drakes_acrobot_without_visuals_is_drawn_from_its_tree(tmp_path):
     """Acrobot.urdf: shoulder at (0, 0.15, 0) in base_link, elbow at (0, 0.1, -1) in
     upper_link, lower_link's centre of mass at (0, 0, -1)."""
-    published, instance = plant_of(Path(FindResourceOrThrow(
-        "drake/examples/acrobot/Acrobot.urdf")))
+    published, instance = plant_of(
+        Path(FindResourceOrThrow("drake/examples/acrobot/Acrobot.urdf"))
+    )
     assert add_link_capsules(published, instance) == 0  # its own visuals are kept
     plant, instance = plant_of(stripped("drake/examples/acrobot/Acrobot.urdf", tmp_path))
     found = segments_by_name(plant, instance)
@@ -140,8 +157,9 @@ def test_the_live_view_draws_the_capsules_too(bare_case):
     try:
         parts = build_diagram(load_scenario(bare_case), "A1", meshcat=meshcat)
         plant = parts.plant
-        assert all(len(plant.GetVisualGeometriesForBody(plant.GetBodyByName(n))) == 3
-                   for n in SEGMENTS)
+        assert all(
+            len(plant.GetVisualGeometriesForBody(plant.GetBodyByName(n))) == 3 for n in SEGMENTS
+        )
         del parts, plant
     finally:
         del meshcat
@@ -149,8 +167,13 @@ def test_the_live_view_draws_the_capsules_too(bare_case):
 
 
 def cli(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "fara_drake.cli", *args], capture_output=True,
-                          text=True, timeout=300, **kwargs)
+    return subprocess.run(
+        [sys.executable, "-m", "fara_drake.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        **kwargs,
+    )
 
 
 def scene_shapes(html: str) -> list[tuple[str, str, dict]]:
@@ -170,8 +193,9 @@ def scene_shapes(html: str) -> list[tuple[str, str, dict]]:
 @pytest.fixture(scope="module")
 def recorded(bare_case, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("run") / "bare-A1"
-    done = cli("run", "--case", str(bare_case), "--controller", "A1", "--record",
-               "--out", str(out))
+    done = cli(
+        "run", "--case", str(bare_case), "--controller", "A1", "--record", "--out", str(out)
+    )
     assert done.returncode == 0, done.stderr
     assert "Meshcat listening" not in done.stderr  # no live server was asked for
     return out
@@ -179,7 +203,11 @@ def recorded(bare_case, tmp_path_factory) -> Path:
 
 def test_run_record_writes_the_recording_and_the_figure(recorded):
     assert sorted(p.name for p in recorded.iterdir()) == [
-        "metrics.json", "recording.html", "timeseries.csv", "tracking.png"]
+        "metrics.json",
+        "recording.html",
+        "timeseries.csv",
+        "tracking.png",
+    ]
     image = imread(recorded / "tracking.png")
     assert image.shape[0] > image.shape[1] * 0.5  # three rows of two panels
     shapes = scene_shapes((recorded / "recording.html").read_text())
@@ -202,13 +230,15 @@ def test_the_bare_arm_shows_in_a_browser(recorded, bare_case, tmp_path):
     blank = screenshot(chromium, empty, tmp_path / "empty.png")
     changed = np.abs(arm - blank).max(axis=2) > CHANGED
     assert changed.mean() > MIN_CHANGED_FRACTION, (
-        f"only {changed.mean():.2%} of the pixels show the arm (screenshots in {tmp_path})")
+        f"only {changed.mean():.2%} of the pixels show the arm (screenshots in {tmp_path})"
+    )
 
 
 def test_no_figure_skips_the_png(bare_case, tmp_path):
     out = tmp_path / "run"
-    done = cli("run", "--case", str(bare_case), "--controller", "A1", "--no-figure",
-               "--out", str(out))
+    done = cli(
+        "run", "--case", str(bare_case), "--controller", "A1", "--no-figure", "--out", str(out)
+    )
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timeseries.csv"]
 
@@ -217,10 +247,26 @@ def test_meshcat_serves_until_ctrl_c(bare_case, tmp_path):
     """The URL is printed before the run; after it the page is served (with the run's
     recording) until SIGINT, which ends the process with 0, the run written."""
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "fara_drake.cli", "run", "--case",
-                             str(bare_case), "--controller", "A1", "--meshcat", "--no-figure",
-                             "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fara_drake.cli",
+            "run",
+            "--case",
+            str(bare_case),
+            "--controller",
+            "A1",
+            "--meshcat",
+            "--no-figure",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         lines = []
         for line in proc.stdout:

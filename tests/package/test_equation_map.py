@@ -16,7 +16,7 @@ def map_rows(text: str) -> list[tuple[str, str]]:
     lines = text.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("| equations | test |"))
     rows = []
-    for line in lines[start + 2:]:
+    for line in lines[start + 2 :]:
         if not line.startswith("|"):
             break
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
@@ -57,8 +57,11 @@ def missing(names: list[str], functions: set[str], files: set[str]) -> list[str]
 def test_the_map_parser_reads_names_and_prefixes():
     cell = "`test_a`, same, `test_b_...`, `test_file.py` and sub-step tests"
     assert named_tests(cell) == ["test_a", "test_b_...", "test_file.py"]
-    assert missing(["test_a", "test_b_...", "test_file.py", "test_gone"],
-                   {"test_a", "test_b_long_name"}, {"test_file.py"}) == ["test_gone"]
+    assert missing(
+        ["test_a", "test_b_...", "test_file.py", "test_gone"],
+        {"test_a", "test_b_long_name"},
+        {"test_file.py"},
+    ) == ["test_gone"]
 
 
 def test_every_equation_in_the_map_names_tests_that_exist():

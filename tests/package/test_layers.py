@@ -46,7 +46,7 @@ def imported_modules(source: str, module: str, is_package: bool) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")
-                base = base[:len(base) - (node.level - 1)]
+                base = base[: len(base) - (node.level - 1)]
                 origin = ".".join(base + ([node.module] if node.module else []))
             else:
                 origin = node.module
@@ -77,15 +77,27 @@ def upward_imports(path: Path, name: str) -> list[str]:
 
 
 def test_the_import_checker_resolves_relative_imports():
-    found = imported_modules("from ..reproduce.runs import x\nfrom .. import reproduce\n"
-                             "import fara_drake.reproduce.report\nimport numpy\n",
-                             "fara_drake.studies.sweep", False)
-    assert found == {"fara_drake.reproduce", "fara_drake.reproduce.report",
-                     "fara_drake.reproduce.runs", "fara_drake.reproduce.runs.x"}
-    found = imported_modules("from ..sim import metrics\nfrom .base import y\n",
-                             "fara_drake.controllers.a1_smc", False)
-    assert found == {"fara_drake.sim", "fara_drake.sim.metrics", "fara_drake.controllers.base",
-                     "fara_drake.controllers.base.y"}
+    found = imported_modules(
+        "from ..reproduce.runs import x\nfrom .. import reproduce\n"
+        "import fara_drake.reproduce.report\nimport numpy\n",
+        "fara_drake.studies.sweep",
+        False,
+    )
+    assert found == {
+        "fara_drake.reproduce",
+        "fara_drake.reproduce.report",
+        "fara_drake.reproduce.runs",
+        "fara_drake.reproduce.runs.x",
+    }
+    found = imported_modules(
+        "from ..sim import metrics\nfrom .base import y\n", "fara_drake.controllers.a1_smc", False
+    )
+    assert found == {
+        "fara_drake.sim",
+        "fara_drake.sim.metrics",
+        "fara_drake.controllers.base",
+        "fara_drake.controllers.base.y",
+    }
     found = imported_modules("from .main import main\n", "fara_drake.cli", True)
     assert found == {"fara_drake.cli.main", "fara_drake.cli.main.main"}
 
@@ -95,7 +107,9 @@ def test_the_layer_check_catches_an_upward_import(tmp_path):
     fake = tmp_path / "model.py"
     fake.write_text("from ..sim.simulation import simulate\nfrom ..errors import InputError\n")
     assert upward_imports(fake, "fara_drake.plant.model") == [
-        "fara_drake.sim.simulation", "fara_drake.sim.simulation.simulate"]
+        "fara_drake.sim.simulation",
+        "fara_drake.sim.simulation.simulate",
+    ]
 
 
 def test_every_subpackage_has_a_layer():
@@ -117,7 +131,8 @@ CHECK_GLOBAL_STATE = """
 import json, sys
 import matplotlib
 before = (matplotlib.get_backend(), dict(matplotlib.rcParams))
-import fara_drake.studies.sweep, fara_drake.studies.shipped, fara_drake.output.plotting, fara_drake.reproduce.figures
+import fara_drake.studies.sweep, fara_drake.studies.shipped
+import fara_drake.output.plotting, fara_drake.reproduce.figures
 imported = (matplotlib.get_backend(), dict(matplotlib.rcParams))
 from fara_drake.output.plotting import save, subplots
 fig, ax = subplots(figsize=(2, 2))
@@ -140,8 +155,14 @@ def test_importing_and_plotting_leave_matplotlib_alone(tmp_path, backend):
     backend nor any rcParam, and never loads pyplot."""
     png = tmp_path / "figure.png"
     env = {**os.environ, "MPLBACKEND": backend}
-    done = subprocess.run([sys.executable, "-c", CHECK_GLOBAL_STATE, str(png)], env=env,
-                          cwd=PACKAGE.parent, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", CHECK_GLOBAL_STATE, str(png)],
+        env=env,
+        cwd=PACKAGE.parent,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     report = json.loads(done.stdout.strip().splitlines()[-1])
     for stage in ("imported", "drawn"):

@@ -36,8 +36,7 @@ needs_shared = pytest.mark.skipif(ARMS["z1"] is None, reason=SKIP_REASON)
 
 
 def fara(*args, cwd) -> subprocess.CompletedProcess:
-    return subprocess.run(FARA + list(args), cwd=cwd, capture_output=True, text=True,
-                          timeout=900)
+    return subprocess.run(FARA + list(args), cwd=cwd, capture_output=True, text=True, timeout=900)
 
 
 def _urdf(tmp_path, joints: str, links: str = "", name="a.urdf") -> str:
@@ -84,6 +83,7 @@ def test_sdformat_is_parsed():
 @pytest.mark.parametrize("arm, n, package", [("jaco", 7, "drake"), ("z1", 6, "z1_description")])
 def test_missing_meshes_leave_the_dynamics_with_one_warning(arm, n, package, caplog):
     from fara_drake.plant import loading
+
     loading._WARNED.clear()
     with caplog.at_level(logging.WARNING, logger="fara_drake"):
         assert make_plant(ArmSpec(urdf=ARMS[arm])).num_positions() == n
@@ -102,9 +102,10 @@ def _mesh_arm(tmp_path):
 def _package(tmp_path) -> Path:
     folder = tmp_path / "meshpkg"
     folder.mkdir(parents=True)
-    (folder / "package.xml").write_text('<?xml version="1.0"?><package format="2">'
-                                        '<name>meshpkg</name></package>')
-    corners = "".join(f"v {x} {y} {z}\n" for x in (0, .1) for y in (0, .1) for z in (0, .1))
+    (folder / "package.xml").write_text(
+        '<?xml version="1.0"?><package format="2"><name>meshpkg</name></package>'
+    )
+    corners = "".join(f"v {x} {y} {z}\n" for x in (0, 0.1) for y in (0, 0.1) for z in (0, 0.1))
     (folder / "box.obj").write_text(corners + "f 1 2 4 3\nf 5 6 8 7\nf 1 2 6 5\n")
     return folder
 
@@ -115,6 +116,7 @@ def _visuals(arm: ArmSpec) -> int:
     from pydrake.systems.framework import DiagramBuilder
 
     from fara_drake.plant.model import add_arm
+
     plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), 0.0)
     add_arm(plant, arm)
     plant.Finalize()
@@ -124,6 +126,7 @@ def _visuals(arm: ArmSpec) -> int:
 @pytest.mark.parametrize("how", ["scenario", "ros"])
 def test_package_paths_resolve_meshes(tmp_path, monkeypatch, how):
     from fara_drake.plant import loading
+
     loading._WARNED.clear()
     urdf = _mesh_arm(tmp_path)
     assert _visuals(ArmSpec(urdf=urdf)) == 0  # unknown package: stripped
@@ -147,14 +150,22 @@ def test_package_path_on_the_command_line(tmp_path):
     assert wrong.returncode == 2 and "arm.base_link = 'l9'" in wrong.stderr, wrong.stderr
 
 
-@pytest.mark.parametrize("joint, message", [
-    ('<joint name="j1" type="prismatic"><parent link="base"/><child link="l1"/>'
-     '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>',
-     "joint 'j1' is a prismatic joint; its q is in m"),
-    ('<joint name="j1" type="planar"><parent link="base"/><child link="l1"/>'
-     '<axis xyz="0 0 1"/></joint>', "joint 'j1' is a planar joint; it has 3 degrees"),
-    (REVOLUTE.replace('<limit', '<mimic joint="j0"/><limit'), "joint 'j1' mimics joint 'j0'"),
-])
+@pytest.mark.parametrize(
+    "joint, message",
+    [
+        (
+            '<joint name="j1" type="prismatic"><parent link="base"/><child link="l1"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>',
+            "joint 'j1' is a prismatic joint; its q is in m",
+        ),
+        (
+            '<joint name="j1" type="planar"><parent link="base"/><child link="l1"/>'
+            '<axis xyz="0 0 1"/></joint>',
+            "joint 'j1' is a planar joint; it has 3 degrees",
+        ),
+        (REVOLUTE.replace("<limit", '<mimic joint="j0"/><limit'), "joint 'j1' mimics joint 'j0'"),
+    ],
+)
 def test_joints_it_cannot_drive_are_refused_in_one_line(tmp_path, joint, message):
     with pytest.raises(ScenarioError, match=message) as err:
         make_plant(ArmSpec(urdf=_urdf(tmp_path, joint)))
@@ -178,6 +189,7 @@ def test_urdf_damping_is_the_arms_in_plant_and_nominal_model_alike():
     the URDF's 0.1, unscaled by the model factor (the damping rule, forces.py)."""
     from fara_drake.plant.nominal import NominalModel
     from fara_drake.sim.diagram import build_diagram
+
     arm = ArmSpec(urdf=ARMS["pendulum"])
     scenario = _pendulum_scenario(viscous=0.4)
     plant = build_diagram(scenario, "A4").plant
@@ -191,11 +203,18 @@ def test_urdf_damping_is_the_arms_in_plant_and_nominal_model_alike():
 
 
 def _pendulum_scenario(**friction):
-    return from_dict({"name": "p", "q0": [0.1], "duration": 2.0,
-                      "reference": {"kind": "sinusoidal", "offset": [0.0], "amplitude": [0.2]},
-                      "disturbance": {"amplitudes": [[0.5, 0.25]]},
-                      "friction": friction, "arm": {"urdf": ARMS["pendulum"]},
-                      "params": {"A5": {"Hbar": [0.2]}}})
+    return from_dict(
+        {
+            "name": "p",
+            "q0": [0.1],
+            "duration": 2.0,
+            "reference": {"kind": "sinusoidal", "offset": [0.0], "amplitude": [0.2]},
+            "disturbance": {"amplitudes": [[0.5, 0.25]]},
+            "friction": friction,
+            "arm": {"urdf": ARMS["pendulum"]},
+            "params": {"A5": {"Hbar": [0.2]}},
+        }
+    )
 
 
 # ---------------------------------------------------------------- per-joint defaults
@@ -203,9 +222,13 @@ def _pendulum_scenario(**friction):
 
 def test_per_joint_defaults_are_sized_or_refused_naming_the_field():
     from fara_drake.sim.simulation import simulate
-    six = {"base": "sinusoidal", "q0": [0.0] * 6, "arm": {"urdf": "package://fara_drake/"
-                                                          "fara_at2_6dof.urdf"},
-           "reference": {"offset": [0.0] * 6, "amplitude": [0.1] * 6}}
+
+    six = {
+        "base": "sinusoidal",
+        "q0": [0.0] * 6,
+        "arm": {"urdf": "package://fara_drake/fara_at2_6dof.urdf"},
+        "reference": {"offset": [0.0] * 6, "amplitude": [0.1] * 6},
+    }
     assert from_dict(six).v0 == (0.0,) * 6  # base = "sinusoidal" no longer forces 3 values
     with pytest.raises(ScenarioError, match="friction.viscous has 2 values; the arm has 1"):
         simulate(_pendulum_scenario(viscous=[1.0, 2.0]), "A4")
@@ -215,8 +238,7 @@ def test_per_joint_defaults_are_sized_or_refused_naming_the_field():
     with pytest.raises(ParameterError, match="Hbar = \\(0.4, 0.8, 0.2\\) has 3 values"):
         simulate(pendulum.replace(params={}), "A5")
     with pytest.raises(ScenarioError, match="arm.tip_offset = \\[\\]: .* must be given"):
-        simulate(pendulum.replace(perturbations=type(pendulum.perturbations)(payload=1.0)),
-                 "A4")
+        simulate(pendulum.replace(perturbations=type(pendulum.perturbations)(payload=1.0)), "A4")
     assert ArmSpec().tip_point == (0.38, 0.0, 0.0)  # the FARA AT2's flange, as before
 
 
@@ -253,8 +275,19 @@ def test_the_shipped_arm_meets_the_margin_with_the_papers_hbar():
 
 
 def test_run_refuses_a5_short_of_the_margin_and_warns_when_asked(tmp_path):
-    args = ["run", "--case", "sinusoidal", "--controller", "A5", "--param", "Hbar=0.001",
-            "--duration", "2", "--out", "out"]
+    args = [
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        "A5",
+        "--param",
+        "Hbar=0.001",
+        "--duration",
+        "2",
+        "--out",
+        "out",
+    ]
     refused = fara(*args, cwd=tmp_path)
     assert refused.returncode == 2, refused.stderr
     assert "misses its margin" in refused.stderr and "> 0.9 at q = (" in refused.stderr
@@ -265,8 +298,7 @@ def test_run_refuses_a5_short_of_the_margin_and_warns_when_asked(tmp_path):
     assert "warning: A5: the TDE condition" in warned.stdout
     assert "left its range" in warned.stderr and not (tmp_path / "out").exists()
     # ... unless they only report, and then T_max is withheld from the record.
-    warned = fara(*args, "--set", 'tde_check="warn"', "--set", "limits.stop=false",
-                  cwd=tmp_path)
+    warned = fara(*args, "--set", 'tde_check="warn"', "--set", "limits.stop=false", cwd=tmp_path)
     assert warned.returncode == 0, warned.stderr
     assert "T_max (eq 44) not shown" in warned.stdout
     record = json.loads((tmp_path / "out" / "metrics.json").read_text())
@@ -275,8 +307,18 @@ def test_run_refuses_a5_short_of_the_margin_and_warns_when_asked(tmp_path):
 
 
 def test_run_prints_the_tde_condition_and_t_max_where_they_hold(tmp_path):
-    done = fara("run", "--case", "sinusoidal", "--controller", "A5", "--duration", "2",
-                "--out", "out", cwd=tmp_path)
+    done = fara(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        "A5",
+        "--duration",
+        "2",
+        "--out",
+        "out",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     assert "worst ||I - H(q)^-1 Hbar||_2 = 0.7117" in done.stdout
     assert "T_max (eq 44) = " in done.stdout
@@ -297,6 +339,7 @@ def _tracks(out: Path, data: dict) -> np.ndarray:
     torque within the effort limits."""
     from fara_drake.output.results import read_timeseries
     from fara_drake.plant.arm_inspect import build_plant, joint_infos
+
     joints = joint_infos(build_plant(ArmSpec(urdf=data["arm"]["urdf"])))
     series = read_timeseries(out / "timeseries.csv")
     for i, j in enumerate(joints):
@@ -310,8 +353,18 @@ def test_pendulum_written_scenario_tracks(tmp_path):
     data = _written(tmp_path, "pendulum")
     assert data["params"]["A5"]["Hbar"][0] == pytest.approx(0.25, rel=0.01)  # H = m l^2
     for method in ("A5", "A1"):
-        done = fara("run", "--case", "arm.toml", "--controller", method, "--duration", "2",
-                    "--out", method, cwd=tmp_path)
+        done = fara(
+            "run",
+            "--case",
+            "arm.toml",
+            "--controller",
+            method,
+            "--duration",
+            "2",
+            "--out",
+            method,
+            cwd=tmp_path,
+        )
         assert done.returncode == 0, done.stderr
         assert np.all(_tracks(tmp_path / method, data) < 1e-3)
 
@@ -328,8 +381,18 @@ def test_acrobot_gets_a_report_and_no_scenario(tmp_path):
 def test_z1_a4_tracks_and_a5_is_refused_naming_value_and_fix(tmp_path):
     data = _written(tmp_path, "z1")
     assert len(data["q0"]) == 6 and data["perturbations"]["torque_limit"][1] == 60.0
-    done = fara("run", "--case", "arm.toml", "--controller", "A4", "--duration", "2",
-                "--out", "A4", cwd=tmp_path)
+    done = fara(
+        "run",
+        "--case",
+        "arm.toml",
+        "--controller",
+        "A4",
+        "--duration",
+        "2",
+        "--out",
+        "A4",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     assert np.all(_tracks(tmp_path / "A4", data) < 1e-3)
     for method in ("A5", "A5R"):
@@ -341,6 +404,7 @@ def test_z1_a4_tracks_and_a5_is_refused_naming_value_and_fix(tmp_path):
 @needs_shared
 def test_jaco_report_and_refusal(tmp_path):
     from fara_drake.plant.arm_inspect import build_plant, joint_infos
+
     data = _written(tmp_path, "jaco")
     assert len(data["q0"]) == 7
     joints = joint_infos(build_plant(ArmSpec(urdf=ARMS["jaco"])))
@@ -355,16 +419,53 @@ def test_jaco_report_and_refusal(tmp_path):
 
 def test_a_three_joint_preset_on_another_arm_is_refused_naming_the_field(tmp_path):
     _written(tmp_path, "pendulum")
-    done = fara("run", "--case", "arm.toml", "--controller", "A4", "--preset", "realistic",
-                "--duration", "2", "--out", "out", cwd=tmp_path)
+    done = fara(
+        "run",
+        "--case",
+        "arm.toml",
+        "--controller",
+        "A4",
+        "--preset",
+        "realistic",
+        "--duration",
+        "2",
+        "--out",
+        "out",
+        cwd=tmp_path,
+    )
     assert done.returncode == 2 and not (tmp_path / "out").exists()
     assert "--preset realistic: perturbations.torque_limit = [65.0, 65.0, 18.0]" in done.stderr
-    base = fara("run", "--case", "arm.toml", "--controller", "A4", "--base-link", "arm",
-                "--out", "out", cwd=tmp_path)
+    base = fara(
+        "run",
+        "--case",
+        "arm.toml",
+        "--controller",
+        "A4",
+        "--base-link",
+        "arm",
+        "--out",
+        "out",
+        cwd=tmp_path,
+    )
     assert base.returncode == 2 and "arm.base_link = 'arm'" in base.stderr, base.stderr
-    given = fara("run", "--case", "arm.toml", "--controller", "A4", "--preset", "realistic",
-                 "--torque-limit", "20", "--set", "actuators.slew_rate=[1e5]",
-                 "--duration", "1.6", "--out", "out", cwd=tmp_path)
+    given = fara(
+        "run",
+        "--case",
+        "arm.toml",
+        "--controller",
+        "A4",
+        "--preset",
+        "realistic",
+        "--torque-limit",
+        "20",
+        "--set",
+        "actuators.slew_rate=[1e5]",
+        "--duration",
+        "1.6",
+        "--out",
+        "out",
+        cwd=tmp_path,
+    )
     assert given.returncode == 0, given.stderr
 
 
@@ -382,11 +483,21 @@ def test_held_joints_leave_the_others_the_full_arms_dynamics(tmp_path):
     held.SetPositions(c, q)
     full.SetPositions(cf, np.r_[q, 0.3, -0.2])
     assert np.allclose(held.CalcMassMatrix(c), full.CalcMassMatrix(cf)[:4, :4], atol=1e-12)
-    assert np.allclose(held.CalcGravityGeneralizedForces(c),
-                       full.CalcGravityGeneralizedForces(cf)[:4], atol=1e-12)
+    assert np.allclose(
+        held.CalcGravityGeneralizedForces(c), full.CalcGravityGeneralizedForces(cf)[:4], atol=1e-12
+    )
     with pytest.raises(ScenarioError, match="arm.hold: .* has no joint 'joint9'"):
         make_plant(ArmSpec(urdf=urdf, hold=("joint9",)))
-    done = fara("arm", urdf, "--hold", "joint5=0.3", "--hold", "joint6", "--write-scenario",
-                "arm.toml", cwd=tmp_path)
+    done = fara(
+        "arm",
+        urdf,
+        "--hold",
+        "joint5=0.3",
+        "--hold",
+        "joint6",
+        "--write-scenario",
+        "arm.toml",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     assert load_scenario(str(tmp_path / "arm.toml")).num_joints == 4

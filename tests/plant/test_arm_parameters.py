@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from fara_drake.sim.diagram import build_diagram
+from fara_drake.config.scenario import PAPER_CASES, ScenarioError, apply_overrides
 from fara_drake.plant.model import ArmSpec, apply_arm_parameters, make_plant, worst_tde_condition
 from fara_drake.plant.nominal import NominalModel
 from fara_drake.resources import models_dir
-from fara_drake.config.scenario import PAPER_CASES, ScenarioError, apply_overrides
+from fara_drake.sim.diagram import build_diagram
 from fara_drake.sim.simulation import simulate
 
 # The URDF's link 2 and link 3 (models/README.md): mass, COM offset along the link, length.
@@ -46,16 +46,21 @@ def test_doubling_link3s_mass_doubles_its_gravity_torques():
     m3 = 2.0 * M3
     g2 = -M2 * G0 * C2 * np.sin(Q[1]) - m3 * G0 * (L2 * np.sin(Q[1]) + C3 * np.cos(Q[1] + Q[2]))
     g3 = -m3 * G0 * C3 * np.cos(Q[1] + Q[2])
-    np.testing.assert_allclose(gravity(ArmSpec(mass_scale=(1.0, 1.0, 2.0))), [0.0, g2, g3],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        gravity(ArmSpec(mass_scale=(1.0, 1.0, 2.0))), [0.0, g2, g3], atol=1e-12
+    )
 
 
 def test_a_single_mass_scale_applies_to_every_link():
-    np.testing.assert_allclose(gravity(ArmSpec(mass_scale=(1.3,))), 1.3 * gravity(ArmSpec()),
-                               rtol=1e-14, atol=1e-14)
-    np.testing.assert_allclose(mass_matrix(ArmSpec(mass_scale=(1.3,))),
-                               1.3 * mass_matrix(ArmSpec(reflected_inertia=(0.0,)))
-                               + np.diag(REFLECTED), rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(
+        gravity(ArmSpec(mass_scale=(1.3,))), 1.3 * gravity(ArmSpec()), rtol=1e-14, atol=1e-14
+    )
+    np.testing.assert_allclose(
+        mass_matrix(ArmSpec(mass_scale=(1.3,))),
+        1.3 * mass_matrix(ArmSpec(reflected_inertia=(0.0,))) + np.diag(REFLECTED),
+        rtol=1e-13,
+        atol=1e-15,
+    )
 
 
 def test_inertia_scale_multiplies_link3s_central_inertia_term_and_leaves_gravity():
@@ -65,11 +70,13 @@ def test_inertia_scale_multiplies_link3s_central_inertia_term_and_leaves_gravity
     s = 1.7
     theta = Q[1] + Q[2]
     ixx, iyy, izz = np.diag(I3)
-    central = np.array([[ixx * np.sin(theta) ** 2 + izz * np.cos(theta) ** 2, 0, 0],
-                        [0, iyy, iyy], [0, iyy, iyy]])
+    central = np.array(
+        [[ixx * np.sin(theta) ** 2 + izz * np.cos(theta) ** 2, 0, 0], [0, iyy, iyy], [0, iyy, iyy]]
+    )
     arm = ArmSpec(inertia_scale=(1.0, 1.0, s))
-    np.testing.assert_allclose(mass_matrix(arm) - mass_matrix(ArmSpec()), (s - 1) * central,
-                               atol=1e-14)
+    np.testing.assert_allclose(
+        mass_matrix(arm) - mass_matrix(ArmSpec()), (s - 1) * central, atol=1e-14
+    )
     np.testing.assert_allclose(gravity(arm), gravity(ArmSpec()), atol=1e-14)
 
 
@@ -80,23 +87,35 @@ def test_mass_scale_with_inverse_inertia_scale_changes_only_the_translational_te
     plant, context = context_of(ArmSpec())
     link3 = plant.GetBodyByName("link3")
     Jv = plant.CalcJacobianTranslationalVelocity(
-        context, JacobianWrtVariable.kV, link3.body_frame(), [C3, 0, 0], plant.world_frame(),
-        plant.world_frame())
-    np.testing.assert_allclose(mass_matrix(arm) - mass_matrix(ArmSpec()),
-                               (s - 1) * M3 * Jv.T @ Jv, atol=1e-13)
+        context,
+        JacobianWrtVariable.kV,
+        link3.body_frame(),
+        [C3, 0, 0],
+        plant.world_frame(),
+        plant.world_frame(),
+    )
+    np.testing.assert_allclose(
+        mass_matrix(arm) - mass_matrix(ArmSpec()), (s - 1) * M3 * Jv.T @ Jv, atol=1e-13
+    )
 
 
 def test_reflected_inertia_is_added_to_the_diagonal_of_H():
     bare = mass_matrix(ArmSpec(reflected_inertia=(0.0,)))
     np.testing.assert_allclose(mass_matrix(ArmSpec()) - bare, np.diag(REFLECTED), atol=1e-14)
     J = 0.37
-    np.testing.assert_allclose(mass_matrix(ArmSpec(reflected_inertia=(0.0, 0.0, J))) - bare,
-                               np.diag([0.0, 0.0, J]), atol=1e-14)
+    np.testing.assert_allclose(
+        mass_matrix(ArmSpec(reflected_inertia=(0.0, 0.0, J))) - bare,
+        np.diag([0.0, 0.0, J]),
+        atol=1e-14,
+    )
 
 
 def test_the_urdfs_values_written_out_are_the_urdf_bit_for_bit():
-    arm = ArmSpec(mass_scale=(1.0,), inertia_scale=(1.0, 1.0, 1.0),
-                  reflected_inertia=tuple(ArmSpec().per_joint("reflected_inertia")))
+    arm = ArmSpec(
+        mass_scale=(1.0,),
+        inertia_scale=(1.0, 1.0, 1.0),
+        reflected_inertia=tuple(ArmSpec().per_joint("reflected_inertia")),
+    )
     assert np.array_equal(mass_matrix(arm), mass_matrix(ArmSpec()))
     assert ArmSpec().per_joint("mass_scale") == (1.0, 1.0, 1.0)
     np.testing.assert_allclose(ArmSpec().per_joint("reflected_inertia"), REFLECTED)
@@ -111,15 +130,22 @@ def test_without_rotors_the_tde_condition_of_remark5_fails():
     assert worst_tde_condition(make_plant(bare), hbar, grid, bare)[0] > 1.0
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("mass_scale", (0.0,), r"arm.mass_scale\[0\] = 0.0: must be a positive number"),
-    ("inertia_scale", (1.0, -2.0, 1.0), r"arm.inertia_scale\[1\] = -2.0: must be a positive"),
-    ("mass_scale", (float("inf"),), r"arm.mass_scale\[0\] = inf: must be a positive"),
-    ("reflected_inertia", (-0.1,), r"arm.reflected_inertia\[0\] = -0.1: must be a number >= 0"),
-    ("inertia_scale", (1.0, 2.0), r"arm.inertia_scale has 2 values; give 1 or 3"),
-    ("mass_scale", 2.0, r"arm.mass_scale = 2.0: expected a list"),
-    ("reflected_inertia", ("a",), r"arm.reflected_inertia\[0\] = 'a': must be a number"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("mass_scale", (0.0,), r"arm.mass_scale\[0\] = 0.0: must be a positive number"),
+        ("inertia_scale", (1.0, -2.0, 1.0), r"arm.inertia_scale\[1\] = -2.0: must be a positive"),
+        ("mass_scale", (float("inf"),), r"arm.mass_scale\[0\] = inf: must be a positive"),
+        (
+            "reflected_inertia",
+            (-0.1,),
+            r"arm.reflected_inertia\[0\] = -0.1: must be a number >= 0",
+        ),
+        ("inertia_scale", (1.0, 2.0), r"arm.inertia_scale has 2 values; give 1 or 3"),
+        ("mass_scale", 2.0, r"arm.mass_scale = 2.0: expected a list"),
+        ("reflected_inertia", ("a",), r"arm.reflected_inertia\[0\] = 'a': must be a number"),
+    ],
+)
 def test_bad_values_are_rejected_naming_the_field(field, value, message):
     with pytest.raises(ScenarioError, match=message):
         ArmSpec(**{field: value})
@@ -135,14 +161,18 @@ def test_bad_values_through_overrides_are_rejected_naming_the_field():
 
 
 def test_an_element_override_fills_the_rest_with_the_urdfs_values():
-    scenario = apply_overrides(PAPER_CASES["sinusoidal"],
-                               {"arm.mass_scale[2]": 1.5, "arm.reflected_inertia[0]": 0.3})
+    scenario = apply_overrides(
+        PAPER_CASES["sinusoidal"], {"arm.mass_scale[2]": 1.5, "arm.reflected_inertia[0]": 0.3}
+    )
     assert scenario.arm.mass_scale == (1.0, 1.0, 1.5)
     np.testing.assert_allclose(scenario.arm.reflected_inertia, [0.3, 0.5, 0.192])
 
 
-CHANGED = {"arm.mass_scale[2]": 1.5, "arm.inertia_scale": [1.2, 0.8, 1.1],
-           "arm.reflected_inertia[1]": 0.7}
+CHANGED = {
+    "arm.mass_scale[2]": 1.5,
+    "arm.inertia_scale": [1.2, 0.8, 1.1],
+    "arm.reflected_inertia[1]": 0.7,
+}
 
 
 def test_the_nominal_model_is_0_9_times_the_changed_simulated_plant():
@@ -154,8 +184,11 @@ def test_the_nominal_model_is_0_9_times_the_changed_simulated_plant():
     q, v, a = np.array([0.1, 0.2, -0.5]), np.array([0.3, -0.2, 0.5]), np.array([1.0, -2.0, 0.5])
     plant.SetPositionsAndVelocities(context, np.r_[q, v])
     # H a + C v + g without the plant's joint damping (friction, which no model knows).
-    exact = (plant.CalcMassMatrix(context) @ a + plant.CalcBiasTerm(context)
-             - plant.CalcGravityGeneralizedForces(context))
+    exact = (
+        plant.CalcMassMatrix(context) @ a
+        + plant.CalcBiasTerm(context)
+        - plant.CalcGravityGeneralizedForces(context)
+    )
     nominal = NominalModel(scenario.arm, 0.9)
     np.testing.assert_allclose(nominal.inverse_dynamics(q, v, a), 0.9 * exact, rtol=1e-12)
     urdf = NominalModel(ArmSpec(), 0.9).inverse_dynamics(q, v, a)
@@ -175,9 +208,11 @@ def test_a_mass_override_changes_a_closed_loop_a1_run():
     q = heavier.q[-1]
     gravity_share = 0.5 * M3 * G0 * C3 * abs(np.cos(q[1] + q[2]))
     change = abs(heavier.tau[-1, 2] - plain.tau[-1, 2])
-    print(f"joint-3 torque at 0.5 s: {plain.tau[-1, 2]:.3f} -> {heavier.tau[-1, 2]:.3f} N m "
-          f"(extra gravity alone {gravity_share:.3f}); max |dq| "
-          f"{np.abs(heavier.q - plain.q).max():.2e} rad")
+    print(
+        f"joint-3 torque at 0.5 s: {plain.tau[-1, 2]:.3f} -> {heavier.tau[-1, 2]:.3f} N m "
+        f"(extra gravity alone {gravity_share:.3f}); max |dq| "
+        f"{np.abs(heavier.q - plain.q).max():.2e} rad"
+    )
     assert change > 0.5 * gravity_share
     assert np.abs(heavier.q - plain.q).max() > 1e-6
 

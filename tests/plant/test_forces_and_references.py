@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from fara_drake.sim.diagram import build_diagram
+from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.plant.forces import DisturbanceSpec, FrictionSpec
 from fara_drake.plant.model import make_plant
 from fara_drake.plant.references import EXPONENTIAL_CASE, SINUSOIDAL_CASE, ReferenceSpec
-from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim.diagram import build_diagram
 
 
 def test_disturbance_at_known_points():
@@ -45,23 +45,34 @@ def test_diagram_applies_d_minus_f(width):
     reference = make_plant()
     ref_context = reference.CreateDefaultContext()
     reference.SetPositionsAndVelocities(ref_context, np.r_[q, qdot])
-    rhs = (scenario.disturbance.value(t) - scenario.friction.value(qdot)
-           - reference.CalcBiasTerm(ref_context) + reference.CalcGravityGeneralizedForces(ref_context))
-    np.testing.assert_allclose(qddot, np.linalg.solve(reference.CalcMassMatrix(ref_context), rhs),
-                               rtol=1e-12, atol=1e-12)
+    rhs = (
+        scenario.disturbance.value(t)
+        - scenario.friction.value(qdot)
+        - reference.CalcBiasTerm(ref_context)
+        + reference.CalcGravityGeneralizedForces(ref_context)
+    )
+    np.testing.assert_allclose(
+        qddot, np.linalg.solve(reference.CalcMassMatrix(ref_context), rhs), rtol=1e-12, atol=1e-12
+    )
 
 
 def test_disabled_forces_leave_the_port_unconnected():
     scenario = PAPER_CASES["exponential"].replace(
-        disturbance=DisturbanceSpec(enabled=False), friction=FrictionSpec(enabled=False))
+        disturbance=DisturbanceSpec(enabled=False), friction=FrictionSpec(enabled=False)
+    )
     parts = build_diagram(scenario, "CTC")
     context = parts.plant.GetMyContextFromRoot(parts.diagram.CreateDefaultContext())
     assert not parts.plant.get_applied_generalized_force_input_port().HasValue(context)
 
 
-@pytest.mark.parametrize("spec", [EXPONENTIAL_CASE, SINUSOIDAL_CASE,
-                                  ReferenceSpec("sinusoidal", (0.1,), (0.3,), frequency=2.5,
-                                                phase=0.4)])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        EXPONENTIAL_CASE,
+        SINUSOIDAL_CASE,
+        ReferenceSpec("sinusoidal", (0.1,), (0.3,), frequency=2.5, phase=0.4),
+    ],
+)
 def test_reference_derivatives_match_finite_differences(spec):
     h = 1e-5
     for t in (0.0 + 2 * h, 0.37, 2.0, 9.1):
@@ -94,6 +105,7 @@ def test_reference_source_outputs_the_stacked_reference():
 
 # ---------------------------------------------------------------- by hand, section 4.3
 
+
 def plant_acceleration(scenario, t, q, qdot):
     """The plant's qddot in the scenario diagram with tau = 0 (before the first sample)."""
     parts = build_diagram(scenario, "A5")
@@ -109,16 +121,22 @@ def free_acceleration(q, qdot, generalized_force):
     plant = make_plant()
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, np.r_[q, qdot])
-    rhs = (generalized_force - plant.CalcBiasTerm(context)
-           + plant.CalcGravityGeneralizedForces(context))
+    rhs = (
+        generalized_force
+        - plant.CalcBiasTerm(context)
+        + plant.CalcGravityGeneralizedForces(context)
+    )
     return np.linalg.solve(plant.CalcMassMatrix(context), rhs)
 
 
-@pytest.mark.parametrize("disturbance, friction", [
-    (DisturbanceSpec(scale=2.0), FrictionSpec(enabled=False)),      # d alone, doubled
-    (DisturbanceSpec(enabled=False), FrictionSpec(coulomb_width=1e-4)),  # f alone
-    (DisturbanceSpec(enabled=False), FrictionSpec(enabled=False)),  # neither
-])
+@pytest.mark.parametrize(
+    "disturbance, friction",
+    [
+        (DisturbanceSpec(scale=2.0), FrictionSpec(enabled=False)),  # d alone, doubled
+        (DisturbanceSpec(enabled=False), FrictionSpec(coulomb_width=1e-4)),  # f alone
+        (DisturbanceSpec(enabled=False), FrictionSpec(enabled=False)),  # neither
+    ],
+)
 def test_each_force_alone(disturbance, friction):
     """d(t) alone: 2 (2 sin t + sin 2t, ...) at t = 0.7; f alone: 2 qdot + 0.01 sat(qdot/1e-4),
     no damping left in the plant when friction is off."""
@@ -127,11 +145,16 @@ def test_each_force_alone(disturbance, friction):
     _, qddot = plant_acceleration(scenario, t, q, qdot)
     d = np.zeros(3)
     if disturbance.enabled:
-        d = 2.0 * np.array([2 * np.sin(t) + np.sin(2 * t), -np.sin(t) - np.sin(2 * t),
-                            0.5 * np.sin(t) - 0.5 * np.sin(2 * t)])
+        d = 2.0 * np.array(
+            [
+                2 * np.sin(t) + np.sin(2 * t),
+                -np.sin(t) - np.sin(2 * t),
+                0.5 * np.sin(t) - 0.5 * np.sin(2 * t),
+            ]
+        )
     f = np.zeros(3)
     if friction.enabled:
-        f = 2.0 * qdot + 0.01 * np.array([1.0, -0.5, 0.0])     # sat(qdot / 1e-4)
+        f = 2.0 * qdot + 0.01 * np.array([1.0, -0.5, 0.0])  # sat(qdot / 1e-4)
     np.testing.assert_allclose(qddot, free_acceleration(q, qdot, d - f), rtol=1e-12, atol=1e-12)
 
 
@@ -150,8 +173,10 @@ def test_no_sign_system_without_coulomb_friction():
         assert ("friction_sign" in names) == present
 
 
-@pytest.mark.parametrize("field, value", [("viscous", -1.0), ("coulomb", -0.01),
-                                          ("coulomb_width", np.nan), ("viscous", np.inf)])
+@pytest.mark.parametrize(
+    "field, value",
+    [("viscous", -1.0), ("coulomb", -0.01), ("coulomb_width", np.nan), ("viscous", np.inf)],
+)
 def test_friction_coefficients_must_be_finite_and_non_negative(field, value):
     with pytest.raises(ValueError, match=f"friction.{field} = .*: must be >= 0"):
         FrictionSpec(**{field: value})
@@ -174,9 +199,12 @@ def test_references_by_hand():
     wave = ReferenceSpec("sinusoidal", (0.1,), (0.3,), frequency=2.5, phase=0.4)
     q, v, a = wave.evaluate(0.3)
     assert q == pytest.approx([0.1 + 0.3 * np.sin(1.15)], rel=1e-15)
-    assert v == pytest.approx([0.75 * np.cos(1.15)]) and a == pytest.approx([-1.875 * np.sin(1.15)])
-    unit = ReferenceSpec("sinusoidal", (0.0,), (1.0,))          # default frequency 1, phase 0
+    assert v == pytest.approx([0.75 * np.cos(1.15)]) and a == pytest.approx(
+        [-1.875 * np.sin(1.15)]
+    )
+    unit = ReferenceSpec("sinusoidal", (0.0,), (1.0,))  # default frequency 1, phase 0
     assert unit.evaluate(0.5)[0] == pytest.approx([np.sin(0.5)], rel=1e-15)
     q_d, _, _ = SINUSOIDAL_CASE.evaluate(1.0)
-    np.testing.assert_allclose(q_d, [0.2 * np.sin(1.0), 0.1 + 0.15 * np.sin(1.0),
-                                     -0.1 - 0.2 * np.sin(1.0)], rtol=1e-15)
+    np.testing.assert_allclose(
+        q_d, [0.2 * np.sin(1.0), 0.1 + 0.15 * np.sin(1.0), -0.1 - 0.2 * np.sin(1.0)], rtol=1e-15
+    )

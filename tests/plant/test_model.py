@@ -40,8 +40,10 @@ def test_urdf_has_three_revolute_joints_and_actuators(plant):
 
 def test_rotor_inertia_is_reflected(plant):
     context = plant.CreateDefaultContext()
-    reflected = [plant.get_joint_actuator(JointActuatorIndex(i)).calc_reflected_inertia(context)
-                 for i in range(3)]
+    reflected = [
+        plant.get_joint_actuator(JointActuatorIndex(i)).calc_reflected_inertia(context)
+        for i in range(3)
+    ]
     np.testing.assert_allclose(reflected, [0.45, 0.5, 0.192])
 
 

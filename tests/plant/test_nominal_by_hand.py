@@ -5,10 +5,10 @@ import math
 
 import numpy as np
 import pytest
+from paper_equations import paper_inverse_dynamics
 
 from fara_drake.plant.model import ArmSpec, make_plant
 from fara_drake.plant.nominal import NominalModel
-from paper_equations import paper_inverse_dynamics
 
 STATES = [  # (q, qdot, qddot)
     (np.array([0.1, 0.3, -0.8]), np.array([0.3, -0.2, 0.5]), np.array([1.0, -2.0, 0.5])),
@@ -23,8 +23,9 @@ def test_inverse_dynamics_is_the_scaled_plant(q, qdot, qddot, factor):
     """factor (H(q) qddot + C(q, qdot) qdot - tau_g(q)) from an unscaled plant."""
     model = NominalModel(ArmSpec(), factor)
     tau = model.inverse_dynamics(q.tolist(), qdot.tolist(), qddot.tolist())
-    np.testing.assert_allclose(tau, paper_inverse_dynamics(q, qdot, qddot, factor),
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        tau, paper_inverse_dynamics(q, qdot, qddot, factor), rtol=1e-12, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("q, qdot, qddot", STATES)
@@ -35,12 +36,13 @@ def test_terms_are_the_scaled_plant_terms(q, qdot, qddot):
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, np.r_[q, qdot])
     np.testing.assert_allclose(H, 0.9 * plant.CalcMassMatrix(context), rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(Vqdot, 0.9 * plant.CalcBiasTerm(context), rtol=1e-12,
-                               atol=1e-14)
-    np.testing.assert_allclose(g, -0.9 * plant.CalcGravityGeneralizedForces(context),
-                               rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(H @ qddot + Vqdot + g, model.inverse_dynamics(q, qdot, qddot),
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(Vqdot, 0.9 * plant.CalcBiasTerm(context), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(
+        g, -0.9 * plant.CalcGravityGeneralizedForces(context), rtol=1e-12, atol=1e-14
+    )
+    np.testing.assert_allclose(
+        H @ qddot + Vqdot + g, model.inverse_dynamics(q, qdot, qddot), rtol=1e-12, atol=1e-12
+    )
 
 
 MASS, COM, IYY, ROTOR, GEAR = 2.0, 0.3, 0.05, 1e-4, 50.0
@@ -73,8 +75,10 @@ ONE_LINK = f"""<?xml version="1.0"?>
 """
 
 
-@pytest.mark.parametrize("q, qdot, qddot", [(0.0, 0.0, 0.0), (0.7, 2.0, -1.5),
-                                            (-2.1, -1.0, 3.0), (math.pi / 2, 0.5, 0.0)])
+@pytest.mark.parametrize(
+    "q, qdot, qddot",
+    [(0.0, 0.0, 0.0), (0.7, 2.0, -1.5), (-2.1, -1.0, 3.0), (math.pi / 2, 0.5, 0.0)],
+)
 def test_one_link_arm_by_hand(tmp_path, q, qdot, qddot):
     """A link of mass m with its centre of mass at c on x, turning about y (gravity -z):
     at angle q the centre is at (c cos q, 0, -c sin q), gravity's torque about y is
@@ -84,10 +88,11 @@ def test_one_link_arm_by_hand(tmp_path, q, qdot, qddot):
     urdf = tmp_path / "one_link.urdf"
     urdf.write_text(ONE_LINK)
     model = NominalModel(ArmSpec(urdf=str(urdf), base_link="base", tip_offset=(0, 0, 0)), 0.9)
-    inertia = IYY + MASS * COM ** 2 + ROTOR * GEAR ** 2       # 0.05 + 0.18 + 0.25 = 0.48
+    inertia = IYY + MASS * COM**2 + ROTOR * GEAR**2  # 0.05 + 0.18 + 0.25 = 0.48
     by_hand = 0.9 * (inertia * qddot - MASS * 9.81 * COM * math.cos(q))
-    assert model.inverse_dynamics([q], [qdot], [qddot]) == pytest.approx([by_hand], rel=1e-12,
-                                                                           abs=1e-12)
+    assert model.inverse_dynamics([q], [qdot], [qddot]) == pytest.approx(
+        [by_hand], rel=1e-12, abs=1e-12
+    )
     H, Vqdot, g = model.terms(np.array([q]), np.array([qdot]))
     assert H[0, 0] == pytest.approx(0.9 * 0.48, rel=1e-12)
     assert Vqdot[0] == pytest.approx(0.0, abs=1e-12)

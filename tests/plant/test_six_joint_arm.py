@@ -10,10 +10,10 @@ import pytest
 from pydrake.multibody.tree import JointActuatorIndex, RevoluteJoint
 
 from fara_drake.cli.main import main
-from fara_drake.resources import models_dir
-from fara_drake.plant.model import ArmSpec, effort_limits, make_plant, worst_tde_condition
-from fara_drake.output.results import read_timeseries
 from fara_drake.config.scenario import load_scenario
+from fara_drake.output.results import read_timeseries
+from fara_drake.plant.model import ArmSpec, effort_limits, make_plant, worst_tde_condition
+from fara_drake.resources import models_dir
 
 URDF = models_dir() / "fara_at2_6dof.urdf"
 CASE = Path(__file__).resolve().parents[2] / "scenarios" / "fara_at2_6dof.toml"
@@ -61,8 +61,10 @@ def test_urdf_has_six_revolute_joints_and_actuators(plant):
 
 def test_rotor_inertia_and_effort_limits(plant):
     context = plant.CreateDefaultContext()
-    reflected = [plant.get_joint_actuator(JointActuatorIndex(i)).calc_reflected_inertia(context)
-                 for i in range(6)]
+    reflected = [
+        plant.get_joint_actuator(JointActuatorIndex(i)).calc_reflected_inertia(context)
+        for i in range(6)
+    ]
     np.testing.assert_allclose(reflected, [0.45, 0.5, 0.192, 0.05, 0.04, 0.025])
     np.testing.assert_array_equal(effort_limits(plant), [1500.0] * 3 + [500.0] * 3)
 
@@ -74,15 +76,22 @@ def test_arm_joints_match_the_three_joint_model(plant):
     c3, c6 = arm3.CreateDefaultContext(), plant.CreateDefaultContext()
     for name in ("link1", "link2"):
         a, b = arm3.GetBodyByName(name), plant.GetBodyByName(name)
-        np.testing.assert_allclose(b.default_spatial_inertia().CopyToFullMatrix6(),
-                                   a.default_spatial_inertia().CopyToFullMatrix6(), atol=1e-15)
+        np.testing.assert_allclose(
+            b.default_spatial_inertia().CopyToFullMatrix6(),
+            a.default_spatial_inertia().CopyToFullMatrix6(),
+            atol=1e-15,
+        )
     forearm = sum(plant.GetBodyByName(f"link{i}").default_mass() for i in range(3, 7))
     assert forearm == pytest.approx(2.8)
     for q in ([0.0, 0.0, 0.0], [0.3, 0.4, -0.7], [-0.2, -0.3, -1.2]):
         arm3.SetPositions(c3, q)
         plant.SetPositions(c6, [*q, 0.0, 0.0, 0.0])
-        np.testing.assert_allclose(plant.CalcGravityGeneralizedForces(c6)[:3],
-                                   arm3.CalcGravityGeneralizedForces(c3), rtol=1e-3, atol=1e-9)
+        np.testing.assert_allclose(
+            plant.CalcGravityGeneralizedForces(c6)[:3],
+            arm3.CalcGravityGeneralizedForces(c3),
+            rtol=1e-3,
+            atol=1e-9,
+        )
 
 
 def test_grid_covers_the_scenario_with_margin(plant, scenario):
@@ -116,8 +125,22 @@ def test_tde_condition_of_remark5_holds_with_the_scenarios_hbar(plant, scenario)
 
 def test_a5_closes_the_loop_on_all_six_joints(tmp_path, capsys):
     out = tmp_path / "six"
-    assert main(["run", "--case", str(CASE), "--controller", "A5", "--duration", "3",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                str(CASE),
+                "--controller",
+                "A5",
+                "--duration",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = read_timeseries(out / "timeseries.csv")
     assert {f"{p}{i}" for p in ("q", "v", "qd", "tau") for i in range(1, 7)} <= set(data)
     assert data["t"][-1] == pytest.approx(3.0)
@@ -132,11 +155,48 @@ def test_a5_closes_the_loop_on_all_six_joints(tmp_path, capsys):
 def test_the_urdf_and_joints_options_select_the_arm(tmp_path, capsys):
     """--urdf/--joints override the scenario's arm; a wrong joint list is named."""
     from fara_drake.cli.main import main
+
     toml = str(Path(__file__).resolve().parents[2] / "scenarios" / "fara_at2_6dof.toml")
     urdf = str(Path(__file__).resolve().parents[2] / "models" / "fara_at2_6dof.urdf")
     joints = ",".join(f"joint{i}" for i in range(1, 7))
-    assert main(["run", "--case", toml, "--controller", "A5", "--duration", "1.6",
-                 "--urdf", urdf, "--joints", joints, "--out", str(tmp_path / "ok")]) == 0
-    assert main(["run", "--case", toml, "--controller", "A5", "--duration", "1.6",
-                 "--urdf", urdf, "--joints", "joint1,joint2", "--out", str(tmp_path / "bad")]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                toml,
+                "--controller",
+                "A5",
+                "--duration",
+                "1.6",
+                "--urdf",
+                urdf,
+                "--joints",
+                joints,
+                "--out",
+                str(tmp_path / "ok"),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "run",
+                "--case",
+                toml,
+                "--controller",
+                "A5",
+                "--duration",
+                "1.6",
+                "--urdf",
+                urdf,
+                "--joints",
+                "joint1,joint2",
+                "--out",
+                str(tmp_path / "bad"),
+            ]
+        )
+        == 2
+    )
     assert "arm.joints = ['joint1', 'joint2']" in capsys.readouterr().err

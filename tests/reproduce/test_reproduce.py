@@ -8,20 +8,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fara_drake.sim import metrics as metrics_lib
 from fara_drake.cli.main import main
+from fara_drake.config.scenario import load_scenario
 from fara_drake.output.plotting import save
 from fara_drake.reproduce import figures, reproduce
 from fara_drake.reproduce.report import markdown, write_tables
 from fara_drake.reproduce.runs import RunResult, RunSpec
-from fara_drake.config.scenario import load_scenario
+from fara_drake.sim import metrics as metrics_lib
 from fara_drake.sim.simulation import simulate
 
 # The reproduce fixture runs once per worker: keep its users on one (make test).
 pytestmark = pytest.mark.xdist_group("reproduce")
 
-TABLES = {2: ("rmse", "exponential"), 3: ("iae", "exponential"),
-          4: ("rmse", "sinusoidal"), 5: ("iae", "sinusoidal")}
+TABLES = {
+    2: ("rmse", "exponential"),
+    3: ("iae", "exponential"),
+    4: ("rmse", "sinusoidal"),
+    5: ("iae", "sinusoidal"),
+}
 
 
 @pytest.fixture(scope="module")
@@ -79,8 +83,9 @@ def test_report_and_csv_numbers_are_the_runs_numbers(quick, table):
     for method in md:
         measured = metrics_of(quick, f"{case}-{method}")[key]
         np.testing.assert_allclose(md[method], measured, rtol=6e-5)
-        np.testing.assert_allclose([float(csv_rows[method][f"measured{i}"]) for i in (1, 2, 3)],
-                                   measured, rtol=1e-15)
+        np.testing.assert_allclose(
+            [float(csv_rows[method][f"measured{i}"]) for i in (1, 2, 3)], measured, rtol=1e-15
+        )
 
 
 def test_convergence_and_effort_tables_match_the_runs(quick):
@@ -88,10 +93,12 @@ def test_convergence_and_effort_tables_match_the_runs(quick):
         with open(quick / "tables" / f"chattering_peak_{case}.csv") as f:
             for row in csv.DictReader(f):
                 m = metrics_of(quick, f"{case}-{row['method']}")
-                np.testing.assert_allclose([float(row[f"peak{i}"]) for i in (1, 2, 3)],
-                                           m["max_abs_torque"], rtol=1e-15)
-                np.testing.assert_allclose([float(row[f"chattering{i}"]) for i in (1, 2, 3)],
-                                           m["chattering"], rtol=1e-15)
+                np.testing.assert_allclose(
+                    [float(row[f"peak{i}"]) for i in (1, 2, 3)], m["max_abs_torque"], rtol=1e-15
+                )
+                np.testing.assert_allclose(
+                    [float(row[f"chattering{i}"]) for i in (1, 2, 3)], m["chattering"], rtol=1e-15
+                )
 
 
 def test_figure1_settling_times_are_below_the_bounds_and_t1_is_first(quick):
@@ -112,8 +119,11 @@ def test_a_failed_reproduce_leaves_nothing_behind(tmp_path, monkeypatch):
         raise RuntimeError("figure failed")
 
     monkeypatch.setattr(rep, "record", broken)
-    monkeypatch.setattr(rep, "paper_specs", lambda quick, model=None: [
-        RunSpec("exponential", "A5", "A5", duration=2.0)])
+    monkeypatch.setattr(
+        rep,
+        "paper_specs",
+        lambda quick, model=None: [RunSpec("exponential", "A5", "A5", duration=2.0)],
+    )
     out = tmp_path / "results"
     with pytest.raises(RuntimeError, match="figure failed"):
         reproduce(out, quick=True, jobs=1, progress=lambda m: None, recordings=True)
@@ -123,8 +133,9 @@ def test_a_failed_reproduce_leaves_nothing_behind(tmp_path, monkeypatch):
 @pytest.fixture(scope="module")
 def six_joint_results():
     """A1 and A5 on the six-joint arm (2 s), as reproduce's runs."""
-    scenario = load_scenario(Path(__file__).resolve().parents[2] / "scenarios"
-                             / "fara_at2_6dof.toml").replace(duration=2.0)
+    scenario = load_scenario(
+        Path(__file__).resolve().parents[2] / "scenarios" / "fara_at2_6dof.toml"
+    ).replace(duration=2.0)
     results = {}
     for method in ("A1", "A5"):
         trajectory = simulate(scenario, method)
@@ -147,8 +158,15 @@ def test_tables_and_report_have_a_column_per_joint_of_the_arm(six_joint_results)
     assert [r[0] for r in bounds[1:]] == ["1", "2", "3", "4", "5", "6", "T_max_eq44"]
     rmse = list(csv.reader(files["tables/rmse_fara_at2_6dof.csv"].splitlines()))
     assert rmse[0][1:7] == [f"measured{i}" for i in range(1, 7)] and rmse[1][7:] == [""] * 12
-    context = {"quick": True, "jobs": 1, "cpus": 1, "versions": "", "figures": [],
-               "recordings": [], "wall": 0.0}
+    context = {
+        "quick": True,
+        "jobs": 1,
+        "cpus": 1,
+        "versions": "",
+        "figures": [],
+        "recordings": [],
+        "wall": 0.0,
+    }
     report = markdown(six_joint_results, fig1, context)
     assert "| method | joint 1 | joint 2 | joint 3 | joint 4 | joint 5 | joint 6 | below" in report
     assert "the paper has no values for 6 joints" in report
@@ -163,7 +181,8 @@ def test_figures_draw_every_joint_of_the_arm(six_joint_results, tmp_path):
         assert len(panels) == 6
     bars = figures.rmse_iae_bars(runs, "fara_at2_6dof", {}, {}, 8)
     assert [t.get_text() for t in bars.axes[0].get_xticklabels()] == [
-        f"joint {i}" for i in range(1, 7)]
+        f"joint {i}" for i in range(1, 7)
+    ]
     error = figures.tracking_error(runs, "fara_at2_6dof", 5, 7)
     assert error.axes[0].get_ylabel() == "e6 (rad)"
     path = save(torques, tmp_path / "torques.png")

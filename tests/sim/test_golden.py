@@ -50,8 +50,9 @@ def violations(run: str, measured: dict) -> list[str]:
         try:
             np.testing.assert_allclose(measured[key], GOLDEN[run][key], **tolerance(run, key))
         except AssertionError:
-            found.append(f"{key}: {measured[key]} vs {GOLDEN[run][key]} "
-                         f"(tolerance {tolerance(run, key)})")
+            found.append(
+                f"{key}: {measured[key]} vs {GOLDEN[run][key]} (tolerance {tolerance(run, key)})"
+            )
     return found
 
 
@@ -90,10 +91,13 @@ def perturbed(case, method, **changes):
     return metrics.compute(simulate(scenario, method, params)).as_dict()
 
 
-@pytest.mark.parametrize("case, method, gain", [
-    ("exponential", "A5", "b"),  # a chaotic run: its RMSE floor is 3 %
-    ("sinusoidal", "A1", "M0"),  # a smooth one: pinned at 1e-6
-])
+@pytest.mark.parametrize(
+    "case, method, gain",
+    [
+        ("exponential", "A5", "b"),  # a chaotic run: its RMSE floor is 3 %
+        ("sinusoidal", "A1", "M0"),  # a smooth one: pinned at 1e-6
+    ],
+)
 def test_a_one_percent_gain_change_fails_the_pin(case, method, gain):
     found = violations(f"{case}-{method}", perturbed(case, method, gain=(gain, 1.01)))
     assert found, "a 1 % gain change went through the golden pin"
@@ -108,6 +112,11 @@ def test_a_last_bit_change_of_the_initial_state_passes_the_pin():
 def test_ci_installs_the_recorded_drake_version():
     """.ci/constraints.txt pins Drake to the version the golden values were recorded with;
     both move together (tools/update_golden.py records the version it ran)."""
-    pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (ROOT / ".ci" / "constraints.txt")
-                           .read_text(), flags=re.M))
+    pins = dict(
+        re.findall(
+            r"^([A-Za-z0-9_.-]+)==(\S+)",
+            (ROOT / ".ci" / "constraints.txt").read_text(),
+            flags=re.M,
+        )
+    )
     assert pins.get("drake") == GOLDEN["_environment"]["drake"]

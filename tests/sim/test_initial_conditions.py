@@ -7,24 +7,25 @@ import itertools
 import numpy as np
 import pytest
 
-from fara_drake.sim import metrics
+from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Params
 from fara_drake.paper.fixed_time import a5_settling_bounds
-from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.sim import metrics
 from fara_drake.sim.simulation import simulate
 
 CASE = PAPER_CASES["sinusoidal"]
-T_MAX = a5_settling_bounds(A5Params(), 3).t_max            # 1.1675 s
+T_MAX = a5_settling_bounds(A5Params(), 3).t_max  # 1.1675 s
 CORNERS = [np.array(c) for c in itertools.product((-1.5, 1.5), repeat=3)]
 RANDOM = list(np.random.default_rng(1).uniform(-1.5, 1.5, size=(12, 3)))
-INITIAL_ERRORS = CORNERS + RANDOM                           # 8 + 12 = 20
+INITIAL_ERRORS = CORNERS + RANDOM  # 8 + 12 = 20
 
 
 @pytest.fixture(scope="module")
 def runs():
     q_d0 = CASE.reference.evaluate(0.0)[0]
-    return [simulate(CASE.replace(q0=tuple(q_d0 - e0), duration=2.0), "A5")
-            for e0 in INITIAL_ERRORS]
+    return [
+        simulate(CASE.replace(q0=tuple(q_d0 - e0), duration=2.0), "A5") for e0 in INITIAL_ERRORS
+    ]
 
 
 @pytest.mark.parametrize("threshold", [1e-3, 1e-6])
@@ -35,6 +36,8 @@ def test_a5_converges_before_its_fixed_time_bound_from_every_initial_error(runs,
         conv = metrics.convergence_time(run.t, run.e, threshold)
         assert np.all(np.isfinite(conv)), (e0, conv)
         slowest.append(conv.max())
-    print(f"|e| < {threshold:g} rad for good after {min(slowest):.3f}-{max(slowest):.3f} s; "
-          f"T_max = {T_MAX:.4f} s")
+    print(
+        f"|e| < {threshold:g} rad for good after {min(slowest):.3f}-{max(slowest):.3f} s; "
+        f"T_max = {T_MAX:.4f} s"
+    )
     assert max(slowest) < T_MAX

@@ -13,13 +13,13 @@ import sys
 import numpy as np
 import pytest
 
+from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.controllers import PAPER_METHODS
 from fara_drake.errors import JointLeftRange, ScenarioError, SimulationDiverged
+from fara_drake.output.results import read_timeseries
 from fara_drake.plant.limits import JointLimits, LimitSpec, excursions, guard_bounds
 from fara_drake.plant.model import make_plant
 from fara_drake.sim.preflight import check_buildable
-from fara_drake.output.results import read_timeseries
-from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.sim.simulation import simulate
 
 UPPER_1 = 2.97  # joint 1's upper limit in models/fara_at2.urdf
@@ -30,8 +30,13 @@ BEYOND = {"reference.offset[0]": 2.9, "q0[0]": 2.9, "duration": 2.0}
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "fara_drake.cli", *args], capture_output=True,
-                          text=True, timeout=300, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "fara_drake.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+    )
 
 
 def test_the_arms_own_limits_are_read_from_the_urdf():
@@ -42,8 +47,9 @@ def test_the_arms_own_limits_are_read_from_the_urdf():
 
 
 def test_excursions_by_hand():
-    limits = JointLimits(np.array([-1.0, -2.0, -np.inf]), np.array([1.0, 2.0, np.inf]),
-                         np.array([3.0, np.inf, 1.0]))
+    limits = JointLimits(
+        np.array([-1.0, -2.0, -np.inf]), np.array([1.0, 2.0, np.inf]), np.array([3.0, np.inf, 1.0])
+    )
     q = np.array([[0.0, 0.0, 50.0], [1.25, -2.5, -80.0], [-1.5, 1.0, 0.0]])
     v = np.array([[-3.5, 100.0, 0.5], [2.0, 0.0, -1.75], [0.0, 0.0, 0.0]])
     over = excursions(q, v, limits)
@@ -54,8 +60,9 @@ def test_excursions_by_hand():
 
 
 def test_guard_bounds_widen_the_range_by_the_margin_and_keep_the_fixed_ones():
-    limits = JointLimits(np.array([-1.0, -np.inf]), np.array([2.0, np.inf]),
-                         np.array([5.0, np.inf]))
+    limits = JointLimits(
+        np.array([-1.0, -np.inf]), np.array([2.0, np.inf]), np.array([5.0, np.inf])
+    )
     lower, upper, speed = guard_bounds(limits, LimitSpec(0.25, 4.0), 100.0, 1000.0)
     np.testing.assert_array_equal(lower, [-1.25, -100.0])
     np.testing.assert_array_equal(upper, [2.25, 100.0])
@@ -64,11 +71,15 @@ def test_guard_bounds_widen_the_range_by_the_margin_and_keep_the_fixed_ones():
     np.testing.assert_array_equal(np.r_[lower, upper, speed], [-100, -100, 100, 100, 1000, 1000])
 
 
-@pytest.mark.parametrize("field, value, rule", [
-    ("position_margin", -0.1, "must be a number >= 0"),
-    ("position_margin", float("nan"), "must be finite"),
-    ("velocity_factor", 0.5, "must be a number >= 1"),
-    ("stop", 1, "expected true or false")])
+@pytest.mark.parametrize(
+    "field, value, rule",
+    [
+        ("position_margin", -0.1, "must be a number >= 0"),
+        ("position_margin", float("nan"), "must be finite"),
+        ("velocity_factor", 0.5, "must be a number >= 1"),
+        ("stop", 1, "expected true or false"),
+    ],
+)
 def test_bad_limit_settings_name_the_field(field, value, rule):
     with pytest.raises(ScenarioError, match=re.escape(f"limits.{field} = {value!r}: {rule}")):
         apply_overrides(PAPER_CASES["sinusoidal"], {f"limits.{field}": value})
@@ -76,13 +87,28 @@ def test_bad_limit_settings_name_the_field(field, value, rule):
 
 def test_a_run_that_leaves_its_range_exits_1_saying_when_and_where(tmp_path):
     out = tmp_path / "run"
-    done = cli("run", "--case", "sinusoidal", "--controller", "A1", "--set",
-               "reference.offset[0]=2.9", "--set", "q0[0]=2.9", "--duration", "2",
-               "--out", str(out))
+    done = cli(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        "A1",
+        "--set",
+        "reference.offset[0]=2.9",
+        "--set",
+        "q0[0]=2.9",
+        "--duration",
+        "2",
+        "--out",
+        str(out),
+    )
     assert done.returncode == 1, done.stderr
     message = done.stderr.strip().splitlines()[-1]
-    found = re.fullmatch(r"fara-drake: joint 1 left its range \[-2\.97, 2\.97\] at "
-                         r"t = (\S+) s \(q = (\S+)\)", message)
+    found = re.fullmatch(
+        r"fara-drake: joint 1 left its range \[-2\.97, 2\.97\] at "
+        r"t = (\S+) s \(q = (\S+)\)",
+        message,
+    )
     assert found, message
     t, q = float(found[1]), float(found[2])
     assert 1.0 < t < 1.1 and 3.065 < q < 3.08  # q_d crosses 3.07 at 1.016 s (3 digits)
@@ -111,10 +137,24 @@ def test_the_run_stops_at_the_first_sample_beyond_the_margin():
 def test_the_excursion_in_metrics_json_is_the_runs_own(tmp_path):
     """With stop = false the run goes on; metrics.json and the table report how far."""
     out = tmp_path / "run"
-    done = cli("run", "--case", "sinusoidal", "--controller", "A1", "--set",
-               "reference.offset[0]=2.9", "--set", "q0[0]=2.9", "--set", "limits.stop=false",
-               "--duration", "2",
-               "--out", str(out), "--no-figure")
+    done = cli(
+        "run",
+        "--case",
+        "sinusoidal",
+        "--controller",
+        "A1",
+        "--set",
+        "reference.offset[0]=2.9",
+        "--set",
+        "q0[0]=2.9",
+        "--set",
+        "limits.stop=false",
+        "--duration",
+        "2",
+        "--out",
+        str(out),
+        "--no-figure",
+    )
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "metrics.json").read_text())["joint_limits"]
     series = read_timeseries(out / "timeseries.csv")
@@ -131,8 +171,11 @@ def test_a_speed_beyond_the_factor_of_the_velocity_limit_stops_the_run():
     """A5 in Case 2 moves joint 3 at up to 13.3 rad/s (2.7 x its 5 rad/s limit) in its
     first 0.3 s: factor 1 stops it there as diverged; the default 10 does not."""
     scenario = PAPER_CASES["sinusoidal"].replace(duration=0.5)
-    with pytest.raises(SimulationDiverged, match=r"on joint 3: velocity \S+ beyond the limit "
-                       r"5 rad/s, 1 x the joint's velocity limit 5") as stopped:
+    with pytest.raises(
+        SimulationDiverged,
+        match=r"on joint 3: velocity \S+ beyond the limit "
+        r"5 rad/s, 1 x the joint's velocity limit 5",
+    ) as stopped:
         simulate(apply_overrides(scenario, {"limits.velocity_factor": 1.0}), "A5")
     assert not isinstance(stopped.value, JointLeftRange) and stopped.value.time < 0.3
     run = simulate(scenario, "A5")
@@ -141,9 +184,13 @@ def test_a_speed_beyond_the_factor_of_the_velocity_limit_stops_the_run():
 
 def test_an_initial_state_outside_the_range_is_refused_before_the_run():
     scenario = apply_overrides(PAPER_CASES["sinusoidal"], {"q0[2]": -2.8})
-    with pytest.raises(ScenarioError, match=re.escape(
+    with pytest.raises(
+        ScenarioError,
+        match=re.escape(
             "q0[2] = -2.8: outside joint 3's range [-2.60, 2.60] by more than "
-            "limits.position_margin = 0.1 rad")):
+            "limits.position_margin = 0.1 rad"
+        ),
+    ):
         check_buildable(scenario, "A1")
     check_buildable(apply_overrides(scenario, {"q0[2]": -2.65}), "A1")  # within the margin
 

@@ -8,13 +8,15 @@ import pytest
 
 from fara_drake.sim import metrics
 
-N = 15001                       # 0 .. 15 s at 1 ms, as a paper run
-START = 1500                    # index of t = 1.5 s
+N = 15001  # 0 .. 15 s at 1 ms, as a paper run
+START = 1500  # index of t = 1.5 s
 GRIDS = {
     "k T": np.arange(N) * 1e-3,
     "linspace": np.linspace(0.0, 15.0, N),
     # the sample at 1.5 s a rounding below it (as an accumulated clock gives): still inside
-    "1.5 from below": np.r_[np.arange(START) * 1e-3, 1.5 - 2.2e-16, np.arange(START + 1, N) * 1e-3],
+    "1.5 from below": np.r_[
+        np.arange(START) * 1e-3, 1.5 - 2.2e-16, np.arange(START + 1, N) * 1e-3
+    ],
 }
 
 
@@ -24,7 +26,7 @@ def edge_signal():
     e[:START] = 7.0
     e[START] = 3.0
     e[-1] = -4.0
-    e[:, 1] *= 0.5                 # a second joint, half as large
+    e[:, 1] *= 0.5  # a second joint, half as large
     return e
 
 
@@ -46,11 +48,14 @@ def test_rmse_other_start_and_a_single_sample_window():
     t = GRIDS["k T"]
     e = np.arange(N, dtype=float)[:, None]
     # From 14.998 s: samples 14998, 14999, 15000.
-    expected = np.sqrt((14998.0 ** 2 + 14999.0 ** 2 + 15000.0 ** 2) / 3)
+    expected = np.sqrt((14998.0**2 + 14999.0**2 + 15000.0**2) / 3)
     assert metrics.rmse(t, e, start=14.998)[0] == pytest.approx(expected, rel=1e-12)
     assert metrics.rmse(t, e, start=15.0)[0] == pytest.approx(15000.0, rel=1e-15)
-    with pytest.raises(ValueError, match=r"RMSE window t >= 15.001 s is empty: the run ends "
-                                         r"at 15.000 s"):
+    with pytest.raises(
+        ValueError,
+        match=r"RMSE window t >= 15.001 s is empty: the run ends "
+        r"at 15.000 s",
+    ):
         metrics.rmse(t, e, start=15.001)
 
 
@@ -77,11 +82,11 @@ def test_convergence_time_edges():
     t = GRIDS["k T"]
     threshold = metrics.CONVERGENCE_THRESHOLD
     e = np.zeros((N, 5))
-    e[:1200, 0] = 0.1                     # leaves the band for good at sample 1200
-    e[3000, 1] = -threshold               # |e| equal to the threshold counts as outside
-    e[-1, 2] = 2 * threshold              # outside at the last sample: never converged
-    e[-2, 3] = 2 * threshold              # outside only at the second-to-last sample
-    e[:, 4] = 0.999 * threshold           # inside from the start
+    e[:1200, 0] = 0.1  # leaves the band for good at sample 1200
+    e[3000, 1] = -threshold  # |e| equal to the threshold counts as outside
+    e[-1, 2] = 2 * threshold  # outside at the last sample: never converged
+    e[-2, 3] = 2 * threshold  # outside only at the second-to-last sample
+    e[:, 4] = 0.999 * threshold  # inside from the start
     conv = metrics.convergence_time(t, e)
     assert conv[0] == t[1200] == pytest.approx(1.2)
     assert conv[1] == t[3001]
@@ -98,9 +103,9 @@ def test_chattering_counts_only_steps_inside_the_window(grid):
     last sample is inside."""
     t = GRIDS[grid]
     tau = np.zeros((N, 1))
-    tau[START:] = 100.0            # the step from 1.499 s to 1.5 s: not counted
-    tau[-1] += 7.0                 # the step onto the last sample: counted
-    tau[START + 10] -= 1.0         # an interior blip: two steps of 1
+    tau[START:] = 100.0  # the step from 1.499 s to 1.5 s: not counted
+    tau[-1] += 7.0  # the step onto the last sample: counted
+    tau[START + 10] -= 1.0  # an interior blip: two steps of 1
     assert metrics.chattering(t, tau)[0] == pytest.approx((7.0 + 2.0) / 13500, rel=1e-12)
 
 
@@ -115,7 +120,7 @@ def test_compute_peak_torque_is_by_magnitude_and_timed():
     t = GRIDS["k T"]
     e = edge_signal()
     tau = np.zeros((N, 2))
-    tau[4321, 0], tau[10, 0] = -50.0, 49.0     # the negative peak is the larger
+    tau[4321, 0], tau[10, 0] = -50.0, 49.0  # the negative peak is the larger
     tau[15000, 1] = 3.0
     m = metrics.compute(SimpleNamespace(t=t, e=e, tau=tau))
     assert m.max_abs_torque == [50.0, 3.0]
@@ -126,5 +131,11 @@ def test_compute_peak_torque_is_by_magnitude_and_timed():
     assert late.rmse[0] == pytest.approx(4.0 / np.sqrt(1001), rel=1e-12)
     assert late.convergence_time[0] == pytest.approx(1.5)  # |e| = 7 >= 5 until 1.499 s
     assert late.chattering[1] == pytest.approx(3.0 / 1000, rel=1e-12)
-    assert set(m.as_dict()) == {"rmse", "iae", "convergence_time", "chattering",
-                                "max_abs_torque", "max_torque_time"}
+    assert set(m.as_dict()) == {
+        "rmse",
+        "iae",
+        "convergence_time",
+        "chattering",
+        "max_abs_torque",
+        "max_torque_time",
+    }

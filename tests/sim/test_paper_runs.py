@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fara_drake.sim import metrics
 from fara_drake.controllers import PAPER_METHODS
+from fara_drake.sim import metrics
 
 # The paper runs are simulated once per worker: keep their users on one (make test).
 pytestmark = pytest.mark.xdist_group("paper_runs")
@@ -43,8 +43,9 @@ def test_a5_startup_torque_peaks_early_and_inside_the_effort_limits(run_paper, c
     """With the delayed acceleration zero for t <= P (eq 34), A5's torque builds up over
     the first samples; the peak is real and must stay below the URDF effort limit."""
     m = metrics.compute(run_paper(case, "A5"))
-    print(f"{case}: A5 peak |tau| = {np.round(m.max_abs_torque, 1)} N m "
-          f"at t = {m.max_torque_time} s")
+    print(
+        f"{case}: A5 peak |tau| = {np.round(m.max_abs_torque, 1)} N m at t = {m.max_torque_time} s"
+    )
     assert max(m.max_torque_time) <= 0.01
     assert max(m.max_abs_torque) < 1500.0
 
@@ -54,6 +55,7 @@ def test_fixed_time_methods_converge_within_the_a5_bound(run_paper, case):
     """A5's measured convergence (|e| < 1e-3 rad) comes before T_max of eq (44)."""
     from fara_drake.controllers.a5_mf_nfxtsmc import A5Params
     from fara_drake.paper.fixed_time import a5_settling_bounds
+
     t_max = a5_settling_bounds(A5Params(), 3).t_max
     run = run_paper(case, "A5")
     m = metrics.compute(run)
@@ -66,6 +68,7 @@ def test_tde_estimate_tracks_the_lumped_term(run_paper):
     """phi_hat(t_k) = tau_(k-1) - Hbar (q_k - 2 q_(k-1) + q_(k-2)) / j^2 (eqs 33-34) against
     the true phi = tau - Hbar qddot of eq (2), qddot from the plant's forward dynamics."""
     from fara_drake.plant.model import make_plant
+
     run = run_paper("sinusoidal", "A5")
     plant = make_plant()
     context = plant.CreateDefaultContext()
@@ -77,9 +80,13 @@ def test_tde_estimate_tracks_the_lumped_term(run_paper):
         t = run.t[k - 1]
         plant.SetPositionsAndVelocities(context, np.r_[run.q[k - 1], run.v[k - 1]])
         H = plant.CalcMassMatrix(context)
-        rhs = (run.tau[k - 1] + scenario.disturbance.value(t)
-               - scenario.friction.value(run.v[k - 1]) - plant.CalcBiasTerm(context)
-               + plant.CalcGravityGeneralizedForces(context))
+        rhs = (
+            run.tau[k - 1]
+            + scenario.disturbance.value(t)
+            - scenario.friction.value(run.v[k - 1])
+            - plant.CalcBiasTerm(context)
+            + plant.CalcGravityGeneralizedForces(context)
+        )
         phi = run.tau[k - 1] - hbar * np.linalg.solve(H, rhs)
         errors.append(np.abs(phi_hat - phi))
         scale.append(np.abs(phi))

@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 from fara_drake.cli.main import main
+from fara_drake.config.scenario import load_scenario
 from fara_drake.errors import SweepError
+from fara_drake.optimize.tune.run import spec_from_dict as tune_spec
 from fara_drake.plant.limits import JointLimits
 from fara_drake.plant.model import make_plant
-from fara_drake.config.scenario import load_scenario
 from fara_drake.studies.on_case import INSIDE, study_spec, study_specs
 from fara_drake.studies.sweep import load_spec
-from fara_drake.optimize.tune.run import spec_from_dict as tune_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 SIX_JOINT = ROOT / "scenarios" / "fara_at2_6dof.toml"
@@ -43,13 +43,17 @@ RANGES = ((-2.5, 2.5), (-0.5, 1.0), (-2.0, 2.0))
 
 
 def write_arm(folder: Path, ranges=RANGES, reference_offset=None) -> Path:
-    joints = "".join(JOINT.format(i=i + 1, parent="base_link" if i == 0 else f"l{i}",
-                                  lower=lo, upper=hi) for i, (lo, hi) in enumerate(ranges))
+    joints = "".join(
+        JOINT.format(i=i + 1, parent="base_link" if i == 0 else f"l{i}", lower=lo, upper=hi)
+        for i, (lo, hi) in enumerate(ranges)
+    )
     (folder / "arm.urdf").write_text(BARE_URDF.format(joints=joints))
     extra = f"\n[reference]\noffset = {reference_offset}\n" if reference_offset else ""
     case = folder / "arm.toml"
-    case.write_text(f'base = "sinusoidal"\nname = "two-bar"\nduration = 2.0\n'
-                    f'q0 = [-0.2, -0.15, -0.3]\n\n[arm]\nurdf = "arm.urdf"\n{extra}')
+    case.write_text(
+        f'base = "sinusoidal"\nname = "two-bar"\nduration = 2.0\n'
+        f'q0 = [-0.2, -0.15, -0.3]\n\n[arm]\nurdf = "arm.urdf"\n{extra}'
+    )
     return case
 
 
@@ -84,9 +88,13 @@ def test_the_three_joint_study_on_the_six_joint_arm_draws_six_errors():
 
 def test_a_joint_no_error_can_start_inside_is_refused_naming_it(tmp_path):
     case = write_arm(tmp_path, reference_offset=[0.0, 5.0, -0.1])
-    with pytest.raises(SweepError, match=re.escape(
+    with pytest.raises(
+        SweepError,
+        match=re.escape(
             "initial_error[1]: no error in [-1.5, 1.5] starts joint 2 inside its range "
-            "[-0.50, 1.00]")):
+            "[-0.50, 1.00]"
+        ),
+    ):
         study_spec("initial-conditions", str(case))
 
 
@@ -94,12 +102,18 @@ def test_a_parameter_that_does_not_fit_the_arm_is_refused_naming_it(tmp_path):
     """The six-joint scenario without its [params.A5]: Table 1's Hbar has 3 values."""
     text = SIX_JOINT.read_text()
     case = tmp_path / "six.toml"
-    case.write_text(text[:text.index("[params.A5]")])
-    with pytest.raises(SweepError, match=r"A5 on the base scenario: A5: parameter Hbar = "
-                                         r"\(0\.4, 0\.8, 0\.2\) has 3 values; the arm has 6"):
+    case.write_text(text[: text.index("[params.A5]")])
+    with pytest.raises(
+        SweepError,
+        match=r"A5 on the base scenario: A5: parameter Hbar = "
+        r"\(0\.4, 0\.8, 0\.2\) has 3 values; the arm has 6",
+    ):
         study_spec("noise", str(case))
-    with pytest.raises(SweepError, match=r"part 'preset': .*perturbations\.torque_limit has "
-                                         r"3 values; give 1 or 6"):
+    with pytest.raises(
+        SweepError,
+        match=r"part 'preset': .*perturbations\.torque_limit has "
+        r"3 values; give 1 or 6",
+    ):
         study_specs("realworld", str(SIX_JOINT))  # the realistic preset is the FARA's
 
 
@@ -115,8 +129,23 @@ def test_study_on_a_users_arm_from_the_command_line(tmp_path):
     and recorded as such."""
     case = write_arm(tmp_path)
     out = tmp_path / "study"
-    assert main(["study", "initial-conditions", "--case", str(case), "--samples", "1",
-                 "--jobs", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "study",
+                "initial-conditions",
+                "--case",
+                str(case),
+                "--samples",
+                "1",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert [r["method"] for r in rows] == ["A1", "A2", "A3", "A4", "A5"]
     e1 = float(rows[0]["initial_error[1]"])
@@ -124,8 +153,10 @@ def test_study_on_a_users_arm_from_the_command_line(tmp_path):
     # Measured: A4 and A5 track; A1-A3 overshoot joint 2's narrow range and are stopped
     # there, which the sweep records as diverged with the joint and the time.
     for r in rows:
-        assert r["status"] == "ok" or (r["status"] == "diverged" and re.match(
-            r"joint 2 left its range \[-0\.50, 1\.00\] at t = ", r["error"])), r
+        assert r["status"] == "ok" or (
+            r["status"] == "diverged"
+            and re.match(r"joint 2 left its range \[-0\.50, 1\.00\] at t = ", r["error"])
+        ), r
     assert {r["method"] for r in rows if r["status"] == "ok"} >= {"A4", "A5"}
     summary = (out / "SUMMARY.md").read_text()
     assert f"on `{case}`" in summary and "Initial errors on 3 of them" in summary
@@ -140,8 +171,16 @@ def test_sweep_case_replaces_the_specs_base(tmp_path):
 
 def test_a_tuning_spec_takes_a_users_scenario(tmp_path):
     case = write_arm(tmp_path)
-    spec = tune_spec({"name": "mine", "methods": ["A1", "CTC"], "trials": 2,
-                      "train": [case.name], "duration": 2.0}, tmp_path)
+    spec = tune_spec(
+        {
+            "name": "mine",
+            "methods": ["A1", "CTC"],
+            "trials": 2,
+            "train": [case.name],
+            "duration": 2.0,
+        },
+        tmp_path,
+    )
     assert spec.train[0].name == "two-bar" and spec.train[0].num_joints == 3
     assert np.isclose(spec.train[0].duration, 2.0)
 

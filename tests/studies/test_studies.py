@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from fara_drake.cli.main import main
+from fara_drake.config.scenario import load_scenario, to_toml
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Params
 from fara_drake.paper.fixed_time import a5_settling_bounds
-from fara_drake.config.scenario import load_scenario, to_toml
+from fara_drake.studies.plots import worst
 from fara_drake.studies.shipped import STUDIES, STUDIES_DIR, a5_t_max
 from fara_drake.studies.sweep import read_table, spec_from_dict
-from fara_drake.studies.plots import worst
 
 SIX_JOINT_CASE = Path(__file__).resolve().parents[2] / "scenarios" / "fara_at2_6dof.toml"
 
@@ -19,6 +19,7 @@ SIX_JOINT_CASE = Path(__file__).resolve().parents[2] / "scenarios" / "fara_at2_6
 def test_every_shipped_study_is_registered():
     """Each spec file is a study, or one part of the realworld study (realworld-PART)."""
     from fara_drake.studies.realworld import PARTS
+
     specs = sorted(p.stem for p in STUDIES_DIR.glob("*.toml"))
     parts = sorted(f"realworld-{part}" for part in PARTS)
     assert sorted([*(set(STUDIES) - {"realworld"}), *parts]) == specs
@@ -61,15 +62,31 @@ def test_t_max_comes_from_the_base_scenarios_a5_parameters_and_joints(tmp_path):
 
 def test_initial_conditions_study_on_the_six_joint_arm(tmp_path):
     out = tmp_path / "ic6"
-    assert main(["study", "initial-conditions-6dof", "--samples", "2", "--jobs", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "study",
+                "initial-conditions-6dof",
+                "--samples",
+                "2",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rows = read_table(out / "results.csv")
     assert len(rows) == 10 and "rmse6" in rows[0] and "initial_error[5]" in rows[0]
     assert all(r["status"] == "ok" for r in rows)
     six = load_scenario(SIX_JOINT_CASE)
     t_max = a5_settling_bounds(six.params["A5"], 6).t_max
     summary = (out / "SUMMARY.md").read_text()
-    assert f"T_max (eq 44) = {t_max:.4f} s, from the base scenario's A5 parameters on its 6 joints" in summary
+    assert (
+        f"T_max (eq 44) = {t_max:.4f} s, from the base scenario's A5 parameters on its 6 joints"
+        in summary
+    )
     a5 = [r for r in rows if r["method"] == "A5"]
     assert all(abs(r[f"initial_error[{i}]"]) > 0 for r in a5 for i in range(6))
     assert np.all(worst(a5, "convergence_time") < t_max)  # the fixed-time claim, six joints

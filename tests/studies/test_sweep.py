@@ -44,10 +44,22 @@ def test_a_dask_cluster_gives_the_same_table_as_local_cores(tmp_path):
     spec = write_spec(tmp_path)
     assert len(points(load_spec(spec))) == 8
     assert main(["sweep", str(spec), "--out", str(tmp_path / "local"), "--jobs", "2"]) == 0
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
-        assert main(["sweep", str(spec), "--out", str(tmp_path / "dask"),
-                     "--scheduler", cluster.scheduler_address]) == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        assert (
+            main(
+                [
+                    "sweep",
+                    str(spec),
+                    "--out",
+                    str(tmp_path / "dask"),
+                    "--scheduler",
+                    cluster.scheduler_address,
+                ]
+            )
+            == 0
+        )
     local = read_table(tmp_path / "local" / "results.csv")
     dask = read_table(tmp_path / "dask" / "results.csv")
     assert len(local) == 8 and all(r["status"] == "ok" for r in local)
@@ -56,9 +68,13 @@ def test_a_dask_cluster_gives_the_same_table_as_local_cores(tmp_path):
 
 
 def test_an_impossible_point_is_recorded_and_the_others_complete(tmp_path, capsys):
-    spec = write_spec(tmp_path, SPEC.replace(
-        'name = "disturbance.scale"\nvalues = [1.0, 2.0]',
-        'name = "params.lambda"\nvalues = [1.25, 0.5]').replace('["A1", "A5"]', '["A5"]'))
+    spec = write_spec(
+        tmp_path,
+        SPEC.replace(
+            'name = "disturbance.scale"\nvalues = [1.0, 2.0]',
+            'name = "params.lambda"\nvalues = [1.25, 0.5]',
+        ).replace('["A1", "A5"]', '["A5"]'),
+    )
     assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--jobs", "2"]) == 0
     rows = read_table(tmp_path / "out" / "results.csv")
     bad = [r for r in rows if r["params.lambda"] == 0.5]
@@ -72,10 +88,20 @@ def test_an_impossible_point_is_recorded_and_the_others_complete(tmp_path, capsy
 def test_an_interrupted_sweep_resumes_without_redoing_finished_points(tmp_path):
     spec = write_spec(tmp_path)
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "fara_drake.cli", "sweep", str(spec), "--out", str(out),
-               "--jobs", "1"]
-    first = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             start_new_session=True)
+    command = [
+        sys.executable,
+        "-m",
+        "fara_drake.cli",
+        "sweep",
+        str(spec),
+        "--out",
+        str(out),
+        "--jobs",
+        "1",
+    ]
+    first = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.time() + 120
     while len(list((out / "points").glob("*.json"))) < 3 and time.time() < deadline:
         time.sleep(0.1)
@@ -92,22 +118,36 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_points(tmp_path):
     assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
 
 
-@pytest.mark.parametrize("text, message", [
-    ('base = "sinusoidal"\nmethods = ["A9"]\n', "methods: controller = 'A9'"),
-    ('base = "sinusoidal"\nspeed = 1\n', "unknown field 'speed'"),
-    ('base = "sinusoidal"\n[[axis]]\nname = "x"\n', "give either values or range"),
-    ('base = "sinusoidal"\n[[axis]]\nname = "x"\nrange = [0, 1]\n', "random axes need samples"),
-    ('base = "sinusoidal"\n[[axis]]\nname = "perturbation.noise_q"\nvalues = [0.0]\n',
-     "axis 'perturbation.noise_q'"),
-    ('base = "sinusoidal"\nmethods = ["A1"]\n[[axis]]\nname = "params.a"\nvalues = [1.0]\n',
-     "'a' is a parameter of none of the methods A1"),
-    ('base = "sinusoidal"\n[[axis]]\nname = "initial_error[3]"\nvalues = [0.1]\n',
-     "the scenario has 3 joints"),
-    ('base = "sinusoidal"\n[[axis]]\nname = "disturbance.scale"\nvalues = 5\n',
-     "must be a non-empty list"),
-    ('base = "sinusoidal"\nmethods = ["A1", "A1"]\n', "some points repeat"),
-    ('base = "sinusoidal"\nseed = "x"\n', "seed = 'x'"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('base = "sinusoidal"\nmethods = ["A9"]\n', "methods: controller = 'A9'"),
+        ('base = "sinusoidal"\nspeed = 1\n', "unknown field 'speed'"),
+        ('base = "sinusoidal"\n[[axis]]\nname = "x"\n', "give either values or range"),
+        (
+            'base = "sinusoidal"\n[[axis]]\nname = "x"\nrange = [0, 1]\n',
+            "random axes need samples",
+        ),
+        (
+            'base = "sinusoidal"\n[[axis]]\nname = "perturbation.noise_q"\nvalues = [0.0]\n',
+            "axis 'perturbation.noise_q'",
+        ),
+        (
+            'base = "sinusoidal"\nmethods = ["A1"]\n[[axis]]\nname = "params.a"\nvalues = [1.0]\n',
+            "'a' is a parameter of none of the methods A1",
+        ),
+        (
+            'base = "sinusoidal"\n[[axis]]\nname = "initial_error[3]"\nvalues = [0.1]\n',
+            "the scenario has 3 joints",
+        ),
+        (
+            'base = "sinusoidal"\n[[axis]]\nname = "disturbance.scale"\nvalues = 5\n',
+            "must be a non-empty list",
+        ),
+        ('base = "sinusoidal"\nmethods = ["A1", "A1"]\n', "some points repeat"),
+        ('base = "sinusoidal"\nseed = "x"\n', "seed = 'x'"),
+    ],
+)
 def test_bad_specs_are_named(tmp_path, text, message, capsys):
     spec = write_spec(tmp_path, text)
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
@@ -116,8 +156,11 @@ def test_bad_specs_are_named(tmp_path, text, message, capsys):
 
 
 def test_a_changed_base_scenario_is_not_resumed_from_old_points(tmp_path, capsys):
-    one_point = SPEC.replace('values = [0.0, 1e-4]', 'values = [0.0]').replace(
-        'values = [1.0, 2.0]', 'values = [1.0]').replace('["A1", "A5"]', '["A5"]')
+    one_point = (
+        SPEC.replace("values = [0.0, 1e-4]", "values = [0.0]")
+        .replace("values = [1.0, 2.0]", "values = [1.0]")
+        .replace('["A1", "A5"]', '["A5"]')
+    )
     out = str(tmp_path / "out")
     assert main(["sweep", str(write_spec(tmp_path, one_point)), "--out", out]) == 0
     longer = one_point.replace("duration = 1.6", "duration = 1.8")

@@ -20,9 +20,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .spec import CalibrateError, check_path, overrides
+from ...config.scenario import Scenario, apply_overrides, toml_value
 from ...resources import scenarios_dir
-from ...config.scenario import Scenario, toml_value, apply_overrides
+from .spec import CalibrateError, check_path, overrides
 
 SHIPPED = {"calibrated": "calibrate/calibrated.toml"}
 REPRESENTATIVE = "representative"
@@ -31,12 +31,12 @@ SECTIONS = {"calibration", "overrides", "spread", "status"}
 
 @dataclass(frozen=True)
 class CalibratedModel:
-    name: str             # as given: a shipped name or a path
+    name: str  # as given: a shipped name or a path
     path: str
-    values: dict          # path -> value
-    spread: dict          # path -> (low, high), the fitted values only
-    status: dict          # path -> what the spread says
-    info: dict            # the [calibration] table
+    values: dict  # path -> value
+    spread: dict  # path -> (low, high), the fitted values only
+    status: dict  # path -> what the spread says
+    info: dict  # the [calibration] table
 
     def apply(self, scenario: Scenario) -> Scenario:
         return apply_overrides(scenario, overrides(scenario, self.values))
@@ -53,8 +53,9 @@ def load_model(name: str, cases=()) -> CalibratedModel:
     `cases`; raises CalibrateError naming the file and the field."""
     path = model_path(name)
     if not path.is_file():
-        raise CalibrateError(f"--model {name!r}: not {', '.join([REPRESENTATIVE, *SHIPPED])} and "
-                             f"no such file")
+        raise CalibrateError(
+            f"--model {name!r}: not {', '.join([REPRESENTATIVE, *SHIPPED])} and no such file"
+        )
     try:
         data = tomllib.loads(path.read_text())
     except (OSError, UnicodeDecodeError) as err:
@@ -63,14 +64,21 @@ def load_model(name: str, cases=()) -> CalibratedModel:
         raise CalibrateError(f"--model {name!r}: {path} is not valid TOML ({err})") from None
     unknown = sorted(set(data) - SECTIONS)
     if unknown or not isinstance(data.get("overrides"), dict):
-        raise CalibrateError(f"--model {name!r}: {path} is not a calibrated model (expected "
-                             f"tables {', '.join(sorted(SECTIONS))}, with [overrides])")
+        raise CalibrateError(
+            f"--model {name!r}: {path} is not a calibrated model (expected "
+            f"tables {', '.join(sorted(SECTIONS))}, with [overrides])"
+        )
     values = data["overrides"]
     for key in values:
         check_path(key, f"--model {name!r}: overrides.{key!r}", "a fixed setting")
-    model = CalibratedModel(name, str(path), dict(values),
-                            {k: tuple(v) for k, v in data.get("spread", {}).items()},
-                            dict(data.get("status", {})), dict(data.get("calibration", {})))
+    model = CalibratedModel(
+        name,
+        str(path),
+        dict(values),
+        {k: tuple(v) for k, v in data.get("spread", {}).items()},
+        dict(data.get("status", {})),
+        dict(data.get("calibration", {})),
+    )
     for scenario in cases:
         try:
             model.apply(scenario)
@@ -82,11 +90,17 @@ def load_model(name: str, cases=()) -> CalibratedModel:
 def model_toml(info: dict, values: dict, spread: dict, status: dict, comment: str) -> str:
     """The file's text; `comment` heads it."""
     lines = [f"# {line}" if line else "#" for line in comment.splitlines()]
-    for name, table in (("calibration", info), ("overrides", values), ("spread", spread),
-                        ("status", status)):
+    for name, table in (
+        ("calibration", info),
+        ("overrides", values),
+        ("spread", spread),
+        ("status", status),
+    ):
         lines += ["", f"[{name}]"]
-        lines += [f"{toml_value(k) if name != 'calibration' else k} = {toml_value(_plain(v))}"
-                  for k, v in table.items()]
+        lines += [
+            f"{toml_value(k) if name != 'calibration' else k} = {toml_value(_plain(v))}"
+            for k, v in table.items()
+        ]
     return "\n".join(lines) + "\n"
 
 

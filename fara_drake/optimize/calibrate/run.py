@@ -69,7 +69,8 @@ trial (the other unknowns at its values), at `slice_points` values evenly spread
 range on its scale, ends included (6; 0 for none); then, `slice_refine` times (3), at the
 middle of each bracket where the slice leaves the near-best bound (one per side), so its
 edges are resolved to 1/8 of the grid's spacing. If a slice point beats the best trial,
-the slices are run again through it (a coordinate search), up to `slice_passes` (2) passes. They show how the cells depend on each
+the slices are run again through it (a coordinate search), up to `slice_passes` (2)
+passes. They show how the cells depend on each
 unknown alone (the figure), and find what the sampled trials miss: a direction in which
 the objective is flat (a limit above every torque of the runs, say) or a better point
 (which then becomes the identified value).
@@ -99,33 +100,46 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .spec import (CalibrateError, CalibrateSpec, Unknown, load_spec, overrides,
-                             spec_from_dict)
-from .trial import Task, evaluate, objective
 from ...config.scenario import apply_overrides, parse_path
-from ..trials import (StudyState, make_sampler, open_study, run_all,
-                     study_session,
-                     run_trials, trial_counts, trial_kind)
+from ..trials import (
+    StudyState,
+    make_sampler,
+    open_study,
+    run_all,
+    run_trials,
+    study_session,
+    trial_counts,
+    trial_kind,
+)
 from ..tune.trial import fast
+from .spec import CalibrateError, CalibrateSpec, Unknown, load_spec, overrides, spec_from_dict
+from .trial import Task, evaluate, objective
 
-MAX_INVALID = 200       # samples in a row that no case accepts before giving up
-BOUND_SHARE = 0.02      # a spread this close to an end of the range (share of it) reaches it
+MAX_INVALID = 200  # samples in a row that no case accepts before giving up
+BOUND_SHARE = 0.02  # a spread this close to an end of the range (share of it) reaches it
 UNIDENTIFIED_SHARE = 0.5  # a spread this wide (share of the range) is not identified
-MIN_NEAR = 3            # fewer near-best trials than this leave the spread unresolved
+MIN_NEAR = 3  # fewer near-best trials than this leave the spread unresolved
 
-__all__ = ["CalibrateError", "CalibrateSpec", "CalibrateResult", "load_spec", "spec_from_dict",
-           "run_calibrate", "spread"]
+__all__ = [
+    "CalibrateError",
+    "CalibrateSpec",
+    "CalibrateResult",
+    "load_spec",
+    "spec_from_dict",
+    "run_calibrate",
+    "spread",
+]
 
 
 @dataclass
 class UnknownResult:
     unknown: Unknown
     best: float
-    low: float              # the spread: range over the near-best trials
+    low: float  # the spread: range over the near-best trials
     high: float
-    base: object            # the base model's value (None: the case has none)
-    status: str             # identified | bounded below | bounded above | not identified |
-                            # unresolved (fewer than MIN_NEAR near-best trials)
+    base: object  # the base model's value (None: the case has none)
+    status: str  # identified | bounded below | bounded above | not identified |
+    # unresolved (fewer than MIN_NEAR near-best trials)
 
 
 @dataclass
@@ -133,19 +147,19 @@ class CalibrateResult:
     spec: CalibrateSpec
     storage: str
     study_name: str
-    trials: list            # [(number, kind, objective or None, {path: value})]
-    best_trial: int         # the best trial (the slices go through it)
-    best_from: str          # "trial N", or "slice of PATH through trial N" if one beat it
-    best: dict              # path -> value of the unknowns at the best point
-    best_objective: float   # its objective (on the trials' integration)
+    trials: list  # [(number, kind, objective or None, {path: value})]
+    best_trial: int  # the best trial (the slices go through it)
+    best_from: str  # "trial N", or "slice of PATH through trial N" if one beat it
+    best: dict  # path -> value of the unknowns at the best point
+    best_objective: float  # its objective (on the trials' integration)
     trial_objective: float  # the best trial's
-    threshold: float        # the near-best objective bound
-    near: list              # numbers of the near-best trials
-    slices: list            # slice points, see _slices
-    unknowns: list          # [UnknownResult]
+    threshold: float  # the near-best objective bound
+    near: list  # numbers of the near-best trials
+    slices: list  # slice points, see _slices
+    unknowns: list  # [UnknownResult]
     counts: dict
-    faithful: dict = field(default_factory=dict)   # "before" / "after" -> {case: {method: metrics}}
-    failures: dict = field(default_factory=dict)   # "before" / "after" -> error
+    faithful: dict = field(default_factory=dict)  # "before" / "after" -> {case: {method: metrics}}
+    failures: dict = field(default_factory=dict)  # "before" / "after" -> error
     ran: int = 0
     wall: float = 0.0
 
@@ -157,8 +171,9 @@ class CalibrateResult:
     @property
     def near_points(self) -> int:
         """How many points (trials and slice points) are within the near-best bound."""
-        return len(self.near) + sum(_finite(p["objective"]) and p["objective"] <= self.threshold
-                                    for p in self.slices)
+        return len(self.near) + sum(
+            _finite(p["objective"]) and p["objective"] <= self.threshold for p in self.slices
+        )
 
     def objective(self, label: str, cells) -> float | None:
         measured = self.faithful.get(label)
@@ -169,16 +184,21 @@ class _CalibrationState(StudyState):
     def __init__(self, spec: CalibrateSpec, study):
         super().__init__(study, 1)
         self.spec = spec
-        self.scenarios = tuple(fast(spec.scenarios[c]) if spec.fast_trials else spec.scenarios[c]
-                               for c in spec.cases(spec.fit))
+        self.scenarios = tuple(
+            fast(spec.scenarios[c]) if spec.fast_trials else spec.scenarios[c]
+            for c in spec.cases(spec.fit)
+        )
         self.methods = {c: tuple(spec.methods(spec.fit, c)) for c in spec.cases(spec.fit)}
 
     def ask(self):
         from optuna.trial import TrialState
+
         for _ in range(MAX_INVALID):
             trial = self.study.ask()
-            sampled = {u.path: trial.suggest_float(u.path, u.low, u.high, log=u.log)
-                       for u in self.spec.unknowns}
+            sampled = {
+                u.path: trial.suggest_float(u.path, u.low, u.high, log=u.log)
+                for u in self.spec.unknowns
+            }
             values = {**self.spec.fixed, **sampled}
             try:
                 for s in self.scenarios:
@@ -187,22 +207,41 @@ class _CalibrationState(StudyState):
                 trial.set_user_attr("invalid", str(err))
                 self.study.tell(trial, state=TrialState.FAIL)
                 continue
-            return trial, Task(values, self.scenarios, self.methods, self.spec.fit,
-                               f"trial {trial.number}")
-        raise CalibrateError(f"unknowns: {MAX_INVALID} samples in a row were refused by the "
-                             f"cases; narrow the ranges")
+            return trial, Task(
+                values, self.scenarios, self.methods, self.spec.fit, f"trial {trial.number}"
+            )
+        raise CalibrateError(
+            f"unknowns: {MAX_INVALID} samples in a row were refused by the "
+            f"cases; narrow the ranges"
+        )
 
 
-def run_calibrate(spec: CalibrateSpec, out_dir, trials=None, jobs=1, scheduler=None,
-                  storage=None, progress=None, timeout=None) -> CalibrateResult:
+def run_calibrate(
+    spec: CalibrateSpec,
+    out_dir,
+    trials=None,
+    jobs=1,
+    scheduler=None,
+    storage=None,
+    progress=None,
+    timeout=None,
+) -> CalibrateResult:
     """Runs the study to `trials` (default: the spec's) counted trials, then the faithful
     runs of the base model and of the best trial; `progress(event)` gets a dict after each
     trial and phase. Each trial has `timeout` s of wall-clock time (default: its cost's);
     the scheduler is reached and the storage checked before anything is written, and one
     process at a time holds the study (optimize.storage)."""
     start = time.perf_counter()
-    with study_session(out_dir, storage, "calibrate", [f"calibrate-{spec.name}"],
-                       CalibrateError, jobs, scheduler, timeout) as (pool, storage):
+    with study_session(
+        out_dir,
+        storage,
+        "calibrate",
+        [f"calibrate-{spec.name}"],
+        CalibrateError,
+        jobs,
+        scheduler,
+        timeout,
+    ) as (pool, storage):
         result = _calibrate(spec, pool, storage, trials or spec.trials, progress)
     result.wall = time.perf_counter() - start
     return result
@@ -214,26 +253,51 @@ def _calibrate(spec: CalibrateSpec, pool, storage: str, target: int, progress):
     except ImportError as err:
         raise CalibrateError(f"sampler = {spec.sampler!r}: {err} (pip install cmaes)") from None
     name = f"calibrate-{spec.name}"
-    state = _CalibrationState(spec, open_study(storage, name, sampler, 1, spec.fingerprint(),
-                                               spec.start or None, {"start": True},
-                                               CalibrateError))
+    state = _CalibrationState(
+        spec,
+        open_study(
+            storage,
+            name,
+            sampler,
+            1,
+            spec.fingerprint(),
+            spec.start or None,
+            {"start": True},
+            CalibrateError,
+        ),
+    )
     report = progress or (lambda event: None)
-    report({"kind": "start", "total": target, "done": min(state.counted, target),
-            "storage": storage})
+    report(
+        {"kind": "start", "total": target, "done": min(state.counted, target), "storage": storage}
+    )
 
     def trial_done(_, trial, result, done):
-        report({"kind": "trial", "number": trial.number, "status": result["status"],
-                "values": result.get("values"), "error": result.get("error", ""),
-                "wall": result["wall"], "done": done, "total": target})
+        report(
+            {
+                "kind": "trial",
+                "number": trial.number,
+                "status": result["status"],
+                "values": result.get("values"),
+                "error": result.get("error", ""),
+                "wall": result["wall"],
+                "done": done,
+                "total": target,
+            }
+        )
 
     ran = run_trials(pool, [state], target, evaluate, trial_done)
     trials, done = _completed(state.study)
-    report({"kind": "phase", "message": f"slices through the best trial ({spec.slice_points} "
-                                        f"points per unknown)"})
+    report(
+        {
+            "kind": "phase",
+            "message": f"slices through the best trial ({spec.slice_points} points per unknown)",
+        }
+    )
     slices = _slices(state, done, pool, report)
     result = _result(spec, state.study, storage, trials, done, slices)
-    report({"kind": "phase", "message": "faithful runs of the base model and the identified "
-                                        "values"})
+    report(
+        {"kind": "phase", "message": "faithful runs of the base model and the identified values"}
+    )
     _faithful(spec, result, pool)
     result.ran = ran
     return result
@@ -243,11 +307,15 @@ def _completed(study):
     """(every trial, the completed ones with a finite objective as (number, objective,
     params))."""
     trials = study.get_trials(deepcopy=False)
-    done = [(t.number, t.values[0], dict(t.params)) for t in trials
-            if trial_kind(t) == "complete" and t.values and math.isfinite(t.values[0])]
+    done = [
+        (t.number, t.values[0], dict(t.params))
+        for t in trials
+        if trial_kind(t) == "complete" and t.values and math.isfinite(t.values[0])
+    ]
     if not done:
-        why = next((t.user_attrs.get("failure") for t in trials if "failure" in t.user_attrs),
-                   "none ran")
+        why = next(
+            (t.user_attrs.get("failure") for t in trials if "failure" in t.user_attrs), "none ran"
+        )
         raise CalibrateError(f"study {study.study_name!r}: no trial completed ({why})")
     return trials, done
 
@@ -270,16 +338,21 @@ def _slices(state, done, pool, report=lambda event: None) -> list:
     run them again."""
     spec, study = state.spec, state.study
     number, value, center = min(done, key=lambda row: row[1])
-    key = {"trial": number, "points": spec.slice_points, "refine": spec.slice_refine,
-           "passes": spec.slice_passes}
+    key = {
+        "trial": number,
+        "points": spec.slice_points,
+        "refine": spec.slice_refine,
+        "passes": spec.slice_passes,
+    }
     stored = study.user_attrs.get("slices")
     if stored and all(stored.get(k) == v for k, v in key.items()):
         return stored["values"]
     out = []
     for k in range(1, spec.slice_passes + 1 if spec.slice_points else 1):
         out += _slice_pass(state, pool, k, center, value, report)
-        top = min((p for p in out if _finite(p["objective"])), key=lambda p: p["objective"],
-                  default=None)
+        top = min(
+            (p for p in out if _finite(p["objective"])), key=lambda p: p["objective"], default=None
+        )
         if top is None or top["objective"] >= value:
             break
         center, value = top["params"], top["objective"]
@@ -299,21 +372,38 @@ def _slice_pass(state, pool, k: int, center: dict, value: float, report) -> list
         report({"kind": "point", "message": f"pass {k}: {key[0]} = {key[1]:.4g}: {shown}"})
 
     def run(points):
-        tasks = {(u.path, x): Task({**spec.fixed, **center, u.path: x}, state.scenarios,
-                                   state.methods, spec.fit, f"slice {u.path} = {x:g}")
-                 for u, x in points}
-        return [{"pass": k, "unknown": path, "value": x, "params": {**center, path: x},
-                 "objective": r["values"][0] if r["status"] == "complete" else None,
-                 "wall": round(r["wall"], 4)}
-                for (path, x), r in run_all(pool, evaluate, tasks, each).items()]
+        tasks = {
+            (u.path, x): Task(
+                {**spec.fixed, **center, u.path: x},
+                state.scenarios,
+                state.methods,
+                spec.fit,
+                f"slice {u.path} = {x:g}",
+            )
+            for u, x in points
+        }
+        return [
+            {
+                "pass": k,
+                "unknown": path,
+                "value": x,
+                "params": {**center, path: x},
+                "objective": r["values"][0] if r["status"] == "complete" else None,
+                "wall": round(r["wall"], 4),
+            }
+            for (path, x), r in run_all(pool, evaluate, tasks, each).items()
+        ]
 
     out = run([(u, x) for u in spec.unknowns for x in slice_grid(u, spec.slice_points)])
     for _ in range(spec.slice_refine):
         low = min([value, *(p["objective"] for p in out if _finite(p["objective"]))])
         bound, _ = near_best([(None, low, None)], spec.near_best)
         cut = [(p["unknown"], p["value"], p["objective"]) for p in out]
-        middles = [(u, mid) for u in spec.unknowns
-                   for mid in crossings(u, center[u.path], value, cut, bound)]
+        middles = [
+            (u, mid)
+            for u in spec.unknowns
+            for mid in crossings(u, center[u.path], value, cut, bound)
+        ]
         if not middles:
             break
         out += run(middles)
@@ -340,8 +430,10 @@ def crossings(unknown: Unknown, best: float, best_value: float, points, bound: f
 
 
 def _result(spec, study, storage, trials, done, slices) -> CalibrateResult:
-    rows = [(t.number, trial_kind(t), t.values[0] if t.values else None, dict(t.params))
-            for t in trials]
+    rows = [
+        (t.number, trial_kind(t), t.values[0] if t.values else None, dict(t.params))
+        for t in trials
+    ]
     best_number, best_value, _ = min(done, key=lambda row: row[1])
     # Every point evaluated: the trials, and the slices.
     points = [(n, v, p) for n, v, p in done]
@@ -355,15 +447,29 @@ def _result(spec, study, storage, trials, done, slices) -> CalibrateResult:
     if points[top][0] is None:
         k = next(p["pass"] for p in slices if p["params"] is best)
         best_from = f"the slices through trial {best_number} (pass {k})"
-    unknowns = [spread(u, best[u.path], [p[u.path] for p in close], base_value(spec, u.path))
-                for u in spec.unknowns]
+    unknowns = [
+        spread(u, best[u.path], [p[u.path] for p in close], base_value(spec, u.path))
+        for u in spec.unknowns
+    ]
     if len(close) < MIN_NEAR:
         for u in unknowns:
             u.status = "unresolved"
-    return CalibrateResult(spec, storage, study.study_name, rows, best_number, best_from,
-                           {u.path: float(best[u.path]) for u in spec.unknowns},
-                           points[top][1], best_value, threshold, near, list(slices), unknowns,
-                           trial_counts(trials))
+    return CalibrateResult(
+        spec,
+        storage,
+        study.study_name,
+        rows,
+        best_number,
+        best_from,
+        {u.path: float(best[u.path]) for u in spec.unknowns},
+        points[top][1],
+        best_value,
+        threshold,
+        near,
+        list(slices),
+        unknowns,
+        trial_counts(trials),
+    )
 
 
 def near_best(done, tolerance: float):
@@ -382,7 +488,7 @@ def spread(unknown: Unknown, best: float, values, base) -> UnknownResult:
     if unknown.width(low, high) >= UNIDENTIFIED_SHARE or (lower and upper):
         status = "not identified"
     elif lower:
-        status = "bounded above"     # the low end of the range is as good: only an upper bound
+        status = "bounded above"  # the low end of the range is as good: only an upper bound
     elif upper:
         status = "bounded below"
     else:
@@ -394,6 +500,7 @@ def base_value(spec: CalibrateSpec, path: str):
     """The value `path` has in the first fitted case as it is (None where it has none,
     such as the actuator limits of a case without any)."""
     from ...plant.model import ArmSpec
+
     scenario = spec.scenarios[spec.cases(spec.fit)[0]]
     keys = parse_path(path)
     value = scenario
@@ -419,8 +526,10 @@ def _faithful(spec: CalibrateSpec, result: CalibrateResult, pool) -> None:
     cases = spec.cases(cells)
     methods = {c: tuple(spec.methods(cells, c)) for c in cases}
     scenarios = tuple(spec.scenarios[c] for c in cases)
-    tasks = {label: Task(values, scenarios, methods, (), label)
-             for label, values in (("before", {}), ("after", result.values))}
+    tasks = {
+        label: Task(values, scenarios, methods, (), label)
+        for label, values in (("before", {}), ("after", result.values))
+    }
     for label, out in run_all(pool, evaluate, tasks).items():
         if out["status"] == "complete":
             result.faithful[label] = out["metrics"]

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-KEY = "torque_j"        # Optuna constraint keys: torque_j1, torque_j2, ...
+KEY = "torque_j"  # Optuna constraint keys: torque_j1, torque_j2, ...
 
 
 def torque_constraint(parts, limits) -> dict:
@@ -42,11 +42,23 @@ def torque_constraint(parts, limits) -> dict:
         j = int(np.argmax(c))
         if worst is None or c[j] > worst[0]:
             k = int(np.argmax(np.abs(part.tau[:, j])))
-            worst = (float(c[j]), float(peak[j]), float(limit[j]), j + 1, float(part.t[k]),
-                     part.scenario.name)
+            worst = (
+                float(c[j]),
+                float(peak[j]),
+                float(limit[j]),
+                j + 1,
+                float(part.t[k]),
+                part.scenario.name,
+            )
     _, peak, limit, joint, t, scenario = worst
-    return {"values": [float(v) for v in values], "peak": peak, "limit": limit,
-            "joint": joint, "t": t, "scenario": scenario}
+    return {
+        "values": [float(v) for v in values],
+        "peak": peak,
+        "limit": limit,
+        "joint": joint,
+        "t": t,
+        "scenario": scenario,
+    }
 
 
 def failed_constraint(n: int) -> dict:
@@ -82,8 +94,10 @@ def describe(constraint) -> str:
     ratio = worst + 1.0
     if worst <= 0.0:
         return f"feasible ({ratio:.3g} x limit)"
-    return (f"**{ratio:.3g} x limit**: {constraint['peak']:.4g} > {constraint['limit']:g} N m, "
-            f"joint {constraint['joint']}, t = {constraint['t']:.3f} s")
+    return (
+        f"**{ratio:.3g} x limit**: {constraint['peak']:.4g} > {constraint['limit']:g} N m, "
+        f"joint {constraint['joint']}, t = {constraint['t']:.3f} s"
+    )
 
 
 def feasible_points(points: dict, constraints: dict) -> dict:

@@ -10,7 +10,7 @@ import numpy as np
 
 from .constraint import describe, is_feasible
 
-PAPER_ORDER = ("A5", "A4", "A3", "A2", "A1")   # best to worst by IAE, Tables 3 and 5
+PAPER_ORDER = ("A5", "A4", "A3", "A2", "A1")  # best to worst by IAE, Tables 3 and 5
 
 
 def constraint_of(r, kind: str, label: str):
@@ -33,21 +33,34 @@ def failing_cell(r, kind: str, label: str):
 
 def trial_records(r) -> list[dict]:
     """Every trial of a method with its kind, values and constraint (summary.json)."""
-    return [{"number": n, "kind": kind, "values": values, "table1": table1,
-             "constraint": r.constraints.get(n), "feasible": r.feasible(n)}
-            for n, kind, values, table1 in r.trials]
+    return [
+        {
+            "number": n,
+            "kind": kind,
+            "values": values,
+            "table1": table1,
+            "constraint": r.constraints.get(n),
+            "feasible": r.feasible(n),
+        }
+        for n, kind, values, table1 in r.trials
+    ]
 
 
 def constraint_section(result) -> list[str]:
     """The table of Table 1's and the tuned gains, train and held out, with the constraint;
     the trials' feasibility; the winner and the paper's ranking."""
     spec = result.spec
-    lines = ["## The torque constraint", "",
-             "Constraint per joint: c_j = max |u_j| / L_j - 1 over every control sample of the "
-             "run (u: the controller's command, L: the actuator limit), feasible when c_j <= 0 "
-             "on every joint. Infeasible trials keep their measured objectives; only feasible "
-             "gains are chosen; gains infeasible on a scenario fail it. Cells: "
-             + ", ".join(spec.objectives) + " (sums over the joints), faithful re-runs.", ""]
+    lines = [
+        "## The torque constraint",
+        "",
+        "Constraint per joint: c_j = max |u_j| / L_j - 1 over every control sample of the "
+        "run (u: the controller's command, L: the actuator limit), feasible when c_j <= 0 "
+        "on every joint. Infeasible trials keep their measured objectives; only feasible "
+        "gains are chosen; gains infeasible on a scenario fail it. Cells: "
+        + ", ".join(spec.objectives)
+        + " (sums over the joints), faithful re-runs.",
+        "",
+    ]
     lines += _gains_table(result) + _trials_table(result) + _verdict(result)
     return lines
 
@@ -57,8 +70,11 @@ def _gains_table(result) -> list[str]:
     kinds = [("train", ", ".join(s.name for s in spec.train))]
     if spec.validate:
         kinds.append(("validate", ", ".join(s.name for s in spec.validate) + " (held out)"))
-    head = "| method | gains | " + " | ".join(f"{where}: objectives | command / limit"
-                                              for _, where in kinds) + " |"
+    head = (
+        "| method | gains | "
+        + " | ".join(f"{where}: objectives | command / limit" for _, where in kinds)
+        + " |"
+    )
     lines = [head, "|---|---|" + "---|---|" * len(kinds)]
     for m, r in result.methods.items():
         for label in ("table1", "tuned"):
@@ -68,10 +84,13 @@ def _gains_table(result) -> list[str]:
                 continue
             cells = []
             for kind, _ in kinds:
-                values = (r.train_objective if kind == "train"
-                          else r.validate_objective).get(label)
-                cells += [" / ".join(_fmt(v) for v in values) if values else _why(r, kind, label),
-                          describe(constraint_of(r, kind, label))]
+                values = (r.train_objective if kind == "train" else r.validate_objective).get(
+                    label
+                )
+                cells += [
+                    " / ".join(_fmt(v) for v in values) if values else _why(r, kind, label),
+                    describe(constraint_of(r, kind, label)),
+                ]
             gains = "Table 1" if label == "table1" else f"tuned (trial {r.chosen_trial})"
             lines.append(f"| {m} | {gains} | " + " | ".join(cells) + " |")
     return lines + [""]
@@ -84,17 +103,22 @@ def _why(r, kind, label) -> str:
 
 
 def _trials_table(result) -> list[str]:
-    lines = ["Trials (at the trials' integration setting): how many met the constraint.", "",
-             "| method | counted | feasible | infeasible | failed runs | median command / "
-             "limit | best feasible " + result.spec.objectives[0] + " |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "Trials (at the trials' integration setting): how many met the constraint.",
+        "",
+        "| method | counted | feasible | infeasible | failed runs | median command / "
+        "limit | best feasible " + result.spec.objectives[0] + " |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for m, r in result.methods.items():
         done = [(n, v) for n, kind, v, _ in r.trials if kind == "complete"]
         ok = [v[0] for n, v in done if r.feasible(n)]
         ratios = [max(r.constraints[n]["values"]) + 1 for n, _ in done if n in r.constraints]
         median = f"{np.median(ratios):.3g}" if ratios else "n/a"
-        lines.append(f"| {m} | {r.counts['counted']} | {len(ok)} | {len(done) - len(ok)} | "
-                     f"{r.counts['failed']} | {median} | {_fmt(min(ok)) if ok else 'none'} |")
+        lines.append(
+            f"| {m} | {r.counts['counted']} | {len(ok)} | {len(done) - len(ok)} | "
+            f"{r.counts['failed']} | {median} | {_fmt(min(ok)) if ok else 'none'} |"
+        )
     return lines + [""]
 
 
@@ -106,20 +130,30 @@ def _verdict(result) -> list[str]:
     for label, name in (("tuned", "tuned"), ("table1", "Table 1's")):
         order = _order(result, kind, label)
         failing = [m for m in result.methods if m not in order]
-        lines.append(f"- With {name} gains, {where} order by {spec.objectives[0]}: "
-                     + (", ".join(order) or "none feasible")
-                     + (f"; failing: {', '.join(failing)}" if failing else "") + ".")
+        lines.append(
+            f"- With {name} gains, {where} order by {spec.objectives[0]}: "
+            + (", ".join(order) or "none feasible")
+            + (f"; failing: {', '.join(failing)}" if failing else "")
+            + "."
+        )
         if len(order) >= 2:
             a, b = (_objective(result.methods[m], kind, label) for m in order[:2])
-            lines.append(f"  {order[0]} wins: {spec.objectives[0]} {_fmt(a[0])} against "
-                         f"{order[1]}'s {_fmt(b[0])} ({b[0] / a[0]:.3g} x)"
-                         + "".join(f", {o} {_fmt(x)} against {_fmt(y)}"
-                                   for o, x, y in zip(spec.objectives[1:], a[1:], b[1:])) + ".")
+            lines.append(
+                f"  {order[0]} wins: {spec.objectives[0]} {_fmt(a[0])} against "
+                f"{order[1]}'s {_fmt(b[0])} ({b[0] / a[0]:.3g} x)"
+                + "".join(
+                    f", {o} {_fmt(x)} against {_fmt(y)}"
+                    for o, x, y in zip(spec.objectives[1:], a[1:], b[1:])
+                )
+                + "."
+            )
         paper = [m for m in PAPER_ORDER if m in result.methods]
         if len(paper) >= 2:
             stands = [m for m in order if m in paper] == paper
-            lines.append(f"  The paper's ranking ({', '.join(paper)}) "
-                         + ("stands." if stands else "does not stand."))
+            lines.append(
+                f"  The paper's ranking ({', '.join(paper)}) "
+                + ("stands." if stands else "does not stand.")
+            )
     return ["### Winner and the paper's ranking", ""] + lines + [""]
 
 

@@ -13,28 +13,38 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ...output.results import atomic_write_text, json_safe, safe_name
-from ...output.plotting import COLORS, save
 from ...config.scenario import PAPER_CASES, apply_overrides, to_toml
+from ...output.plotting import COLORS, save
+from ...output.results import atomic_write_text, json_safe, safe_name
 from ...runtime.progress import hide_password
-from .run import TuneResult, TuneSpec, load_spec, run_tune
 from .constraint_report import constraint_section, failing_cell, fails, trial_records
+from .run import TuneResult, TuneSpec, load_spec, run_tune
 
 
-
-def tune_command(spec_path, out=None, trials=None, jobs=1, scheduler=None, storage=None,
-                 stream=None, timeout=None) -> Path:
+def tune_command(
+    spec_path,
+    out=None,
+    trials=None,
+    jobs=1,
+    scheduler=None,
+    storage=None,
+    stream=None,
+    timeout=None,
+) -> Path:
     """Runs a tuning with progress on `stream` and writes its files; returns SUMMARY.md."""
     import optuna
 
     from ...runtime.progress import StudyProgress
+
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     spec = load_spec(spec_path)
     out = Path(out or f"results/tune/{spec.name}")
 
     def header(event):
-        return (f"{len(spec.methods)} methods x {event['total'] // len(spec.methods)} "
-                f"trials, {event['done']} already done")
+        return (
+            f"{len(spec.methods)} methods x {event['total'] // len(spec.methods)} "
+            f"trials, {event['done']} already done"
+        )
 
     def describe(event):
         values = ", ".join(f"{k}={v:.4g}" for k, v in zip(spec.objectives, event["values"] or []))
@@ -59,7 +69,9 @@ def write_outputs(result: TuneResult, out) -> Path:
             figure = out / "figures" / f"pareto_{method_file_name(m)}.png"
             figures.append(_save(pareto_figure(spec, r), figure, out))
     figures.append(_save(history_figure(result), out / "figures" / "history.png", out))
-    atomic_write_text(out / "summary.json", json.dumps(json_safe(_record(result)), indent=1) + "\n")
+    atomic_write_text(
+        out / "summary.json", json.dumps(json_safe(_record(result)), indent=1) + "\n"
+    )
     # The storage as the user would type it from here (the default one is absolute).
     shown = hide_password(result.storage).replace(str(out.resolve()), str(out))
     return atomic_write_text(out / "SUMMARY.md", summary(result, figures, shown))
@@ -68,44 +80,69 @@ def write_outputs(result: TuneResult, out) -> Path:
 def _record(result: TuneResult) -> dict:
     """SUMMARY.md's numbers as data."""
     spec = result.spec
-    return {"name": spec.name, "objectives": list(spec.objectives),
-            "train": [s.name for s in spec.train], "validate": [s.name for s in spec.validate],
-            "duration": spec.duration, "wall": result.wall, "trials_run": result.ran,
-            "preset": spec.preset, "torque_constraint": spec.torque_constraint,
-            "methods": {m: {"counts": r.counts, "table1_trial": r.table1_trial,
-                            "chosen_trial": r.chosen_trial, "improved": r.improved,
-                            "table1": r.table1, "chosen": r.chosen,
-                            "candidates": r.candidates,
-                            "train_objective": r.train_objective,
-                            "validate_objective": r.validate_objective,
-                            "train": r.train, "validate": r.validate,
-                            "train_constraint": r.train_constraint,
-                            "validate_constraint": r.validate_constraint,
-                            "trials": trial_records(r)}
-                        for m, r in result.methods.items()}}
+    return {
+        "name": spec.name,
+        "objectives": list(spec.objectives),
+        "train": [s.name for s in spec.train],
+        "validate": [s.name for s in spec.validate],
+        "duration": spec.duration,
+        "wall": result.wall,
+        "trials_run": result.ran,
+        "preset": spec.preset,
+        "torque_constraint": spec.torque_constraint,
+        "methods": {
+            m: {
+                "counts": r.counts,
+                "table1_trial": r.table1_trial,
+                "chosen_trial": r.chosen_trial,
+                "improved": r.improved,
+                "table1": r.table1,
+                "chosen": r.chosen,
+                "candidates": r.candidates,
+                "train_objective": r.train_objective,
+                "validate_objective": r.validate_objective,
+                "train": r.train,
+                "validate": r.validate,
+                "train_constraint": r.train_constraint,
+                "validate_constraint": r.validate_constraint,
+                "trials": trial_records(r),
+            }
+            for m, r in result.methods.items()
+        },
+    }
 
 
 # --- best/<method>.toml -----------------------------------------------------------------
+
 
 def best_toml(spec: TuneSpec, r) -> str:
     """A scenario file `fara-drake run --case FILE --controller METHOD` accepts: the first
     train scenario (as `base = "<case>"` for a paper case) with the chosen gains."""
     scenario = spec.train[0]
     source = spec.sources[scenario.name]
-    objective = ", ".join(f"{k} = {v:.6g}" for k, v in
-                          zip(spec.objectives, r.train_objective.get("tuned", [])))
-    what = (f"trial {r.chosen_trial} of study {r.study_name!r}" if r.improved
-            else "Table 1's gains: no trial beat them")
-    head = [f"# fara-drake tune, spec {spec.name!r}, method {r.method}: {what}.",
-            f"# Faithful objectives on {scenario.name} (sum over joints): {objective}."]
+    objective = ", ".join(
+        f"{k} = {v:.6g}" for k, v in zip(spec.objectives, r.train_objective.get("tuned", []))
+    )
+    what = (
+        f"trial {r.chosen_trial} of study {r.study_name!r}"
+        if r.improved
+        else "Table 1's gains: no trial beat them"
+    )
+    head = [
+        f"# fara-drake tune, spec {spec.name!r}, method {r.method}: {what}.",
+        f"# Faithful objectives on {scenario.name} (sum over joints): {objective}.",
+    ]
     params = {k: _toml_number(v) for k, v in r.chosen.items()}
     if source in PAPER_CASES and not spec.preset:  # a preset's tables: the whole scenario
-        lines = head + [f"base = {json.dumps(source)}",
-                        f"name = {json.dumps(f'{scenario.name}-{r.method}-tuned')}"]
+        lines = head + [
+            f"base = {json.dumps(source)}",
+            f"name = {json.dumps(f'{scenario.name}-{r.method}-tuned')}",
+        ]
         if spec.duration is not None:
             lines.append(f"duration = {float(spec.duration)!r}")
-        lines += ["", f"[params.{toml_key(r.method)}]"] + [f"{toml_key(k)} = {v}"
-                                                           for k, v in params.items()]
+        lines += ["", f"[params.{toml_key(r.method)}]"] + [
+            f"{toml_key(k)} = {v}" for k, v in params.items()
+        ]
         return "\n".join(lines) + "\n"
     tuned = apply_overrides(scenario, {f'params."{r.method}".{k}': v for k, v in r.chosen.items()})
     return "\n".join(head) + "\n" + to_toml(tuned)
@@ -141,6 +178,7 @@ def _toml_number(value) -> str:
 
 # --- figures ----------------------------------------------------------------------------
 
+
 def _color(method: str, methods) -> str:
     return COLORS.get(method, f"C{list(methods).index(method) % 10}")
 
@@ -160,8 +198,15 @@ def pareto_figure(spec: TuneSpec, r) -> Figure:
     bad = {n: v for n, v in done.items() if not r.feasible(n)}
     if bad:
         xy = np.array(list(bad.values()))[:, :2]
-        ax.scatter(xy[:, 0], xy[:, 1], s=12, marker="x", color="tab:red", lw=0.8,
-                   label=f"infeasible: command beyond the limit ({len(bad)})")
+        ax.scatter(
+            xy[:, 0],
+            xy[:, 1],
+            s=12,
+            marker="x",
+            color="tab:red",
+            lw=0.8,
+            label=f"infeasible: command beyond the limit ({len(bad)})",
+        )
     if len(done) > len(bad):
         xy = np.array([v for n, v in done.items() if n not in bad])[:, :2]
         ax.scatter(xy[:, 0], xy[:, 1], s=10, color="0.6", label=f"trials ({len(xy)})")
@@ -171,12 +216,22 @@ def pareto_figure(spec: TuneSpec, r) -> Figure:
     if r.table1_trial in done:
         ax.plot(*done[r.table1_trial][:2], "k*", ms=14, label="Table 1")
     if r.improved and r.chosen_trial in done:
-        ax.plot(*done[r.chosen_trial][:2], "o", ms=12, mfc="none", mec="k", mew=1.5,
-                label=f"chosen (trial {r.chosen_trial})")
+        ax.plot(
+            *done[r.chosen_trial][:2],
+            "o",
+            ms=12,
+            mfc="none",
+            mec="k",
+            mew=1.5,
+            label=f"chosen (trial {r.chosen_trial})",
+        )
     _log_axes(ax, done)
-    ax.set(xlabel=f"{spec.objectives[0]} (sum over joints)",
-           ylabel=f"{spec.objectives[1]} (sum over joints)",
-           title=f"{r.method}: {len(done)} completed trials on {', '.join(s.name for s in spec.train)}")
+    ax.set(
+        xlabel=f"{spec.objectives[0]} (sum over joints)",
+        ylabel=f"{spec.objectives[1]} (sum over joints)",
+        title=f"{r.method}: {len(done)} completed trials on "
+        f"{', '.join(s.name for s in spec.train)}",
+    )
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return fig
@@ -213,37 +268,52 @@ def history_figure(result: TuneResult) -> Figure:
         ax.set_ylabel(f"{spec.objectives[i]} / Table 1's")
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8, ncol=len(spec.methods))
-    axes[0].set_title("Optimisation history: each completed trial (dots) and the best so far "
-                      "(line)", fontsize=9)
+    axes[0].set_title(
+        "Optimisation history: each completed trial (dots) and the best so far (line)", fontsize=9
+    )
     axes[-1].set_xlabel("completed trial")
     return fig
 
 
 # --- SUMMARY.md -------------------------------------------------------------------------
 
+
 def summary(result: TuneResult, figures, storage: str) -> str:
     spec = result.spec
     train = ", ".join(s.name for s in spec.train)
     validate = ", ".join(s.name for s in spec.validate) or "none"
-    lines = [f"# Tuning: {spec.name}", "",
-             f"{len(spec.methods)} methods, {_budget(result)} counted trials each "
-             f"({spec.sampler}, seed {spec.seed}, pruner {spec.pruner}); objectives "
-             f"{', '.join(spec.objectives)}, each the sum over joints, averaged over the train "
-             f"scenarios; train {train}, validate (held out) {validate}; horizon "
-             + (f"{spec.duration:g} s." if spec.duration else "each scenario's own.")
-             + (f" Every train and validate run has the {spec.preset} preset's actuators and "
-                f"sensors." if spec.preset else "")
-             + (" The torque limit is a constraint (`torque_constraint`): see below."
-                if spec.torque_constraint else ""),
-             "",
-             ("Trials ran on RK5 at one fixed step per control period (`fast_trials`); every "
-              "number below comes from a faithful re-run on each scenario's own integrator."
-              if spec.fast_trials else "Trials ran on each scenario's own integrator."),
-             "",
-             f"Storage `{storage}` (studies `{spec.name}-<method>`). This invocation "
-             f"ran {result.ran} trials in {result.wall:.1f} s; all trials so far took "
-             f"{sum(r.counts['worker_time'] for r in result.methods.values()):.0f} s of "
-             f"worker time.", ""]
+    lines = [
+        f"# Tuning: {spec.name}",
+        "",
+        f"{len(spec.methods)} methods, {_budget(result)} counted trials each "
+        f"({spec.sampler}, seed {spec.seed}, pruner {spec.pruner}); objectives "
+        f"{', '.join(spec.objectives)}, each the sum over joints, averaged over the train "
+        f"scenarios; train {train}, validate (held out) {validate}; horizon "
+        + (f"{spec.duration:g} s." if spec.duration else "each scenario's own.")
+        + (
+            f" Every train and validate run has the {spec.preset} preset's actuators and sensors."
+            if spec.preset
+            else ""
+        )
+        + (
+            " The torque limit is a constraint (`torque_constraint`): see below."
+            if spec.torque_constraint
+            else ""
+        ),
+        "",
+        (
+            "Trials ran on RK5 at one fixed step per control period (`fast_trials`); every "
+            "number below comes from a faithful re-run on each scenario's own integrator."
+            if spec.fast_trials
+            else "Trials ran on each scenario's own integrator."
+        ),
+        "",
+        f"Storage `{storage}` (studies `{spec.name}-<method>`). This invocation "
+        f"ran {result.ran} trials in {result.wall:.1f} s; all trials so far took "
+        f"{sum(r.counts['worker_time'] for r in result.methods.values()):.0f} s of "
+        f"worker time.",
+        "",
+    ]
     lines += _trials_table(result)
     if spec.torque_constraint:
         lines += constraint_section(result)
@@ -252,16 +322,35 @@ def summary(result: TuneResult, figures, storage: str) -> str:
     for kind, scenarios in (("train", spec.train), ("validate", spec.validate)):
         for s in scenarios:
             lines += _metrics_table(result, kind, s.name)
-    lines += ["## Figures", "", "The figures show the trials' own values"
-              + (" (at the trials' cheaper integration setting)." if spec.fast_trials else ".")
-              + (" Pareto fronts: one per method, Table 1 starred, the chosen point ringed."
-                 if spec.multi else " One objective: no Pareto front; the history shows the "
-                 "search."), ""] + [f"![{Path(f).stem}]({f})" for f in figures] + [""]
-    lines += ["## Inspecting the studies", "", "```python", "import optuna",
-              f"study = optuna.load_study(study_name=\"{spec.name}-A5\", "
-              f"storage=\"{storage}\")", "print(study.trials_dataframe())", "```",
-              "", "Trial attributes: `overrides` (the gains run), `failure` (why a run failed), "
-              "`invalid` (a sample that broke a parameter rule; not counted), `table1`.", ""]
+    lines += (
+        [
+            "## Figures",
+            "",
+            "The figures show the trials' own values"
+            + (" (at the trials' cheaper integration setting)." if spec.fast_trials else ".")
+            + (
+                " Pareto fronts: one per method, Table 1 starred, the chosen point ringed."
+                if spec.multi
+                else " One objective: no Pareto front; the history shows the search."
+            ),
+            "",
+        ]
+        + [f"![{Path(f).stem}]({f})" for f in figures]
+        + [""]
+    )
+    lines += [
+        "## Inspecting the studies",
+        "",
+        "```python",
+        "import optuna",
+        f'study = optuna.load_study(study_name="{spec.name}-A5", storage="{storage}")',
+        "print(study.trials_dataframe())",
+        "```",
+        "",
+        "Trial attributes: `overrides` (the gains run), `failure` (why a run failed), "
+        "`invalid` (a sample that broke a parameter rule; not counted), `table1`.",
+        "",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -271,14 +360,26 @@ def _budget(result) -> str:
 
 
 def _trials_table(result) -> list[str]:
-    lines = ["## Trials", "", "| method | counted | complete | pruned | failed runs | "
-             "invalid samples (not counted) | chosen |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "## Trials",
+        "",
+        "| method | counted | complete | pruned | failed runs | "
+        "invalid samples (not counted) | chosen |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for m, r in result.methods.items():
         c = r.counts
-        chosen = (f"trial {r.chosen_trial}" if r.improved else
-                  "Table 1 (no trial beat it)" if r.chosen_trial is not None else "none")
-        lines.append(f"| {m} | {c['counted']} | {c['complete']} | {c['pruned']} | "
-                     f"{c['failed']} | {c['invalid']} | {chosen} |")
+        chosen = (
+            f"trial {r.chosen_trial}"
+            if r.improved
+            else "Table 1 (no trial beat it)"
+            if r.chosen_trial is not None
+            else "none"
+        )
+        lines.append(
+            f"| {m} | {c['counted']} | {c['complete']} | {c['pruned']} | "
+            f"{c['failed']} | {c['invalid']} | {chosen} |"
+        )
     return lines + [""]
 
 
@@ -286,33 +387,58 @@ def _answer(result) -> list[str]:
     spec = result.spec
     kind = "validate" if spec.validate else "train"
     where = ", ".join(s.name for s in (spec.validate or spec.train))
-    rows = [(m, _objectives(r, kind, "tuned"), _objectives(r, kind, "table1"))
-            for m, r in result.methods.items()]
+    rows = [
+        (m, _objectives(r, kind, "tuned"), _objectives(r, kind, "table1"))
+        for m, r in result.methods.items()
+    ]
     ranked = sorted(rows, key=lambda row: _key(row[1]))
     base_rank = _ranks({m: base for m, _, base in rows})
     train_rank = _ranks({m: _objectives(r, "train", "tuned") for m, r in result.methods.items()})
-    lines = [f"## The answer: ranking on {'the held-out' if spec.validate else 'the train'} "
-             f"scenario{'s' if ',' in where else ''} {where}", "",
-             f"Every method had the same budget; ranked by {spec.objectives[0]} with the chosen "
-             f"gains, beside the rank the same methods get with Table 1's gains"
-             + (" and the tuned gains' rank on train" if spec.validate else "")
-             + ". Tuned gains that fail on a scenario (diverge, or exceed the torque limit) "
-             "rank last" + ("; gains that break the torque constraint show their measured "
-                            "objectives in brackets" if spec.torque_constraint else "") + ".", "",
-             "| rank | method | " + " | ".join(f"{o} tuned" for o in spec.objectives)
-             + " | " + " | ".join(f"{o} Table 1" for o in spec.objectives)
-             + " | rank with Table 1 |" + (" rank on train, tuned |" if spec.validate else ""),
-             "|---" * (3 + 2 * len(spec.objectives) + bool(spec.validate)) + "|"]
+    lines = [
+        f"## The answer: ranking on {'the held-out' if spec.validate else 'the train'} "
+        f"scenario{'s' if ',' in where else ''} {where}",
+        "",
+        f"Every method had the same budget; ranked by {spec.objectives[0]} with the chosen "
+        f"gains, beside the rank the same methods get with Table 1's gains"
+        + (" and the tuned gains' rank on train" if spec.validate else "")
+        + ". Tuned gains that fail on a scenario (diverge, or exceed the torque limit) "
+        "rank last"
+        + (
+            "; gains that break the torque constraint show their measured objectives in brackets"
+            if spec.torque_constraint
+            else ""
+        )
+        + ".",
+        "",
+        "| rank | method | "
+        + " | ".join(f"{o} tuned" for o in spec.objectives)
+        + " | "
+        + " | ".join(f"{o} Table 1" for o in spec.objectives)
+        + " | rank with Table 1 |"
+        + (" rank on train, tuned |" if spec.validate else ""),
+        "|---" * (3 + 2 * len(spec.objectives) + bool(spec.validate)) + "|",
+    ]
     for i, (m, tuned, base) in enumerate(ranked):
         r = result.methods[m]
-        lines.append(f"| {i + 1} | {m} | " + _cells(r, kind, "tuned", tuned, spec)
-                     + " | " + _cells(r, kind, "table1", base, spec) + f" | {base_rank[m]} |"
-                     + (f" {train_rank[m]} |" if spec.validate else ""))
+        lines.append(
+            f"| {i + 1} | {m} | "
+            + _cells(r, kind, "tuned", tuned, spec)
+            + " | "
+            + _cells(r, kind, "table1", base, spec)
+            + f" | {base_rank[m]} |"
+            + (f" {train_rank[m]} |" if spec.validate else "")
+        )
     if spec.validate:
-        lines += ["", "Carry-over to the held-out scenarios: tuned / Table 1 per objective, on "
-                  "train and held out (below 1: better than Table 1).", "",
-                  "| method | " + " | ".join(f"{o} train | {o} held out" for o in spec.objectives)
-                  + " |", "|---" * (1 + 2 * len(spec.objectives)) + "|"]
+        lines += [
+            "",
+            "Carry-over to the held-out scenarios: tuned / Table 1 per objective, on "
+            "train and held out (below 1: better than Table 1).",
+            "",
+            "| method | "
+            + " | ".join(f"{o} train | {o} held out" for o in spec.objectives)
+            + " |",
+            "|---" * (1 + 2 * len(spec.objectives)) + "|",
+        ]
         for m, r in result.methods.items():
             cells = []
             for i in range(len(spec.objectives)):
@@ -323,8 +449,9 @@ def _answer(result) -> list[str]:
 
 def _ranks(values: dict) -> dict:
     order = sorted(values, key=lambda m: _key(values[m]))
-    return {m: (i + 1 if values[m] is not None else f"{i + 1} (failed)")
-            for i, m in enumerate(order)}
+    return {
+        m: (i + 1 if values[m] is not None else f"{i + 1} (failed)") for i, m in enumerate(order)
+    }
 
 
 def _cells(r, kind, label, values, spec) -> str:
@@ -335,8 +462,9 @@ def _cells(r, kind, label, values, spec) -> str:
     text = failing_cell(r, kind, label)
     if text is not None:  # it ran: its measured objectives, in brackets
         measured = (r.train_objective if kind == "train" else r.validate_objective)[label]
-        return " | ".join(f"{text}; ({_fmt(x)})" if i == 0 else f"({_fmt(x)})"
-                          for i, x in enumerate(measured))
+        return " | ".join(
+            f"{text}; ({_fmt(x)})" if i == 0 else f"({_fmt(x)})" for i, x in enumerate(measured)
+        )
     text = f"failed: {why.split(':')[0]}" if why else "n/a"
     return " | ".join([text] + ["n/a"] * (len(spec.objectives) - 1))
 
@@ -366,12 +494,17 @@ def _gains(result) -> list[str]:
     lines = ["## Gains: Table 1 beside the tuned ones", ""]
     for m, r in result.methods.items():
         ranges = {d.name: d for d in r.space.dimensions}
-        lines += [f"### {m}" + ("" if r.improved else " (Table 1 kept)"), "",
-                  "| parameter | Table 1 | tuned | searched |", "|---|---|---|---|"]
+        lines += [
+            f"### {m}" + ("" if r.improved else " (Table 1 kept)"),
+            "",
+            "| parameter | Table 1 | tuned | searched |",
+            "|---|---|---|---|",
+        ]
         for key, value in r.table1.items():
             searched = _searched(key, value, ranges, r.space.fixed)
-            lines.append(f"| {key} | {_show(value)} | {_show(r.chosen.get(key, value))} | "
-                         f"{searched} |")
+            lines.append(
+                f"| {key} | {_show(value)} | {_show(r.chosen.get(key, value))} | {searched} |"
+            )
         lines.append("")
     return lines
 
@@ -402,9 +535,14 @@ def _fmt(x) -> str:
 
 def _metrics_table(result, kind, name) -> list[str]:
     keys = ("rmse", "iae", "chattering", "convergence_time", "max_abs_torque")
-    lines = [f"## Metrics on {name} ({'train' if kind == 'train' else 'held out'}), faithful", "",
-             "Per joint (1 / 2 / 3 ...); the objectives are the sums.", "",
-             "| method | gains | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+    lines = [
+        f"## Metrics on {name} ({'train' if kind == 'train' else 'held out'}), faithful",
+        "",
+        "Per joint (1 / 2 / 3 ...); the objectives are the sums.",
+        "",
+        "| method | gains | " + " | ".join(keys) + " |",
+        "|---|---|" + "---|" * len(keys),
+    ]
     for m, r in result.methods.items():
         runs = r.train if kind == "train" else r.validate
         for label in ("table1", "tuned"):
@@ -414,9 +552,11 @@ def _metrics_table(result, kind, name) -> list[str]:
             gains = "Table 1" if label == "table1" else "tuned"
             if not isinstance(metrics, dict):
                 why = runs.get(label, {}).get("failed", "not run")
-                lines.append(f"| {m} | {gains} | " + f"failed: {why} |"
-                             + " |" * (len(keys) - 1))
+                lines.append(f"| {m} | {gains} | " + f"failed: {why} |" + " |" * (len(keys) - 1))
                 continue
-            lines.append(f"| {m} | {gains} | " + " | ".join(
-                " / ".join(_fmt(x) for x in metrics[k]) for k in keys) + " |")
+            lines.append(
+                f"| {m} | {gains} | "
+                + " | ".join(" / ".join(_fmt(x) for x in metrics[k]) for k in keys)
+                + " |"
+            )
     return lines + [""]

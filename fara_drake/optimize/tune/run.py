@@ -104,32 +104,81 @@ from pathlib import Path
 
 import numpy as np
 
-from ...sim import metrics as metrics_lib
-from ...controllers import PAPER_METHODS, get_method
 from ...config.scenario import Scenario
-from ..spec_checks import (is_number, names, read_spec, scenario_digest, scenarios,
-                           unknown_fields, whole, with_preset)
+from ...controllers import PAPER_METHODS, get_method
+from ...sim import metrics as metrics_lib
+from ..spec_checks import (
+    is_number,
+    names,
+    read_spec,
+    scenario_digest,
+    scenarios,
+    unknown_fields,
+    whole,
+    with_preset,
+)
+from ..trials import (
+    StudyState,
+    default_storage,
+    make_sampler,
+    open_study,
+    run_all,
+    run_trials,
+    study_session,
+    trial_counts,
+    trial_kind,
+)
+from .constraint import (
+    failed_constraint,
+    feasible_points,
+    is_feasible,
+    stored_constraint,
+    tell_constraint,
+)
 from .space import Space, TuneError, build_space, with_gains
-from ..trials import (StudyState, default_storage, make_sampler, open_study, study_session,
-                     run_all, run_trials, trial_counts, trial_kind)
-from .constraint import (failed_constraint, feasible_points, is_feasible, stored_constraint,
-                         tell_constraint)
 from .trial import Task, evaluate, fast
 
 OBJECTIVES = ("rmse", "iae", "chattering", "convergence_time", "max_abs_torque")
 SAMPLERS = {1: ("tpe", "cmaes"), 2: ("nsga2", "tpe")}
 PRUNERS = ("median", "percentile", "none")
-SPEC_KEYS = {"name", "methods", "trials", "objectives", "train", "validate", "duration", "seed",
-             "sampler", "population", "pruner", "prune_at", "fast_trials", "torque_limit",
-             "space", "preset", "torque_constraint"}
-CANDIDATES = 3          # best trials re-run faithfully beside Table 1
-MAX_INVALID = 200       # invalid samples in a row before giving up on a space
+SPEC_KEYS = {
+    "name",
+    "methods",
+    "trials",
+    "objectives",
+    "train",
+    "validate",
+    "duration",
+    "seed",
+    "sampler",
+    "population",
+    "pruner",
+    "prune_at",
+    "fast_trials",
+    "torque_limit",
+    "space",
+    "preset",
+    "torque_constraint",
+}
+CANDIDATES = 3  # best trials re-run faithfully beside Table 1
+MAX_INVALID = 200  # invalid samples in a row before giving up on a space
 
-__all__ = ["TuneError", "TuneSpec", "TuneResult", "MethodResult", "load_spec", "spec_from_dict",
-           "run_tune", "choose", "candidates", "default_storage"]
+__all__ = [
+    "TuneError",
+    "TuneSpec",
+    "TuneResult",
+    "MethodResult",
+    "load_spec",
+    "spec_from_dict",
+    "run_tune",
+    "choose",
+    "candidates",
+    "default_storage",
+]
 
 
 # --- the spec ---------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class TuneSpec:
@@ -137,10 +186,10 @@ class TuneSpec:
     methods: tuple[str, ...]
     trials: int
     objectives: tuple[str, ...]
-    train: tuple[Scenario, ...]        # as run faithfully (the spec's duration applied)
+    train: tuple[Scenario, ...]  # as run faithfully (the spec's duration applied)
     validate: tuple[Scenario, ...]
-    sources: dict                      # scenario name -> paper case name or absolute TOML path
-    spaces: dict                       # method -> Space
+    sources: dict  # scenario name -> paper case name or absolute TOML path
+    spaces: dict  # method -> Space
     duration: float | None = None
     seed: int = 0
     sampler: str = "tpe"
@@ -160,20 +209,39 @@ class TuneSpec:
         """What a resumed study must share with the spec (the budget may change): every
         field that changes what a trial is, with the train scenarios by content (a file
         edited between two runs is another scenario) and the sampler's seed."""
-        extra = {k: v for k, v in (("preset", self.preset),
-                                   ("torque_constraint", self.torque_constraint)) if v}
-        return json.loads(json.dumps({**extra,
-            "objectives": self.objectives, "train": [self.sources[s.name] for s in self.train],
-            "train_content": [scenario_digest(s) for s in self.train], "seed": self.seed,
-            "duration": self.duration, "fast_trials": self.fast_trials,
-            "prune_at": self.prune_at, "pruner": self.pruner, "sampler": self.sampler,
-            "population": self.population, "torque_limit": self.torque_limit,
-            "spaces": {m: [dataclasses.asdict(d) for d in s.dimensions] + [s.fixed]
-                       for m, s in self.spaces.items()}}))
+        extra = {
+            k: v
+            for k, v in (("preset", self.preset), ("torque_constraint", self.torque_constraint))
+            if v
+        }
+        return json.loads(
+            json.dumps(
+                {
+                    **extra,
+                    "objectives": self.objectives,
+                    "train": [self.sources[s.name] for s in self.train],
+                    "train_content": [scenario_digest(s) for s in self.train],
+                    "seed": self.seed,
+                    "duration": self.duration,
+                    "fast_trials": self.fast_trials,
+                    "prune_at": self.prune_at,
+                    "pruner": self.pruner,
+                    "sampler": self.sampler,
+                    "population": self.population,
+                    "torque_limit": self.torque_limit,
+                    "spaces": {
+                        m: [dataclasses.asdict(d) for d in s.dimensions] + [s.fixed]
+                        for m, s in self.spaces.items()
+                    },
+                }
+            )
+        )
 
 
 def load_spec(path) -> TuneSpec:
-    return spec_from_dict(read_spec(path, "tuning spec", TuneError), Path(path).parent, source=str(path))
+    return spec_from_dict(
+        read_spec(path, "tuning spec", TuneError), Path(path).parent, source=str(path)
+    )
 
 
 def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -> TuneSpec:
@@ -186,8 +254,10 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
         except ValueError as err:
             raise TuneError(f"{where('methods')}: {err}") from None
         if method.params is None:
-            raise TuneError(f"{where('methods')}: {m!r} takes no parameters (its factory has no "
-                            f"`params` attribute), so it has nothing to tune")
+            raise TuneError(
+                f"{where('methods')}: {m!r} takes no parameters (its factory has no "
+                f"`params` attribute), so it has nothing to tune"
+            )
     objectives = _names(data.get("objectives", ["iae"]), where("objectives"))
     for o in objectives:
         if o not in OBJECTIVES:
@@ -197,11 +267,19 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     population = _whole(data.get("population", 20), where("population"), 2)
     duration = data.get("duration")
     if duration is not None and not (_number(duration) and duration > metrics_lib.RMSE_START):
-        raise TuneError(f"{where('duration')} = {duration!r}: must be a number of seconds above "
-                        f"{metrics_lib.RMSE_START:g} (where the RMSE and chattering windows start)")
+        raise TuneError(
+            f"{where('duration')} = {duration!r}: must be a number of seconds above "
+            f"{metrics_lib.RMSE_START:g} (where the RMSE and chattering windows start)"
+        )
     sources = {}
-    train = _scenarios(data.get("train", ["exponential"]), folder, duration, where("train"),
-                       sources, required=True)
+    train = _scenarios(
+        data.get("train", ["exponential"]),
+        folder,
+        duration,
+        where("train"),
+        sources,
+        required=True,
+    )
     validate = _scenarios(data.get("validate", []), folder, duration, where("validate"), sources)
     preset = data.get("preset")
     if preset is not None:
@@ -209,42 +287,74 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     multi = len(objectives) > 1
     sampler = data.get("sampler", SAMPLERS[2 if multi else 1][0])
     if sampler not in SAMPLERS[2 if multi else 1]:
-        raise TuneError(f"{where('sampler')} = {sampler!r}: with {len(objectives)} objective"
-                        f"{'s' if multi else ''} it must be one of {', '.join(SAMPLERS[2 if multi else 1])}")
+        raise TuneError(
+            f"{where('sampler')} = {sampler!r}: with {len(objectives)} objective"
+            f"{'s' if multi else ''} it must be one of {', '.join(SAMPLERS[2 if multi else 1])}"
+        )
     pruner = data.get("pruner", "none" if multi else "median")
     if pruner not in PRUNERS or (multi and pruner != "none"):
-        raise TuneError(f"{where('pruner')} = {pruner!r}: must be one of {', '.join(PRUNERS)}"
-                        + (" ; Optuna's pruners need a single objective, so 'none' here" if multi else ""))
+        raise TuneError(
+            f"{where('pruner')} = {pruner!r}: must be one of {', '.join(PRUNERS)}"
+            + (" ; Optuna's pruners need a single objective, so 'none' here" if multi else "")
+        )
     shortest = min(s.duration for s in train)
-    prune_at = _horizons(data.get("prune_at"), shortest, train[0].control_period, where("prune_at"))
+    prune_at = _horizons(
+        data.get("prune_at"), shortest, train[0].control_period, where("prune_at")
+    )
     fast = data.get("fast_trials", True)
     if not isinstance(fast, bool):
         raise TuneError(f"{where('fast_trials')} = {fast!r}: expected true or false")
     limit = data.get("torque_limit", [])
     limit = [limit] if _number(limit) else limit
-    if not (isinstance(limit, list) and all(_number(x) and x > 0 for x in limit)
-            and len(limit) in (0, 1, train[0].num_joints)):
-        raise TuneError(f"{where('torque_limit')} = {data.get('torque_limit')!r}: expected a "
-                        f"positive number (N m) or one per joint")
+    if not (
+        isinstance(limit, list)
+        and all(_number(x) and x > 0 for x in limit)
+        and len(limit) in (0, 1, train[0].num_joints)
+    ):
+        raise TuneError(
+            f"{where('torque_limit')} = {data.get('torque_limit')!r}: expected a "
+            f"positive number (N m) or one per joint"
+        )
     space = data.get("space", {})
     if not isinstance(space, dict) or not all(isinstance(v, dict) for v in space.values()):
         raise TuneError(f"{where('space')}: expected one table per method, e.g. [space.A5]")
     for m in space:
         if m not in methods:
-            raise TuneError(f"{where('space')}.{m}: {m!r} is not one of the methods {', '.join(methods)}")
+            raise TuneError(
+                f"{where('space')}.{m}: {m!r} is not one of the methods {', '.join(methods)}"
+            )
     constrain = data.get("torque_constraint", False)
     if not isinstance(constrain, bool) or (constrain and sampler == "cmaes"):
-        raise TuneError(f"{where('torque_constraint')} = {constrain!r}: expected true or false"
-                        + ("; the cmaes sampler ignores constraints, use tpe" if constrain
-                           is True else ""))
-    spaces = {m: build_space(m, train[0], space.get(m, {}), f"{source}: space.{m}") for m in methods}
+        raise TuneError(
+            f"{where('torque_constraint')} = {constrain!r}: expected true or false"
+            + ("; the cmaes sampler ignores constraints, use tpe" if constrain is True else "")
+        )
+    spaces = {
+        m: build_space(m, train[0], space.get(m, {}), f"{source}: space.{m}") for m in methods
+    }
     for m, s in spaces.items():
         if not s.dimensions:
             raise TuneError(f"{source}: space.{m}: every parameter is fixed; nothing to tune")
-    return TuneSpec(str(data.get("name", Path(source).stem)), tuple(methods), trials,
-                    tuple(objectives), train, validate, sources, spaces, duration, seed, sampler,
-                    population, pruner, prune_at, fast, tuple(float(x) for x in limit), preset,
-                    constrain)
+    return TuneSpec(
+        str(data.get("name", Path(source).stem)),
+        tuple(methods),
+        trials,
+        tuple(objectives),
+        train,
+        validate,
+        sources,
+        spaces,
+        duration,
+        seed,
+        sampler,
+        population,
+        pruner,
+        prune_at,
+        fast,
+        tuple(float(x) for x in limit),
+        preset,
+        constrain,
+    )
 
 
 def _number(x) -> bool:
@@ -268,12 +378,15 @@ def _horizons(value, duration, period, where):
     if value is None:
         return tuple(h for h in (0.4 * duration, 0.6 * duration, 0.8 * duration) if h >= low)
     if not (isinstance(value, list) and all(_number(h) and low <= h < duration for h in value)):
-        raise TuneError(f"{where} = {value!r}: expected horizons (s) in [{low:g}, {duration:g}) "
-                        f"(after the RMSE window opens, before the shortest train run ends)")
+        raise TuneError(
+            f"{where} = {value!r}: expected horizons (s) in [{low:g}, {duration:g}) "
+            f"(after the RMSE window opens, before the shortest train run ends)"
+        )
     return tuple(sorted(set(float(h) for h in value)))
 
 
 # --- the tuning, in the main process ----------------------------------------------------
+
 
 @dataclass
 class MethodResult:
@@ -283,21 +396,21 @@ class MethodResult:
     method: str
     study_name: str
     space: Space
-    table1: dict                     # parameter symbol -> Table 1's value
-    chosen: dict                     # parameter symbol -> chosen value (Table 1's if no better)
-    chosen_trial: int | None         # None: no trial completed
+    table1: dict  # parameter symbol -> Table 1's value
+    chosen: dict  # parameter symbol -> chosen value (Table 1's if no better)
+    chosen_trial: int | None  # None: no trial completed
     table1_trial: int | None
-    trials: list                     # [(number, kind (see _kind), values, is_table1)]
-    pareto: list                     # numbers of the Pareto-optimal trials
-    overrides: dict                  # trial number -> its parameter overrides (complete ones)
-    counts: dict                     # trials per kind (see _kind) and "counted"
+    trials: list  # [(number, kind (see _kind), values, is_table1)]
+    pareto: list  # numbers of the Pareto-optimal trials
+    overrides: dict  # trial number -> its parameter overrides (complete ones)
+    counts: dict  # trials per kind (see _kind) and "counted"
     train: dict = field(default_factory=dict)
     validate: dict = field(default_factory=dict)
     train_objective: dict = field(default_factory=dict)
     validate_objective: dict = field(default_factory=dict)
-    candidates: list = field(default_factory=list)   # [(trial number, faithful values or None)]
+    candidates: list = field(default_factory=list)  # [(trial number, faithful values or None)]
     constraints: dict = field(default_factory=dict)  # trial number -> its torque constraint
-    train_constraint: dict = field(default_factory=dict)     # label -> faithful constraint
+    train_constraint: dict = field(default_factory=dict)  # label -> faithful constraint
     validate_constraint: dict = field(default_factory=dict)
 
     @property
@@ -313,13 +426,21 @@ class MethodResult:
 class TuneResult:
     spec: TuneSpec
     storage: str
-    methods: dict                    # method -> MethodResult
-    ran: int                         # trials run by this invocation
+    methods: dict  # method -> MethodResult
+    ran: int  # trials run by this invocation
     wall: float
 
 
-def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, storage=None,
-             progress=None, timeout=None) -> TuneResult:
+def run_tune(
+    spec: TuneSpec,
+    out_dir,
+    trials=None,
+    jobs=1,
+    scheduler=None,
+    storage=None,
+    progress=None,
+    timeout=None,
+) -> TuneResult:
     """Runs every method's study to `trials` (default: the spec's) counted trials, then the
     faithful re-runs; `progress(event)` gets a dict after each trial and phase. Each trial
     has `timeout` s of wall-clock time (default: tune_trial.time_limit). The scheduler is
@@ -327,8 +448,10 @@ def run_tune(spec: TuneSpec, out_dir, trials=None, jobs=1, scheduler=None, stora
     holds the studies (optimize.storage)."""
     start = time.perf_counter()
     names = [f"{spec.name}-{m}" for m in spec.methods]
-    with study_session(out_dir, storage, "tune", names, TuneError, jobs, scheduler,
-                       timeout) as (pool, storage):
+    with study_session(out_dir, storage, "tune", names, TuneError, jobs, scheduler, timeout) as (
+        pool,
+        storage,
+    ):
         return _tune(spec, pool, storage, trials or spec.trials, progress, start)
 
 
@@ -337,13 +460,29 @@ def _tune(spec: TuneSpec, pool, storage: str, target: int, progress, start) -> T
     states = {m: _MethodState.open(spec, m, storage) for m in spec.methods}
     report = progress or (lambda event: None)
     total = target * len(spec.methods)
-    report({"kind": "start", "total": total,
-            "done": sum(min(s.counted, target) for s in states.values()), "storage": storage})
+    report(
+        {
+            "kind": "start",
+            "total": total,
+            "done": sum(min(s.counted, target) for s in states.values()),
+            "storage": storage,
+        }
+    )
+
     def trial_done(state, trial, result, done):
-        report({"kind": "trial", "method": state.method, "number": trial.number,
-                "status": result["status"], "values": result.get("values"),
-                "error": result.get("error", ""), "wall": result["wall"],
-                "done": done, "total": total})
+        report(
+            {
+                "kind": "trial",
+                "method": state.method,
+                "number": trial.number,
+                "status": result["status"],
+                "values": result.get("values"),
+                "error": result.get("error", ""),
+                "wall": result["wall"],
+                "done": done,
+                "total": total,
+            }
+        )
 
     ran = run_trials(pool, list(states.values()), target, evaluate, trial_done)
     report({"kind": "phase", "message": "faithful re-runs of Table 1's and the best gains"})
@@ -354,6 +493,7 @@ def _tune(spec: TuneSpec, pool, storage: str, target: int, progress, start) -> T
 
 def _torque_limit(spec: TuneSpec, scenario: Scenario) -> tuple[float, ...]:
     from ...plant.model import effort_limits, make_plant
+
     n = scenario.num_joints
     limit = np.asarray(effort_limits(make_plant(scenario.arm)), dtype=float)
     if scenario.perturbations.torque_limit:
@@ -378,9 +518,16 @@ class _MethodState(StudyState):
             sampler = _sampler(spec)
         except ImportError as err:
             raise TuneError(f"sampler = {spec.sampler!r}: {err} (pip install cmaes)") from None
-        study = open_study(storage, f"{spec.name}-{method}", sampler, len(spec.objectives),
-                           spec.fingerprint(), spec.spaces[method].table1(), {"table1": True},
-                           TuneError)
+        study = open_study(
+            storage,
+            f"{spec.name}-{method}",
+            sampler,
+            len(spec.objectives),
+            spec.fingerprint(),
+            spec.spaces[method].table1(),
+            {"table1": True},
+            TuneError,
+        )
         return cls(spec, method, study)
 
     def tell(self, trial, result) -> None:
@@ -394,11 +541,14 @@ class _MethodState(StudyState):
 
     def ask(self):
         from optuna.trial import TrialState
+
         for _ in range(MAX_INVALID):
             trial = self.study.ask()
             table1 = bool(trial.user_attrs.get("table1"))
-            values = {d.name: trial.suggest_float(d.name, d.low, d.high, log=d.log)
-                      for d in self.space.dimensions}
+            values = {
+                d.name: trial.suggest_float(d.name, d.low, d.high, log=d.log)
+                for d in self.space.dimensions
+            }
             overrides = self.space.overrides(values, table1)
             try:
                 for s in self.spec.train:
@@ -409,30 +559,54 @@ class _MethodState(StudyState):
                 continue
             trial.set_user_attr("overrides", _plain(overrides))
             spec = self.spec
-            return trial, Task(self.method, overrides,
-                               tuple(fast(s) if spec.fast_trials else s for s in spec.train),
-                               spec.objectives, self.limits, spec.prune_at,
-                               "none" if table1 else spec.pruner, self.snapshot(),
-                               constrain=spec.torque_constraint)
-        raise TuneError(f"space.{self.method}: {MAX_INVALID} samples in a row broke "
-                        f"{self.method}'s parameter rules; narrow the space")
+            return trial, Task(
+                self.method,
+                overrides,
+                tuple(fast(s) if spec.fast_trials else s for s in spec.train),
+                spec.objectives,
+                self.limits,
+                spec.prune_at,
+                "none" if table1 else spec.pruner,
+                self.snapshot(),
+                constrain=spec.torque_constraint,
+            )
+        raise TuneError(
+            f"space.{self.method}: {MAX_INVALID} samples in a row broke "
+            f"{self.method}'s parameter rules; narrow the space"
+        )
 
     def result(self) -> MethodResult:
         trials = self.study.get_trials(deepcopy=False)
-        rows = [(t.number, _kind(t), t.values, bool(t.user_attrs.get("table1")))
-                for t in trials]
-        table1 = next((t for t in trials if t.user_attrs.get("table1")
-                       and _kind(t) == "complete"), None)
-        pareto = [t.number for t in self.study.best_trials if _kind(t) == "complete"] if any(
-            _kind(t) == "complete" for t in trials) else []
-        overrides = {t.number: _as_overrides(t.user_attrs.get("overrides", {}))
-                     for t in trials if _kind(t) == "complete"}
-        return MethodResult(self.method, self.study.study_name, self.space,
-                            _plain(self.space.defaults), {}, None,
-                            table1.number if table1 else None, rows, pareto, overrides,
-                            trial_counts(trials), constraints={
-                                t.number: stored_constraint(t) for t in trials
-                                if stored_constraint(t) is not None})
+        rows = [(t.number, _kind(t), t.values, bool(t.user_attrs.get("table1"))) for t in trials]
+        table1 = next(
+            (t for t in trials if t.user_attrs.get("table1") and _kind(t) == "complete"), None
+        )
+        pareto = (
+            [t.number for t in self.study.best_trials if _kind(t) == "complete"]
+            if any(_kind(t) == "complete" for t in trials)
+            else []
+        )
+        overrides = {
+            t.number: _as_overrides(t.user_attrs.get("overrides", {}))
+            for t in trials
+            if _kind(t) == "complete"
+        }
+        return MethodResult(
+            self.method,
+            self.study.study_name,
+            self.space,
+            _plain(self.space.defaults),
+            {},
+            None,
+            table1.number if table1 else None,
+            rows,
+            pareto,
+            overrides,
+            trial_counts(trials),
+            constraints={
+                t.number: stored_constraint(t) for t in trials if stored_constraint(t) is not None
+            },
+        )
 
 
 _kind = trial_kind
@@ -448,6 +622,7 @@ def _sampler(spec: TuneSpec):
 
 # --- candidates, faithful re-runs and the choice ------------------------------------------
 
+
 def candidates(result: MethodResult, multi: bool) -> list[int]:
     """Trial numbers to re-run faithfully: Table 1's, then up to CANDIDATES best by the
     choice rule on the trials' own values."""
@@ -455,10 +630,13 @@ def candidates(result: MethodResult, multi: bool) -> list[int]:
     if not complete:
         return []
     base = complete.get(result.table1_trial)
-    pool = [n for n in (result.pareto if multi else complete)
-            if n != result.table1_trial and result.feasible(n)]
+    pool = [
+        n
+        for n in (result.pareto if multi else complete)
+        if n != result.table1_trial and result.feasible(n)
+    ]
     if not result.feasible(result.table1_trial):
-        base = None      # an infeasible Table 1 is no reference (it is still re-run)
+        base = None  # an infeasible Table 1 is no reference (it is still re-run)
     if multi and base is not None:
         pool = [n for n in pool if all(a <= b for a, b in zip(complete[n][1:], base[1:]))]
     pool.sort(key=lambda n: complete[n])
@@ -486,9 +664,16 @@ def _faithful(spec: TuneSpec, results: dict, pool, limits) -> None:
     tasks = {}
     for m, r in results.items():
         for n in candidates(r, spec.multi):
-            tasks[(m, n)] = Task(m, r.overrides[n], spec.train, spec.objectives,
-                                 tuple(limits[s.name] for s in spec.train), spec.prune_at,
-                                 label=f"{m} trial {n}", constrain=spec.torque_constraint)
+            tasks[(m, n)] = Task(
+                m,
+                r.overrides[n],
+                spec.train,
+                spec.objectives,
+                tuple(limits[s.name] for s in spec.train),
+                spec.prune_at,
+                label=f"{m} trial {n}",
+                constrain=spec.torque_constraint,
+            )
     done = _run_all(pool, tasks)
     validate = {}
     for m, r in results.items():
@@ -505,11 +690,15 @@ def _faithful(spec: TuneSpec, results: dict, pool, limits) -> None:
             r.train_objective[label] = done[(m, n)]["values"]
             r.train_constraint[label] = done[(m, n)].get("constraint")
             if spec.validate and not (label == "tuned" and n == r.table1_trial):
-                validate[(m, label)] = Task(m, tasks[(m, n)].overrides, spec.validate,
-                                            spec.objectives,
-                                            tuple(limits[s.name] for s in spec.validate),
-                                            label=f"{m} {label} on validate",
-                                            constrain=spec.torque_constraint)
+                validate[(m, label)] = Task(
+                    m,
+                    tasks[(m, n)].overrides,
+                    spec.validate,
+                    spec.objectives,
+                    tuple(limits[s.name] for s in spec.validate),
+                    label=f"{m} {label} on validate",
+                    constrain=spec.torque_constraint,
+                )
         overrides = tasks[(m, pick)].overrides if pick is not None else {}
         params = with_gains(spec.train[0], m, overrides).as_dict()
         r.chosen = _plain({k: params[k] for k in r.table1})

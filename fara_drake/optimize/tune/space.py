@@ -8,12 +8,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...config.scenario import Scenario, apply_overrides
 from ...controllers import get_method
 from ...controllers.params import ParameterError, show_value
 from ...errors import SweepError
-from ...config.scenario import Scenario, apply_overrides
 
-OPEN_MARGIN = 1e-3      # open ends of a uniform range are moved in by this share of it
+OPEN_MARGIN = 1e-3  # open ends of a uniform range are moved in by this share of it
 
 
 class TuneError(SweepError):
@@ -37,8 +37,8 @@ class Dimension:
 class Space:
     method: str
     dimensions: tuple[Dimension, ...]
-    defaults: dict          # symbol -> Table 1's value (a number or a tuple per joint)
-    fixed: dict             # symbol -> value, or "X[i]" -> value for one joint
+    defaults: dict  # symbol -> Table 1's value (a number or a tuple per joint)
+    fixed: dict  # symbol -> value, or "X[i]" -> value for one joint
 
     def table1(self) -> dict:
         return {d.name: d.default for d in self.dimensions}
@@ -78,20 +78,27 @@ def build_space(method: str, scenario: Scenario, table: dict, where: str) -> Spa
     """A method's space from its parameter rules, narrowed or fixed by `table` ([space.X])."""
     cls = get_method(method).params
     defaults = with_gains(scenario, method, {})
-    fields = {cls.symbol(f.name): f for f in dataclasses.fields(cls)
-              if f.metadata.get("rule") is not None and f.metadata.get("tune", True)}
+    fields = {
+        cls.symbol(f.name): f
+        for f in dataclasses.fields(cls)
+        if f.metadata.get("rule") is not None and f.metadata.get("tune", True)
+    }
     values = {s: getattr(defaults, f.name) for s, f in fields.items()}
     table = dict(table or {})
     fixed, dims = {}, []
     for key in table:
         symbol, index = _split_index(key)
         if symbol not in fields:
-            raise TuneError(f"{where}.{key}: {method} has no tunable parameter {symbol!r} "
-                            f"(tunable: {', '.join(fields)})")
-        if index is not None and not (isinstance(values[symbol], tuple)
-                                      and index < len(values[symbol])):
-            raise TuneError(f"{where}.{key}: {symbol} is not a per-joint parameter with a "
-                            f"joint {index}")
+            raise TuneError(
+                f"{where}.{key}: {method} has no tunable parameter {symbol!r} "
+                f"(tunable: {', '.join(fields)})"
+            )
+        if index is not None and not (
+            isinstance(values[symbol], tuple) and index < len(values[symbol])
+        ):
+            raise TuneError(
+                f"{where}.{key}: {symbol} is not a per-joint parameter with a joint {index}"
+            )
     for key, entry in table.items():
         symbol, index = _split_index(key)
         fix = entry.get("fix") if isinstance(entry, dict) else None
@@ -104,8 +111,16 @@ def build_space(method: str, scenario: Scenario, table: dict, where: str) -> Spa
         for index, d in elements:
             name = symbol if index is None else f"{symbol}[{index}]"
             entry = table.get(name, table.get(symbol))  # "X[i]" wins over "X"
-            dim = _dimension(name, symbol, index, d, f.metadata["rule"], entry,
-                             f"{where}.{name if name in table else symbol}", cls)
+            dim = _dimension(
+                name,
+                symbol,
+                index,
+                d,
+                f.metadata["rule"],
+                entry,
+                f"{where}.{name if name in table else symbol}",
+                cls,
+            )
             if isinstance(dim, Dimension):
                 dims.append(dim)
             elif dim is not None:
@@ -118,25 +133,33 @@ def _dimension(name, symbol, index, d, rule, entry, where, cls):
     if entry is not None and not isinstance(entry, list):
         value = entry.get("fix") if isinstance(entry, dict) and set(entry) == {"fix"} else entry
         if not (isinstance(value, (int, float, list)) and not isinstance(value, bool)):
-            raise TuneError(f"{where} = {entry!r}: expected [low, high], a number, or "
-                            f"{{fix = [..]}} for one value per joint")
+            raise TuneError(
+                f"{where} = {entry!r}: expected [low, high], a number, or "
+                f"{{fix = [..]}} for one value per joint"
+            )
         try:
             cls().with_overrides({symbol: tuple(value) if isinstance(value, list) else value})
         except ParameterError as err:
             raise TuneError(f"{where}: {err}") from None
         return tuple(float(v) for v in value) if isinstance(value, list) else float(value)
     if entry is not None:
-        if not (len(entry) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                        for x in entry) and entry[0] < entry[1]):
+        if not (
+            len(entry) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in entry)
+            and entry[0] < entry[1]
+        ):
             raise TuneError(f"{where} = {entry!r}: a range is [low, high] with low < high")
         low, high = map(float, entry)
         for x in (low, high):
             if not rule.holds(x):
-                raise TuneError(f"{where} = {entry!r}: {show_value(x)} breaks the rule "
-                                f"{rule.text(symbol)}")
+                raise TuneError(
+                    f"{where} = {entry!r}: {show_value(x)} breaks the rule {rule.text(symbol)}"
+                )
         if not low <= d <= high:
-            raise TuneError(f"{where} = {entry!r}: must contain Table 1's value "
-                            f"{show_value(d)} (always the first trial); fix the parameter instead")
+            raise TuneError(
+                f"{where} = {entry!r}: must contain Table 1's value "
+                f"{show_value(d)} (always the first trial); fix the parameter instead"
+            )
         log = low > 0 and (rule.high is None or rule.low == 0)
         return Dimension(name, symbol, index, low, high, log, float(d))
     bounds = default_bounds(rule, d)
@@ -158,8 +181,11 @@ def default_bounds(rule, d: float):
         return d / 10.0, min(10.0 * d, top), True
     if low is not None and high is not None:
         margin = OPEN_MARGIN * (high - low)
-        return (low + (0.0 if rule.low_closed else margin),
-                high - (0.0 if rule.high_closed else margin), False)
+        return (
+            low + (0.0 if rule.low_closed else margin),
+            high - (0.0 if rule.high_closed else margin),
+            False,
+        )
     if high is not None:
         if d >= high:
             return None
@@ -171,7 +197,8 @@ def with_gains(scenario: Scenario, method: str, overrides: dict):
     """The method's parameters on `scenario` with a trial's `overrides` (the one place the
     tuner changes gains)."""
     from ...sim.simulation import resolve_params
-    return resolve_params(apply_overrides(scenario, {f'params."{method}".{k}': v
-                                                     for k, v in overrides.items()}), method)
 
-
+    return resolve_params(
+        apply_overrides(scenario, {f'params."{method}".{k}': v for k, v in overrides.items()}),
+        method,
+    )

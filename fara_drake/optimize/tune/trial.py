@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...sim import metrics as metrics_lib
 from ...config.scenario import Scenario, apply_overrides
+from ...sim import metrics as metrics_lib
 from ..trials import evaluated
 from .constraint import torque_constraint
 from .space import with_gains
@@ -28,7 +28,7 @@ class Task:
     torque_limits: tuple[tuple[float, ...], ...]
     horizons: tuple[float, ...] = ()
     pruner: str = "none"
-    history: tuple = ()     # finished trials for the pruner: ((state, value, {step: v}), ...)
+    history: tuple = ()  # finished trials for the pruner: ((state, value, {step: v}), ...)
     label: str = ""
     constrain: bool = False  # the torque limit as a constraint (tune.constraint), not a failure
     timeout: float | None = None  # s of wall-clock time (None: deadline.default_timeout)
@@ -49,21 +49,29 @@ def objective_values(runs, objectives) -> list[float]:
 def evaluate(task: Task) -> dict:
     """Runs one set of gains; always returns a result ("complete", "pruned" or "failed")."""
     result = {"label": task.label, "method": task.method, "intermediate": {}}
-    return evaluated(lambda: _evaluate(task, result["intermediate"]), result,
-                     time_limit(task.scenarios, task.timeout), task.label or "a trial")
+    return evaluated(
+        lambda: _evaluate(task, result["intermediate"]),
+        result,
+        time_limit(task.scenarios, task.timeout),
+        task.label or "a trial",
+    )
 
 
 def time_limit(scenarios, timeout=None) -> float:
     """`timeout`, or deadline.default_timeout of running every one of `scenarios`."""
     from ...runtime.deadline import default_timeout
     from ...sim.preflight import run_cost
+
     return timeout or default_timeout(sum(run_cost(s).seconds for s in scenarios))
 
 
 def _evaluate(task: Task, intermediate: dict) -> dict:
     from ...sim.simulation import simulate_stages
-    runs = [simulate_stages(s, task.method, with_gains(s, task.method, task.overrides),
-                            task.horizons) for s in task.scenarios]
+
+    runs = [
+        simulate_stages(s, task.method, with_gains(s, task.method, task.overrides), task.horizons)
+        for s in task.scenarios
+    ]
     pruning = _pruning_trial(task)
     try:
         for stage in range(len(task.horizons) + 1):
@@ -79,7 +87,10 @@ def _evaluate(task: Task, intermediate: dict) -> dict:
             if pruning is not None:
                 pruning.report(value, step)
                 if pruning.should_prune():
-                    return {"status": "pruned", "error": f"pruned at t = {task.horizons[stage]:g} s"}
+                    return {
+                        "status": "pruned",
+                        "error": f"pruned at t = {task.horizons[stage]:g} s",
+                    }
     finally:
         for run in runs:
             run.close()
@@ -87,8 +98,12 @@ def _evaluate(task: Task, intermediate: dict) -> dict:
     values = objective_values(measured, task.objectives)
     if not all(math.isfinite(v) for v in values):
         return {"status": "failed", "error": f"objective values {values} are not finite"}
-    out = {"status": "complete", "values": values, "error": "",
-           "metrics": {s.name: m.as_dict() for s, (m, _) in zip(task.scenarios, measured)}}
+    out = {
+        "status": "complete",
+        "values": values,
+        "error": "",
+        "metrics": {s.name: m.as_dict() for s, (m, _) in zip(task.scenarios, measured)},
+    }
     if task.constrain:
         out["constraint"] = torque_constraint(parts, task.torque_limits)
     return out
@@ -104,9 +119,11 @@ def _check_torque(part, limit) -> None:
     if over.size:
         j = int(over[0])
         at = float(part.t[int(np.argmax(np.abs(part.tau[:, j])))])
-        raise ValueError(f"torque beyond the limit {np.broadcast_to(limit, peak.shape)[j]:g} "
-                         f"N m: {peak[j]:.4g} N m on joint {j + 1} at t = {at:.3f} s "
-                         f"({part.scenario.name})")
+        raise ValueError(
+            f"torque beyond the limit {np.broadcast_to(limit, peak.shape)[j]:g} "
+            f"N m: {peak[j]:.4g} N m on joint {j + 1} at t = {at:.3f} s "
+            f"({part.scenario.name})"
+        )
 
 
 def _pruning_trial(task: Task):
@@ -116,6 +133,7 @@ def _pruning_trial(task: Task):
     import optuna
     from optuna.study import StudyDirection
     from optuna.trial import TrialState, create_trial
+
     storage = optuna.storages.InMemoryStorage()
     # Optuna logs every in-memory study it creates; this one is an internal copy.
     logger = logging.getLogger("optuna.storages._in_memory")
@@ -125,11 +143,22 @@ def _pruning_trial(task: Task):
         storage.create_new_study([StudyDirection.MINIMIZE], "snapshot")
     finally:
         logger.removeFilter(quiet)
-    study = optuna.Study("snapshot", storage, sampler=optuna.samplers.RandomSampler(0),
-                         pruner=make_pruner(task.pruner))
-    study.add_trials([create_trial(state=TrialState[state], value=value,
-                                   intermediate_values={int(k): v for k, v in steps.items()})
-                      for state, value, steps in task.history])
+    study = optuna.Study(
+        "snapshot",
+        storage,
+        sampler=optuna.samplers.RandomSampler(0),
+        pruner=make_pruner(task.pruner),
+    )
+    study.add_trials(
+        [
+            create_trial(
+                state=TrialState[state],
+                value=value,
+                intermediate_values={int(k): v for k, v in steps.items()},
+            )
+            for state, value, steps in task.history
+        ]
+    )
     return study.ask()
 
 
@@ -144,6 +173,7 @@ class _Drop(logging.Filter):
 
 def make_pruner(name: str):
     import optuna
+
     if name == "median":
         return optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=0)
     if name == "percentile":
@@ -153,6 +183,11 @@ def make_pruner(name: str):
 
 def fast(scenario: Scenario) -> Scenario:
     """The cheaper integration of trials: RK5, one fixed step per control period."""
-    return apply_overrides(scenario, {"simulator.integration_scheme": "runge_kutta5",
-                                      "simulator.max_step_size": scenario.control_period,
-                                      "simulator.use_error_control": False})
+    return apply_overrides(
+        scenario,
+        {
+            "simulator.integration_scheme": "runge_kutta5",
+            "simulator.max_step_size": scenario.control_period,
+            "simulator.use_error_control": False,
+        },
+    )
