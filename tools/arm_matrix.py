@@ -119,7 +119,11 @@ def markdown(results: list[dict], duration: float) -> str:
     ]
     for r in results:
         rows += [f"## {r['arm']}", ""]
-        design = [x for x in r["arm_output"].splitlines() if "Hbar" in x or "why:" in x]
+        design = [
+            x
+            for x in r["arm_output"].splitlines()
+            if any(k in x for k in ("Hbar", "why:", "A1 (", "band"))
+        ]
         rows += ["```", *design, "```", ""] if design else []
         if r["arm_exit"] != 0:
             rows += [f"`fara-drake arm` exit {r['arm_exit']}: {r['arm_error']}", ""]

@@ -127,7 +127,23 @@ def design_lines(built) -> list[str]:
     ]
     if built.shortfall is not None:
         rows.append(f"  why: {built.shortfall.text()}")
-    return rows
+    return rows + a1_lines(built)
+
+
+def a1_lines(built) -> list[str]:
+    from ..config.arm_scenario import a1_band
+
+    sc, gains = built.scenario, built.gains["A1"]
+    band = a1_band(gains["M0"], gains["C0"], sc.model_uncertainty, sc.control_period)
+    return [
+        f"A1 (eqs 45-46) sized to the uncertainty rho = ({_g(built.rho)}) rad/s^2: "
+        f"M0 = ({_g(gains['M0'])}), C0 = ({_g(gains['C0'])})",
+        f"  the sampled sign term's band c M0 T / (2 C0) = ({_g(band)}) rad",
+    ]
+
+
+def _g(values) -> str:
+    return ", ".join(f"{x:.3g}" for x in values)
 
 
 def tde_gate(scenario, controller: str, params) -> list[str]:

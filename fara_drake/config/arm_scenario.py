@@ -15,12 +15,19 @@
 - Actuator limits: the model's effort limits, where it gives them all.
 - Hbar of A5 and A5R: tde_design.design_hbar on this scenario, and its margin.
 - A1's and CTC's gains where Table 1's (and CTC's defaults) do not fit the arm, from the
-  uncertainty rho_i (rad/s^2): the largest |[H^-1 ((1 - c)(V qdot_d + g) - d + f)]_i -
-  (1 - c) qddot_d,i| along the reference, what the model-based laws must overcome with
-  Hhat = c H (`uncertainty`). A1's reaching condition needs c M0 > rho_i: M0_i =
-  max(10, 2 rho_i / c). CTC's offset is about rho_i / kp: kp_i = max(900, rho_i / 2e-4),
-  kd_i = 2 sqrt(kp_i) (critically damped), kp at most 1e5 (kp T^2 = 0.1 at 1 ms). A4, A5
-  and A5R keep Table 1's gains.
+  uncertainty rho_i (rad/s^2, `uncertainty`): with Hhat = c H, eqs (45)-(46) in eq (1) give
+  sdot = L - c M0 sign(s) - c M1 s with the lumped term
+  L = (1 - c)(qddot_d + C0 edot) + H^-1 ((1 - c)(V qdot + g) + f - d); rho_i is the largest
+  |L_i| along the reference (e = edot = 0). A1's reaching condition needs c M0 > rho_i:
+  M0_i = max(10, 2 rho_i / c). Sampled every T, the sign term holds s only to a band: it
+  moves s by c M0 T per sample, and inside that band the mean of s is free up to half of
+  it, so e = s / (p + C0) settles anywhere within c M0 T / (2 C0) (docs/paper-notes.md, "A1
+  sampled"). C0 is the designer's (eq 45 asks only C0 > 0): C0_i = max(6, c M0_i T /
+  (2 A1_BAND)) puts that band at A1_BAND = 2.5e-4 rad, a quarter of the 1e-3 rad a run
+  must track to, with C0 T at most A1_C0_STEP (beyond it the file says A1 is not expected
+  to track). CTC's offset is about rho_i / kp: kp_i = max(900, rho_i / 2e-4), kd_i =
+  2 sqrt(kp_i) (critically damped), kp at most 1e5 (kp T^2 = 0.1 at 1 ms). A4, A5 and A5R
+  keep Table 1's gains.
 """
 
 from __future__ import annotations
@@ -114,7 +121,8 @@ def sized_forces(J):
     )
 
 
-A1_M0, CTC_KP, CTC_OFFSET, CTC_KP_MAX = 10.0, 900.0, 2e-4, 1e5
+A1_M0, A1_C0, A1_BAND, A1_C0_STEP = 10.0, 6.0, 2.5e-4, 0.5
+CTC_KP, CTC_OFFSET, CTC_KP_MAX = 900.0, 2e-4, 1e5
 
 
 def uncertainty(scenario, plant) -> np.ndarray:
@@ -127,18 +135,26 @@ def uncertainty(scenario, plant) -> np.ndarray:
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
         bias = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
-        torque = (1 - c) * bias - scenario.disturbance.value(t) + scenario.friction.value(v)
+        d = scenario.disturbance.value(t) if scenario.disturbance.enabled else 0.0
+        torque = (1 - c) * bias - d + scenario.friction.value(v)
         rho = np.maximum(
-            rho, np.abs(np.linalg.solve(plant.CalcMassMatrix(context), torque) - (1 - c) * a)
+            rho, np.abs(np.linalg.solve(plant.CalcMassMatrix(context), torque) + (1 - c) * a)
         )
     return rho
 
 
-def sized_gains(rho, c: float) -> dict:
+def a1_band(M0, C0, c: float, period: float) -> np.ndarray:
+    """c M0 T / (2 C0) (rad): how far the sampled sign term of eq (46) leaves e free."""
+    return c * np.asarray(M0, dtype=float) * period / (2.0 * np.asarray(C0, dtype=float))
+
+
+def sized_gains(rho, c: float, period: float) -> dict:
     """{method: {gain: per-joint values}} for A1 and CTC (module docstring)."""
+    M0 = np.maximum(A1_M0, 2.0 * rho / c)
+    C0 = np.clip(np.maximum(A1_C0, c * M0 * period / (2.0 * A1_BAND)), None, A1_C0_STEP / period)
     kp = np.clip(np.maximum(CTC_KP, rho / CTC_OFFSET), None, CTC_KP_MAX)
     return {
-        "A1": {"M0": np.maximum(A1_M0, 2.0 * rho / c)},
+        "A1": {"M0": M0, "C0": C0},
         "CTC": {"kp": kp, "kd": 2.0 * np.sqrt(kp)},
     }
 
@@ -164,7 +180,9 @@ class ArmScenario:
         from ..plant.arm_inspect import build_plant
 
         self.rho = uncertainty(self.scenario, build_plant(arm))
-        self.gains = sized_gains(self.rho, self.scenario.model_uncertainty)
+        self.gains = sized_gains(
+            self.rho, self.scenario.model_uncertainty, self.scenario.control_period
+        )
         self.design = design_hbar(dynamics)
         self.shortfall = None
         if not self.design.check.meets_margin:
@@ -195,7 +213,7 @@ def _toml_lines(s: ArmScenario) -> list[str]:
         f"q0 = {_fmt(sc.q0)}",
         "",
         "[arm]",
-        f"urdf = {_quote(sc.arm.path)}",
+        f"urdf = {_quote(sc.arm.urdf if '://' in sc.arm.urdf else sc.arm.path)}",
     ]
     if sc.arm.base_link:
         lines.append(f"base_link = {_quote(sc.arm.base_link)}")
@@ -249,15 +267,38 @@ def _toml_lines(s: ArmScenario) -> list[str]:
         "",
         f"# Uncertainty rho = {_fmt(s.rho)} rad/s^2 along the reference (what Hhat = "
         f"{sc.model_uncertainty:g} H leaves, with d and f).",
-        "# A1: M0_i = max(10, 2 rho_i / c), its reaching condition c M0 > rho_i with a factor 2.",
-        "[params.A1]",
-        f"M0 = {_fmt(s.gains['A1']['M0'])}",
+        *_a1_lines(s),
         "# CTC: offset rho_i / kp_i <= 2e-4 rad, kp >= 900 and <= 1e5, kd = 2 sqrt(kp).",
         "[params.CTC]",
         f"kp = {_fmt(s.gains['CTC']['kp'])}",
         f"kd = {_fmt(s.gains['CTC']['kd'])}",
     ]
     return lines
+
+
+def _a1_lines(s: ArmScenario) -> list[str]:
+    """[params.A1] with where each number comes from (module docstring)."""
+    sc, gains = s.scenario, s.gains["A1"]
+    c, period = sc.model_uncertainty, sc.control_period
+    band = a1_band(gains["M0"], gains["C0"], c, period)
+    lines = [
+        "# A1: M0_i = max(10, 2 rho_i / c), its reaching condition c M0 > rho_i with a factor 2.",
+        f"# C0_i = max(6, c M0_i T / (2 x {A1_BAND:g})): sampled every T = {period:g} s, the "
+        "sign term leaves",
+        f"# e free within c M0 T / (2 C0) = {_fmt(band)} rad (C0 T <= {A1_C0_STEP:g}).",
+    ]
+    if np.any(band > A1_BAND * (1 + 1e-9)):
+        worst = int(np.argmax(band))
+        lines.append(
+            f"# A1 is not expected to track here: joint {worst + 1}'s band {band[worst]:.3g} "
+            f"rad needs C0 T > {A1_C0_STEP:g} (a shorter control_period, or a smaller rho)."
+        )
+    return [
+        *lines,
+        "[params.A1]",
+        f"M0 = {_fmt(gains['M0'])}",
+        f"C0 = {_fmt(gains['C0'])}",
+    ]
 
 
 def _quote(text: str) -> str:

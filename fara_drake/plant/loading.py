@@ -5,11 +5,18 @@
 - Packages (`package://NAME/...`), all through one Drake `PackageMap`: the packages shipped
   with fara-drake, the `package.xml` files beside and below the arm's file, every folder on
   `ROS_PACKAGE_PATH`, and the scenario's `[arm] packages` (`NAME=DIR`, or a folder searched
-  for `package.xml` files; the command line's `--package-path` adds to it).
+  for `package.xml` files; the command line's `--package-path` adds to it). The arm's own
+  file may be such a URL too (`resolve_arm_path`).
 - Meshes that cannot be resolved (an unknown package, a missing file): the dynamics need
   no mesh, so a URDF is parsed from a copy of its text with every `<visual>` and
   `<collision>` element that names such a mesh removed; `missing_mesh_warning` is the one
   line that says so, naming the package. (SDFormat and MJCF files are parsed as they are.)
+- Joint friction: Drake's MultibodyPlant ignores a URDF's `<dynamics friction>` and warns
+  once per joint at every parse (24 lines for one `run` on the Unitree Z1). A URDF with
+  non-zero friction is parsed from a copy of its text without the attribute, which changes
+  nothing in the dynamics, and `joint_friction_warning` says so in one line per process,
+  naming the joints (the scenario's `[friction] coulomb` is the friction fara-drake
+  simulates).
 - The base: a model that already joins a link to the world (`<joint type="fixed">` from
   a `world` link, as Drake's own Pendulum.urdf does) is used as it is; otherwise the link
   `arm.base_link`, by default the model's one root link, is welded to the world.
@@ -32,11 +39,13 @@ from pathlib import Path
 from pydrake.multibody.parsing import PackageMap, Parser
 
 from ..errors import ScenarioError
-from ..resources import models_dir, package_map, resolve_path
+from ..resources import models_dir, package_map
 
 _WARNED: set = set()  # (file, packages) already reported in this process
 _ELEMENT = re.compile(r"<(visual|collision)\b[^>]*?(?<!/)>.*?</\1\s*>", re.DOTALL)
 _MESH = re.compile(r"(<mesh\b[^>]*?\bfilename\s*=\s*)([\"'])(.*?)\2", re.DOTALL)
+_FRICTION = re.compile(r"(<dynamics\b[^>]*?)\s+friction\s*=\s*([\"'])(.*?)\2", re.DOTALL)
+_JOINT_NAME = re.compile(r"<joint\b[^>]*?\bname\s*=\s*[\"']([^\"']*)[\"']")
 _MIMIC = re.compile(
     r"<joint\b[^>]*?\bname\s*=\s*[\"']([^\"']*)[\"'][^>]*>(?:(?!</joint>).)*?"
     r"<mimic\b[^>]*?\bjoint\s*=\s*[\"']([^\"']*)[\"']",
@@ -47,13 +56,36 @@ REVOLUTE = "revolute"
 
 def arm_package_map(arm) -> PackageMap:
     """The PackageMap for `arm` (see the module docstring for what it holds)."""
+    return _package_map(arm.packages, beside=resolve_arm_path(arm.urdf, arm.packages).parent)
+
+
+def resolve_arm_path(urdf: str, packages=()) -> Path:
+    """The arm's file: a path as it is; a `package://` or `file://` URL through the same
+    PackageMap as its meshes (the shipped packages, ROS_PACKAGE_PATH, `[arm] packages` and
+    --package-path; not the arm's own folder, which only the resolved file names). An
+    unknown package is a ScenarioError naming the URL."""
+    text = str(urdf)
+    if "://" not in text:
+        return Path(text)
+    try:
+        return Path(_package_map(packages).ResolveUrl(text))
+    except RuntimeError as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else "unknown package"
+        raise ScenarioError(
+            f"arm.urdf = {text!r}: cannot be resolved ({first}); give its package with "
+            f"--package-path NAME=DIR, [arm] packages or ROS_PACKAGE_PATH"
+        ) from None
+
+
+def _package_map(entries, beside: Path | None = None) -> PackageMap:
+    """The shipped packages, those beside and below `beside`, ROS_PACKAGE_PATH's, then the
+    `[arm] packages` entries (which replace a package of the same name)."""
     packages = package_map()
-    path = resolve_path(arm.urdf) if "://" in arm.urdf else Path(arm.urdf)
-    if path.parent.resolve() != models_dir().resolve():
-        packages.PopulateFromFolder(str(path.parent))
+    if beside is not None and beside.resolve() != models_dir().resolve():
+        packages.PopulateFromFolder(str(beside))
     if os.environ.get("ROS_PACKAGE_PATH"):
         packages.PopulateFromRosPackagePath()
-    for name, folder in package_entries(arm.packages):
+    for name, folder in package_entries(entries):
         if name:
             if packages.Contains(name):
                 packages.Remove(name)
@@ -97,11 +129,14 @@ def add_models(parser: Parser, arm) -> list:
         text = path.read_text(encoding="utf-8")
         check_mimic(text, arm)
         held = hold_joints(text, arm) if arm.hold else text
+        held, frictional = strip_joint_friction(held)
         stripped, missing = strip_missing_meshes(held, path.parent, parser.package_map())
-        if not missing and not arm.hold:
+        if not missing and not arm.hold and not frictional:
             return parser.AddModels(str(path))
         if missing:
-            _warn_once(path, missing)
+            _warn_once((str(path), tuple(sorted(missing))), missing_mesh_warning(path, missing))
+        if frictional:
+            _warn_once((str(path), "friction"), joint_friction_warning(path, frictional))
         return parser.AddModelsFromString(stripped, "urdf")
     except (RuntimeError, ValueError, OSError, UnicodeDecodeError) as err:
         text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
@@ -163,13 +198,39 @@ def missing_mesh_warning(path, missing: dict) -> str:
     )
 
 
-def _warn_once(path, missing: dict) -> None:
+def strip_joint_friction(text: str) -> tuple[str, list[str]]:
+    """(the URDF text without `friction` attributes of `<dynamics>`, the joints that gave a
+    non-zero one): Drake ignores the attribute, so the dynamics are the same."""
+    joints = []
+
+    def drop(match):
+        try:
+            nonzero = float(match.group(3)) != 0.0
+        except ValueError:
+            nonzero = True  # Drake's parser judges it; the attribute goes either way
+        if nonzero:
+            names = _JOINT_NAME.findall(text, 0, match.start())
+            joints.append(names[-1] if names else "?")
+        return match.group(1)
+
+    return _FRICTION.sub(drop, text), joints
+
+
+def joint_friction_warning(path, joints: list[str]) -> str:
+    """The one line that says the URDF's joint friction is not simulated."""
+    return (
+        f"warning: {path}: Drake's MultibodyPlant does not simulate URDF joint friction; "
+        f"the <dynamics friction> of {len(joints)} joint(s) ({', '.join(joints)}) is left "
+        f"out (the scenario's [friction] coulomb is the friction simulated)"
+    )
+
+
+def _warn_once(key, message: str) -> None:
     import logging
 
-    key = (str(path), tuple(sorted(missing)))
     if key not in _WARNED:
         _WARNED.add(key)
-        logging.getLogger("fara_drake").warning(missing_mesh_warning(path, missing))
+        logging.getLogger("fara_drake").warning(message)
 
 
 def check_mimic(text: str, arm) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
@@ -13,7 +14,14 @@ from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
 
 from ..errors import ScenarioError
 from ..resources import FARA_AT2_URDF, resolve_path
-from .loading import add_models, check_joints, hold_entries, package_entries, weld_base
+from .loading import (
+    add_models,
+    check_joints,
+    hold_entries,
+    package_entries,
+    resolve_arm_path,
+    weld_base,
+)
 from .urdf_checks import check_urdf
 
 
@@ -63,10 +71,7 @@ class ArmSpec:
     reflected_inertia: tuple[float, ...] = ()
 
     def __post_init__(self):
-        try:
-            path = resolve_path(self.urdf)
-        except ValueError as err:
-            raise ScenarioError(f"arm.urdf = {err}") from None
+        path = resolve_arm_path(self.urdf, self.packages)
         if not path.is_file():
             raise ScenarioError(f"arm.urdf = {self.urdf!r}: no such file")
         check_urdf(path)  # masses, inertias, limits that Drake would accept or abort on
@@ -112,7 +117,7 @@ class ArmSpec:
         shipped three-joint arm; any other arm must give it."""
         if self.tip_offset:
             return tuple(self.tip_offset)
-        if resolve_path(self.urdf) == resolve_path(FARA_AT2_URDF):
+        if Path(self.path) == resolve_path(FARA_AT2_URDF):
             return FARA_TIP_OFFSET
         raise ScenarioError(
             f"arm.tip_offset = []: {self.urdf!r} is not the shipped FARA AT2, "
@@ -131,7 +136,7 @@ class ArmSpec:
     @property
     def path(self) -> str:
         """The URDF as a file path."""
-        return str(resolve_path(self.urdf))
+        return str(resolve_arm_path(self.urdf, self.packages))
 
 
 FARA_TIP_OFFSET = (0.38, 0.0, 0.0)  # the flange, 0.38 m from the elbow (models/README.md)

@@ -89,6 +89,7 @@ def test_missing_meshes_leave_the_dynamics_with_one_warning(arm, n, package, cap
         assert make_plant(ArmSpec(urdf=ARMS[arm])).num_positions() == n
         make_plant(ArmSpec(urdf=ARMS[arm]))
     lines = [r.getMessage() for r in caplog.records if r.name == "fara_drake"]
+    lines = [x for x in lines if "mesh element" in x]  # the Z1's friction has its own line
     assert len(lines) == 1 and f"package '{package}'" in lines[0], lines
 
 
