@@ -104,6 +104,18 @@ def one_arm(label: str, path: str, duration: float, work: Path) -> dict:
     return result
 
 
+def portable(text: str) -> str:
+    """The text with this machine's folders as the checkout sees them: the installed
+    pydrake's site-packages as <site-packages>, the published arms as ../shared/arms."""
+    import pydrake
+    from published_arms import shared_arms_dir
+
+    shared = shared_arms_dir()
+    if shared is not None:
+        text = text.replace(str(shared), "../shared/arms")
+    return text.replace(str(Path(pydrake.__file__).resolve().parent.parent), "<site-packages>")
+
+
 def _last(text: str) -> str:
     lines = [x for x in text.strip().splitlines() if not x.startswith("WARNING:drake")]
     return lines[-1] if lines else ""
@@ -158,7 +170,7 @@ def main() -> int:
         results = [
             one_arm(label, path, args.duration, Path(work)) for label, path in arms().items()
         ]
-    Path(args.out).write_text(markdown(results, args.duration))
+    Path(args.out).write_text(portable(markdown(results, args.duration)))
     Path(args.out).with_suffix(".json").write_text(json.dumps(results, indent=1))
     print(f"wrote {args.out}")
     return 0
