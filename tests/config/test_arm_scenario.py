@@ -84,3 +84,17 @@ def test_a1_gains_by_hand():
     assert band == pytest.approx([2.5e-4, 2.5e-4, 4e-4], rel=1e-12)
     fine = sized_gains(np.array([0.1]), C, 1e-4)["A1"]
     assert fine["M0"] == pytest.approx([10.0]) and fine["C0"] == pytest.approx([6.0])
+
+
+def test_table_1_meets_a1s_reaching_condition_on_the_papers_cases():
+    """On the FARA AT2, c M0 = 0.9 x 10 = 9 rad/s^2 against rho = 3.8, 2.3, 4.6 (Case 1) and
+    4.8, 1.9, 3.7 (Case 2): Table 1 holds the condition with a factor of 1.86 or more, the
+    factor 2 the written M0 takes; its band 0.9 x 10 x 1e-3 / 12 = 7.5e-4 rad."""
+    from fara_drake.config.scenario import PAPER_CASES
+
+    for case, worst in (("exponential", 4.622), ("sinusoidal", 4.842)):
+        scenario = PAPER_CASES[case]
+        rho = uncertainty(scenario, build_plant(scenario.arm))
+        assert rho.max() == pytest.approx(worst, abs=1e-3)
+        assert 0.9 * 10.0 / rho.max() > 1.85
+    assert a1_band(10.0, 6.0, C, 1e-3) == pytest.approx(7.5e-4, rel=1e-12)
