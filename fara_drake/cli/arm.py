@@ -148,7 +148,10 @@ def _g(values) -> str:
 
 def tde_gate(scenario, controller: str, params) -> list[str]:
     """The TDE condition along the reference for A5 and A5R: the lines to print, or an
-    InputError (exit 2) short of the margin unless the scenario says tde_check = "warn"."""
+    InputError (exit 2) short of the margin unless the scenario says tde_check = "warn".
+    For A1, the warning line of `a1_reaching` where its reaching condition misses."""
+    if controller == "A1" and params is not None:
+        return a1_reaching(scenario, params)
     if controller not in TDE_METHODS or params is None:
         return []
     from ..plant.tde_design import TDE_MARGIN, check_hbar, visited_dynamics
@@ -169,6 +172,29 @@ def tde_gate(scenario, controller: str, params) -> list[str]:
     if scenario.tde_check == "warn":
         return [line, f"warning: {fix}"]
     raise ScenarioError(fix)
+
+
+def a1_reaching(scenario, params) -> list[str]:
+    """A1's reaching condition c M0_i > rho_i along the reference (the arm as specified, no
+    payload; docs/paper-notes.md, "A1 sampled"): one warning line naming the joints where
+    it misses, else none. A warning, not a refusal: the condition is sufficient, not
+    necessary, and scenarios that ran before (the shipped six-joint one) would be refused."""
+    from ..config.arm_scenario import uncertainty
+    from ..plant.arm_inspect import build_plant
+
+    n = scenario.num_joints
+    rho = uncertainty(scenario, build_plant(scenario.arm))
+    held = scenario.model_uncertainty * params.per_joint("M0", n)
+    short = [i for i in range(n) if held[i] <= rho[i]]
+    if not short:
+        return []
+    return [
+        f"warning: A1's reaching condition c M0 > rho (eqs 45-46) misses on joint(s) "
+        f"{', '.join(str(i + 1) for i in short)}: c M0 = ({_g(held[short])}) against rho = "
+        f"({_g(rho[short])}) rad/s^2 along the reference, so A1 is not expected to track "
+        f"(M0 and C0 sized to the arm: `fara-drake arm {scenario.arm.urdf} --write-scenario "
+        f"FILE`)"
+    ]
 
 
 def bound_applies(scenario, controller: str, params, metrics, limits) -> str:

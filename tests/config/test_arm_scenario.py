@@ -98,3 +98,20 @@ def test_table_1_meets_a1s_reaching_condition_on_the_papers_cases():
         assert rho.max() == pytest.approx(worst, abs=1e-3)
         assert 0.9 * 10.0 / rho.max() > 1.85
     assert a1_band(10.0, 6.0, C, 1e-3) == pytest.approx(7.5e-4, rel=1e-12)
+
+
+def test_run_warns_where_a1s_reaching_condition_misses():
+    """`run` prints one warning before A1 where c M0 <= rho on a joint: on the shipped
+    six-joint FARA AT2 with Table 1 (c M0 = 9 against rho = 11.9, 10.4, 24.2 on joints 4-6,
+    where A1's 5 s RMSE is 2.1e-2, 8.9e-3 and 0.12 rad), and nowhere on the paper's cases."""
+    from fara_drake.cli.arm import a1_reaching, tde_gate
+    from fara_drake.config.scenario import PAPER_CASES, load_scenario
+
+    for scenario in PAPER_CASES.values():
+        assert tde_gate(scenario, "A1", scenario.params_for("A1")) == []
+    six = load_scenario("fara_at2_6dof")
+    (line,) = a1_reaching(six, six.params_for("A1"))
+    assert line.startswith("warning: A1's reaching condition c M0 > rho (eqs 45-46) misses on")
+    assert "joint(s) 4, 5, 6: c M0 = (9, 9, 9) against rho = (11.9, 10.4, 24.2)" in line
+    sized = six.params_for("A1").with_overrides({"M0": 2 * 24.3 / 0.9})
+    assert a1_reaching(six, sized) == []
