@@ -171,7 +171,7 @@ def main() -> int:
             one_arm(label, path, args.duration, Path(work)) for label, path in arms().items()
         ]
     Path(args.out).write_text(portable(markdown(results, args.duration)))
-    Path(args.out).with_suffix(".json").write_text(json.dumps(results, indent=1))
+    Path(args.out).with_suffix(".json").write_text(portable(json.dumps(results, indent=1)))
     print(f"wrote {args.out}")
     return 0
 
