@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import ScenarioError
 
 TDE_METHODS = ("A5", "A5R")
+SIGN_METHODS = {"A1": "eqs 45-46", "A2": "eqs 47-48", "A3": "eqs 49-51"}  # M0 sign(s)
 
 
 def add_arm_parser(sub) -> None:
@@ -149,9 +150,9 @@ def _g(values) -> str:
 def tde_gate(scenario, controller: str, params) -> list[str]:
     """The TDE condition along the reference for A5 and A5R: the lines to print, or an
     InputError (exit 2) short of the margin unless the scenario says tde_check = "warn".
-    For A1, the warning line of `a1_reaching` where its reaching condition misses."""
-    if controller == "A1" and params is not None:
-        return a1_reaching(scenario, params)
+    For A1-A3, the warning line of `reaching` where their reaching condition misses."""
+    if controller in SIGN_METHODS and params is not None:
+        return reaching(scenario, controller, params)
     if controller not in TDE_METHODS or params is None:
         return []
     from ..plant.tde_design import TDE_MARGIN, check_hbar, visited_dynamics
@@ -174,11 +175,13 @@ def tde_gate(scenario, controller: str, params) -> list[str]:
     raise ScenarioError(fix)
 
 
-def a1_reaching(scenario, params) -> list[str]:
-    """A1's reaching condition c M0_i > rho_i along the reference (the arm as specified, no
-    payload; docs/paper-notes.md, "A1 sampled"): one warning line naming the joints where
-    it misses, else none. A warning, not a refusal: the condition is sufficient, not
-    necessary, and scenarios that ran before (the shipped six-joint one) would be refused."""
+def reaching(scenario, controller: str, params) -> list[str]:
+    """The reaching condition c M0_i > rho_i of A1-A3 along the reference (the arm as
+    specified, no payload; docs/paper-notes.md, "A1 sampled": each law's sdot is a positive
+    factor times L - c M0 sign(s) - ..., with the same L on the reference, where e = edot
+    = 0): one warning line naming the joints where it misses, else none. A warning, not a
+    refusal: the condition is sufficient, not necessary, and scenarios that ran before
+    (the shipped six-joint one) would be refused."""
     from ..config.arm_scenario import uncertainty
     from ..plant.arm_inspect import build_plant
 
@@ -189,11 +192,12 @@ def a1_reaching(scenario, params) -> list[str]:
     if not short:
         return []
     return [
-        f"warning: A1's reaching condition c M0 > rho (eqs 45-46) misses on joint(s) "
+        f"warning: {controller}'s reaching condition c M0 > rho ({SIGN_METHODS[controller]}) "
+        f"misses on joint(s) "
         f"{', '.join(str(i + 1) for i in short)}: c M0 = ({_g(held[short])}) against rho = "
-        f"({_g(rho[short])}) rad/s^2 along the reference, so A1 is not expected to track "
-        f"(M0 and C0 sized to the arm: `fara-drake arm {scenario.arm.urdf} --write-scenario "
-        f"FILE`)"
+        f"({_g(rho[short])}) rad/s^2 along the reference, so {controller} is not expected to "
+        f"track (rho and A1's M0 and C0 sized to the arm: `fara-drake arm {scenario.arm.urdf} "
+        f"--write-scenario FILE`)"
     ]
 
 

@@ -100,18 +100,21 @@ def test_table_1_meets_a1s_reaching_condition_on_the_papers_cases():
     assert a1_band(10.0, 6.0, C, 1e-3) == pytest.approx(7.5e-4, rel=1e-12)
 
 
-def test_run_warns_where_a1s_reaching_condition_misses():
-    """`run` prints one warning before A1 where c M0 <= rho on a joint: on the shipped
-    six-joint FARA AT2 with Table 1 (c M0 = 9 against rho = 11.9, 10.4, 24.2 on joints 4-6,
-    where A1's 5 s RMSE is 2.1e-2, 8.9e-3 and 0.12 rad), and nowhere on the paper's cases."""
-    from fara_drake.cli.arm import a1_reaching, tde_gate
+def test_run_warns_where_the_reaching_condition_of_a1_to_a3_misses():
+    """`run` prints one warning before A1, A2 or A3 where c M0 <= rho on a joint (they share
+    M0 and, on the reference, L): on the shipped six-joint FARA AT2 with Table 1 (c M0 = 9
+    against rho = 11.9, 10.4, 24.2 on joints 4-6, where A1's 5 s RMSE is 2.1e-2, 8.9e-3 and
+    0.12 rad), and nowhere on the paper's cases."""
+    from fara_drake.cli.arm import reaching, tde_gate
     from fara_drake.config.scenario import PAPER_CASES, load_scenario
 
     for scenario in PAPER_CASES.values():
-        assert tde_gate(scenario, "A1", scenario.params_for("A1")) == []
+        for method in ("A1", "A2", "A3"):
+            assert tde_gate(scenario, method, scenario.params_for(method)) == []
     six = load_scenario("fara_at2_6dof")
-    (line,) = a1_reaching(six, six.params_for("A1"))
-    assert line.startswith("warning: A1's reaching condition c M0 > rho (eqs 45-46) misses on")
-    assert "joint(s) 4, 5, 6: c M0 = (9, 9, 9) against rho = (11.9, 10.4, 24.2)" in line
+    for method, eqs in (("A1", "45-46"), ("A2", "47-48"), ("A3", "49-51")):
+        (line,) = tde_gate(six, method, six.params_for(method))
+        assert line.startswith(f"warning: {method}'s reaching condition c M0 > rho (eqs {eqs})")
+        assert "joint(s) 4, 5, 6: c M0 = (9, 9, 9) against rho = (11.9, 10.4, 24.2)" in line
     sized = six.params_for("A1").with_overrides({"M0": 2 * 24.3 / 0.9})
-    assert a1_reaching(six, sized) == []
+    assert reaching(six, "A1", sized) == []
