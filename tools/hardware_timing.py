@@ -1,10 +1,13 @@
 """The two-process timing note of docs/hardware.md: `fara-drake plant` and `fara-drake serve`
 over UDP multicast on this machine, for each method at each control rate, with the
 in-process run of the same scenario with one period of sensor delay beside it. Prints a
-Markdown table and writes results/hardware/timing.json. About 10-15 s per session:
+Markdown table, then for each method the highest rate tried at which the arm's deadline
+misses stayed below 1 % (both sides exiting 0), and writes results/hardware/timing.json.
+About 10-15 s per session; several rates and methods in one call:
 
     .venv/bin/python tools/hardware_timing.py --methods A4,A5,A5R --rates 1000
-    .venv/bin/python tools/hardware_timing.py --methods A5R --rates 1000,500,250,100
+    .venv/bin/python tools/hardware_timing.py --methods A5R --rates 500,1000,2000
+    .venv/bin/python tools/hardware_timing.py --methods A5R --rates 1000 --messages panda
 """
 
 from __future__ import annotations
@@ -53,11 +56,12 @@ def _overrides(rate: float, method: str) -> dict:
     return {k: float(v) for k, v in (p.split("=") for p in pairs)}
 
 
-def session(method: str, rate: float, duration: float, port: int, folder: Path) -> dict:
+def session(
+    method: str, rate: float, duration: float, port: int, folder: Path, messages: str = "iiwa"
+) -> dict:
     url = f"udpm://239.255.76.67:{port}?ttl=0"
-    common = ["--case", CASE, "--lcm", url, "--duration", str(duration)] + rate_settings(
-        rate, method
-    )
+    common = ["--case", CASE, "--lcm", url, "--duration", str(duration), "--messages", messages]
+    common += rate_settings(rate, method)
     cli = [sys.executable, "-m", "fara_drake.cli"]
     arm = subprocess.Popen(
         cli + ["plant", *common, "--watchdog", "1", "--out", str(folder / "arm")],
@@ -133,8 +137,8 @@ def row(r: dict) -> str:
         x = t.get(key) or {}
         return "-" if not x.get("count") else f"{x['p50']:.3f} / {x['p99']:.2f} / {x['max']:.1f}"
 
-    m = at.get("deadline_misses") or {}
-    miss = "-" if not m.get("total") else f"{100 * m['fraction']:.2f} %"
+    miss = "-" if misses(r) is None else f"{100 * misses(r):.2f} %"
+    lost = f"{ct.get('lost_statuses', '-')} / {ct.get('repeated_statuses', '-')}"
     rmse = arm.get("rmse")
 
     def ratio(reference):
@@ -145,24 +149,56 @@ def row(r: dict) -> str:
     return (
         f"| {r['method']} | {r['rate_hz']:g} | {r['plant_exit']}/{r['serve_exit']} | "
         f"{d(ct, 'latency_ms')} | {d(at, 'latency_ms')} | {d(ct, 'compute_ms')} | "
-        f"{d(at, 'jitter_ms')} | {miss} | {ratio(r['in_process'])} | "
+        f"{d(at, 'jitter_ms')} | {miss} | {lost} | {ratio(r['in_process'])} | "
         f"{ratio(r.get('replay'))} |"
     )
+
+
+def misses(r: dict) -> float | None:
+    """The arm's fraction of latches that held an older command, None without a record."""
+    m = ((r["arm"] or {}).get("timing") or {}).get("deadline_misses") or {}
+    return m["fraction"] if m.get("total") else None
+
+
+def highest_rates(results: list, below: float = 0.01) -> dict:
+    """{method: the highest rate (Hz) of a session with both exits 0 and the arm's misses
+    below `below`, or None when no session of the method had them}."""
+    best = {}
+    for r in results:
+        best.setdefault(r["method"], None)
+        m = misses(r)
+        if r["plant_exit"] == r["serve_exit"] == 0 and m is not None and m < below:
+            best[r["method"]] = max(r["rate_hz"], best[r["method"]] or 0.0)
+    return best
+
+
+def rates(text: str) -> list[float]:
+    """--rates: control rates in Hz, comma separated (500,1000,2000)."""
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or not all(0 < v < float("inf") for v in values):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected positive rates in Hz separated by commas, e.g. 500,1000,2000"
+        )
+    return values
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--methods", default="A4,A5,A5R")
-    parser.add_argument("--rates", default="1000")
+    parser.add_argument("--rates", type=rates, default=[1000.0])
     parser.add_argument("--duration", type=float, default=3.0)
+    parser.add_argument("--messages", choices=("iiwa", "panda"), default="iiwa")
     parser.add_argument("--out", default="results/hardware/timing.json")
     args = parser.parse_args()
     results, port = [], 21000 + os.getpid() % 20000
-    for rate in [float(x) for x in args.rates.split(",")]:
+    for rate in args.rates:
         for method in args.methods.split(","):
             port += 1
             with tempfile.TemporaryDirectory() as tmp:
-                r = session(method, rate, args.duration, port, Path(tmp))
+                r = session(method, rate, args.duration, port, Path(tmp), args.messages)
             r["in_process"] = in_process_rmse(method, rate, args.duration)
             results.append(r)
             print(row(r), flush=True)
@@ -172,13 +208,24 @@ def main() -> int:
         f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores",
         "",
         "| method | rate Hz | exit arm/serve | serve latency p50/p99/max ms | arm latency | "
-        "compute per step | arm period jitter | arm deadline misses | RMSE / in-process "
-        "(j1 j2 j3) | RMSE / replay |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "compute per step | arm period jitter | arm deadline misses | statuses lost / "
+        "repeated | RMSE / in-process (j1 j2 j3) | RMSE / replay |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    print("\n".join(head + [row(r) for r in results]))
+    best = highest_rates(results)
+    tail = [""] + [
+        f"{method}: misses below 1 % at {'no rate tried' if hz is None else f'up to {hz:g} Hz'}"
+        for method, hz in best.items()
+    ]
+    print("\n".join(head + [row(r) for r in results] + tail))
     atomic_write_text(
-        args.out, json.dumps({"load": load, "sessions": results}, indent=1, default=float) + "\n"
+        args.out,
+        json.dumps(
+            {"load": load, "highest_rate_below_1_percent": best, "sessions": results},
+            indent=1,
+            default=float,
+        )
+        + "\n",
     )
     return 0
 

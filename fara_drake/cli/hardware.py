@@ -7,13 +7,15 @@ import sys
 import time
 from pathlib import Path
 
-from ..hardware.link import COMMAND_CHANNEL, DEFAULT_URL, STATUS_CHANNEL, LinkSpec
+from ..hardware.link import DEFAULT_URL, LinkSpec
+from ..hardware.messages import MESSAGES
 
 
 def add_hardware_commands(sub) -> None:
     """The two commands' parsers, on the `fara-drake` subparsers `sub`."""
     from ..config.scenario import PAPER_CASES
     from ..controllers import available
+    from ..hardware.serve_loop import LOST_POLICIES
     from .main import _positive_int, add_perturbation_options
 
     serve = sub.add_parser(
@@ -31,8 +33,14 @@ def add_hardware_commands(sub) -> None:
             default=DEFAULT_URL,
             help=f"LCM URL (default {DEFAULT_URL}; give each session on one machine its own port)",
         )
-        parser.add_argument("--status-channel", default=STATUS_CHANNEL)
-        parser.add_argument("--command-channel", default=COMMAND_CHANNEL)
+        parser.add_argument(
+            "--messages",
+            choices=list(MESSAGES),
+            default="iiwa",
+            help="Drake's driver messages: lcmt_iiwa_* (default) or lcmt_panda_*",
+        )
+        parser.add_argument("--status-channel", help="default IIWA_STATUS or PANDA_STATUS")
+        parser.add_argument("--command-channel", help="default IIWA_COMMAND or PANDA_COMMAND")
         parser.add_argument("--duration", type=float, help="seconds (default: the case's)")
         parser.add_argument("--out", help="output folder (default results/hardware/...)")
         parser.add_argument(
@@ -53,6 +61,13 @@ def add_hardware_commands(sub) -> None:
         default=100,
         help="periods without a new status that make it stale (default 100)",
     )
+    serve.add_argument(
+        "--lost-status",
+        choices=LOST_POLICIES,
+        default=LOST_POLICIES[0],
+        help="what the controller samples for a status that never arrived (default: "
+        "interpolate between its neighbours; hold: the last; repeat: the next)",
+    )
     plant.add_argument(
         "--watchdog",
         type=float,
@@ -62,7 +77,7 @@ def add_hardware_commands(sub) -> None:
 
 
 def _link(args) -> LinkSpec:
-    return LinkSpec(args.lcm, args.status_channel, args.command_channel)
+    return LinkSpec(args.lcm, args.status_channel, args.command_channel, args.messages)
 
 
 def _check_seconds(flag: str, value: float) -> None:
@@ -123,7 +138,8 @@ def cmd_serve(args) -> int:
         f"{link.command_channel}) for {scenario.duration:g} s ...",
         flush=True,
     )
-    session = ControllerLoop(parts, scenario, link, args.stale_periods, args.wait).run()
+    loop = ControllerLoop(parts, scenario, link, args.stale_periods, args.wait, args.lost_status)
+    session = loop.run()
     return serve_report(session, scenario, args.controller, params, out)
 
 
@@ -196,8 +212,10 @@ def serve_report(session, scenario, controller: str, params, out) -> int:
         ("jitter_ms", "status period jitter"),
     )
     print(
-        f"skipped statuses {timing['skipped_statuses']}, overruns {timing['overruns']}; "
-        f"wrote {out}/metrics.json, timeseries.csv, timing.png"
+        f"statuses lost {timing['lost_statuses']} (in {timing['lost_gaps']} gaps, the longest "
+        f"{timing['longest_gap_periods']} periods; policy {timing['lost_policy']}), repeated "
+        f"{timing['repeated_statuses']}, skipped {timing['skipped_statuses']}; overruns "
+        f"{timing['overruns']}; wrote {out}/metrics.json, timeseries.csv, timing.png"
     )
     return report_stop(session.stop)
 

@@ -8,6 +8,8 @@ controller, as Drake's `examples/hardware_sim` builds a simulated station:
         -> DriverLatch (latch, clamp, watchdog, range stop) -> actuators -> plant
     plant -> sensors -> IiwaStatusSender -> LcmPublisherSystem (every T) -> IIWA_STATUS
 
+(or the Panda's: PandaCommandReceiver, PandaStatusSender, messages.py).
+
 An `LcmInterfaceSystem` lets the Simulator receive messages between its steps; the
 Simulator runs at real-time rate 1. Drake polls LCM at the start of each integration step
 (after that instant's updates), so a command is latched at t_k+1 if it arrives before the
@@ -25,10 +27,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.manipulation import IiwaCommandReceiver, IiwaControlMode, IiwaStatusSender
 from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput
 
 from ..config.scenario import Scenario
 from ..plant.actuators import add_actuators
@@ -37,7 +38,8 @@ from ..plant.sensors import add_sensors
 from ..sim.diagram import add_scenario_plant
 from ..sim.guard import DivergenceGuard
 from ..sim.simulator import initial_simulator
-from .link import LinkError, LinkSpec, MessageHandler, open_lcm
+from .link import LinkError, LinkSpec, MessageHandler, open_lcm, sample_index
+from .messages import MESSAGES, MessageSet, add_command_receiver, add_status_sender
 from .safety import STOP_NONE, DriverLatch
 
 DEFAULT_WATCHDOG = 0.1  # s without a new command before the driver stops
@@ -51,17 +53,26 @@ class CommandArrivals(MessageHandler):
 
     kind = "a command"
 
-    def __init__(self, n: int, channel: str, period: float, steps: int):
-        from drake import lcmt_iiwa_command
-
-        super().__init__(lcmt_iiwa_command, "num_torques", n, channel)
+    def __init__(
+        self,
+        n: int,
+        channel: str,
+        period: float,
+        steps: int,
+        messages: MessageSet = MESSAGES["iiwa"],
+    ):
+        super().__init__(messages.command_type(), messages.command_joints, n, channel)
         self.period = period
         self.wall = np.full(steps + 3, np.nan)
         self.count = 0
+        self.first = None  # (torque, stamp in s) of the first command
 
     def accept(self, wall: float, message) -> None:
         self.count += 1
-        k = round(message.utime * 1e-6 / self.period)
+        if self.first is None:
+            k = sample_index(message.utime, self.period)
+            self.first = (list(message.joint_torque), k * self.period)
+        k = sample_index(message.utime, self.period)
         if 0 <= k < len(self.wall) and math.isnan(self.wall[k]):
             self.wall[k] = wall
 
@@ -104,21 +115,11 @@ def build_arm(
     builder = DiagramBuilder()
     plant, _ = add_scenario_plant(builder, scenario)
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    from drake import lcmt_iiwa_command, lcmt_iiwa_status
-
-    sub = builder.AddNamedSystem(
-        "command_subscriber",
-        LcmSubscriberSystem.Make(
-            link.command_channel, lcmt_iiwa_command, lcm, use_cpp_serializer=True
-        ),
-    )
-    receiver = builder.AddNamedSystem(
-        "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
-    )
-    builder.Connect(sub.get_output_port(), receiver.GetInputPort("lcmt_iiwa_command"))
     true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
     builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
-    builder.Connect(true_q.get_output_port(0), receiver.GetInputPort("position_measured"))
+    torque, command_time = add_command_receiver(
+        builder, link.message_set, n, lcm, link.command_channel, true_q.get_output_port(0)
+    )
     latch = builder.AddNamedSystem(
         "driver",
         DriverLatch(
@@ -130,8 +131,8 @@ def build_arm(
             watchdog,
         ),
     )
-    builder.Connect(receiver.GetOutputPort("torque"), latch.GetInputPort("torque"))
-    builder.Connect(receiver.GetOutputPort("time"), latch.GetInputPort("command_time"))
+    builder.Connect(torque, latch.GetInputPort("torque"))
+    builder.Connect(command_time, latch.GetInputPort("command_time"))
     builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
     p = scenario.perturbations
     applied = add_actuators(
@@ -141,9 +142,7 @@ def build_arm(
     measured = add_sensors(
         builder, plant.get_state_output_port(), scenario.sensors, p.noise_q, p.noise_v, n, period
     )
-    publisher = _add_status(
-        builder, measured, latch, applied, n, period, link, lcm, lcmt_iiwa_status
-    )
+    publisher = _add_status(builder, measured, latch, applied, n, period, link, lcm)
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
         "torque": LogVectorOutput(latch.GetOutputPort("torque"), builder, period),
@@ -153,28 +152,33 @@ def build_arm(
     clock = builder.AddNamedSystem("wall_clock", WallClock(period, steps))
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-arm")
-    arrivals = CommandArrivals(n, link.command_channel, period, steps)
+    arrivals = CommandArrivals(n, link.command_channel, period, steps, link.message_set)
     lcm.Subscribe(link.command_channel, arrivals)
     return ArmParts(diagram, plant, latch, publisher, loggers, arrivals, clock, lcm)
 
 
-def _add_status(builder, measured, latch, applied, n, period, link, lcm, message_type):
-    """measured [q; qdot], the latched and the applied torque -> IiwaStatusSender ->
+def _add_status(builder, measured, latch, applied, n, period, link, lcm):
+    """measured [q; qdot], the latched and the applied torque -> the status sender ->
     a publisher every period."""
-    sender = builder.AddNamedSystem("status_sender", IiwaStatusSender(n))
     split = builder.AddNamedSystem("measured_state", Demultiplexer([n, n]))
     builder.Connect(measured, split.get_input_port())
-    builder.Connect(split.get_output_port(0), sender.GetInputPort("position_commanded"))
-    builder.Connect(split.get_output_port(0), sender.GetInputPort("position_measured"))
-    builder.Connect(split.get_output_port(1), sender.GetInputPort("velocity_estimated"))
-    builder.Connect(latch.GetOutputPort("torque"), sender.GetInputPort("torque_commanded"))
-    builder.Connect(applied, sender.GetInputPort("torque_measured"))
-    zero = builder.AddNamedSystem("no_external_torque", ConstantVectorSource(np.zeros(n)))
-    builder.Connect(zero.get_output_port(), sender.GetInputPort("torque_external"))
+    sender = add_status_sender(
+        builder,
+        link.message_set,
+        n,
+        split.get_output_port(0),
+        split.get_output_port(1),
+        latch.GetOutputPort("torque"),
+        applied,
+    )
     publisher = builder.AddNamedSystem(
         "status_publisher",
         LcmPublisherSystem.Make(
-            link.status_channel, message_type, lcm, publish_period=period, use_cpp_serializer=True
+            link.status_channel,
+            link.message_set.status_type(),
+            lcm,
+            publish_period=period,
+            use_cpp_serializer=True,
         ),
     )
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
@@ -290,3 +294,4 @@ def wait_for_command(parts: ArmParts, context, link: LinkSpec, wait: float) -> N
             )
         parts.status_publisher.ForcedPublish(publisher)
         parts.lcm.HandleSubscriptions(period_ms)
+    parts.latch.start(context, *parts.arrivals.first)

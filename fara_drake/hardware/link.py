@@ -1,9 +1,10 @@
 """The LCM link between a controller and an arm: URL, channels, messages, their checks.
 
-The messages are those of Drake's arm drivers, `drake.lcmt_iiwa_status` and
-`drake.lcmt_iiwa_command`, which carry any number of joints. The command is torque only,
-as Drake's `IiwaCommandSender` in `IiwaControlMode.kTorqueOnly` writes it: no positions
-(`num_joints` = 0) and `num_torques` torques.
+The messages are those of Drake's arm drivers (messages.py): `lcmt_iiwa_status` /
+`lcmt_iiwa_command` (the default) or `lcmt_panda_status` / `lcmt_panda_command`, which
+carry any number of joints. The command is torque only, as Drake's `IiwaCommandSender` in
+`IiwaControlMode.kTorqueOnly` (or `PandaCommandSender` in `PandaControlMode.kTorque`)
+writes it.
 
 Time stamps (`utime`, microseconds) are the arm's clock:
 - a status carries the time t_k at which the arm measured it;
@@ -25,10 +26,9 @@ from dataclasses import dataclass
 from urllib.parse import parse_qsl, urlsplit
 
 from ..errors import InputError
+from .messages import MESSAGES, MessageSet
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
-STATUS_CHANNEL = "IIWA_STATUS"
-COMMAND_CHANNEL = "IIWA_COMMAND"
 MAX_CHANNEL = 63  # LCM_MAX_CHANNEL_NAME_LENGTH
 _CHANNEL = re.compile(r"^[A-Za-z0-9_.\-/]+$")
 _UDPM_OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2**31 - 1)}
@@ -41,13 +41,24 @@ class LinkError(InputError):
 @dataclass(frozen=True)
 class LinkSpec:
     """Where the two sides meet: an LCM URL (`udpm://GROUP:PORT?ttl=0` for multicast on
-    this machine, `memq://` inside one process) and the two channel names."""
+    this machine, `memq://` inside one process), the two channel names (None: the message
+    set's, IIWA_STATUS / IIWA_COMMAND or PANDA_STATUS / PANDA_COMMAND) and the message set
+    ("iiwa" or "panda", messages.py)."""
 
     url: str = DEFAULT_URL
-    status_channel: str = STATUS_CHANNEL
-    command_channel: str = COMMAND_CHANNEL
+    status_channel: str | None = None
+    command_channel: str | None = None
+    messages: str = "iiwa"
 
     def __post_init__(self):
+        if self.messages not in MESSAGES:
+            raise LinkError(
+                f"--messages {self.messages!r}: must be one of {', '.join(MESSAGES)} "
+                f"(Drake's lcmt_iiwa_* or lcmt_panda_* driver messages)"
+            )
+        for name in ("status_channel", "command_channel"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, getattr(self.message_set, name))
         check_url(self.url)
         for name in ("status_channel", "command_channel"):
             check_channel(name.replace("_", "-"), getattr(self, name))
@@ -56,6 +67,10 @@ class LinkSpec:
                 f"--command-channel {self.command_channel!r}: must differ from "
                 f"--status-channel (both sides would read their own messages)"
             )
+
+    @property
+    def message_set(self) -> MessageSet:
+        return MESSAGES[self.messages]
 
 
 def check_url(url: str) -> None:
@@ -146,22 +161,45 @@ def stamp(t: float) -> int:
     return int(round(t * 1e6))
 
 
+def sample_index(utime: int, period: float) -> int:
+    """The control sample k a message's utime stands for: round(utime / (T 1e6)).
+
+    A stamp is not the sample's time to the last bit. Drake's driver systems
+    (`IiwaStatusSender`, `IiwaCommandSender`) truncate t * 1e6 to whole microseconds, and
+    where k T falls just below a whole number of microseconds in floating point (t = 1.025 s
+    is 1.0249999999999999) the stamp is 1 us early: 24 of the 3001 statuses of a 3 s
+    session at 1 kHz. A loop that took utime * 1e-6 for the sample's time then ran its
+    controller to 1 us short of the next sample, so that sample's update was late
+    (docs/hardware.md, "Stamps"). Every consumer of a stamp goes through this function and
+    uses k T."""
+    return round(utime * 1e-6 / period)
+
+
 class MessageHandler:
     """An LCM handler of one channel: decodes each message of `message_type`, keeps the
     first one whose joint count (field `joints`) is not the arm's in `bad`, and passes
     the others to `accept(wall, message)` with their arrival time (time.monotonic, the
-    same clock in every process of a machine)."""
+    same clock in every process of a machine). A message that does not decode as
+    `message_type` (the other side speaks the other message set) is refused too."""
 
     kind = "a message"
 
     def __init__(self, message_type, joints: str, n: int, channel: str):
         self._decode, self._joints = message_type.decode, joints
+        self._type_name = message_type.__name__
         self.n, self.channel = n, channel
         self.bad: LinkError | None = None
 
     def __call__(self, data: bytes) -> None:
         wall = time.monotonic()
-        message = self._decode(data)
+        try:
+            message = self._decode(data)
+        except ValueError:
+            self.bad = self.bad or LinkError(
+                f"{self.kind} on {self.channel}: not a {self._type_name} message (are both "
+                f"sides started with the same --messages?)"
+            )
+            return
         wrong = joint_count_error(self.kind, self.channel, getattr(message, self._joints), self.n)
         if wrong is not None:
             self.bad = self.bad or wrong

@@ -37,6 +37,12 @@ class ReplayLatch(LeafSystem):
         super().__init__()
         self.n, self.period = n, period
         self.ages = np.asarray(ages, dtype=int)
+        if self.ages.size and self.ages.min() < 0:
+            k = int(np.argmax(self.ages < 0))
+            raise ValueError(
+                f"ages[{k}] = {self.ages[k]}: a latched command is never for a later sample "
+                f"(ages >= 0)"
+            )
         self._depth = int(self.ages.max(initial=0)) + 1
         self._command = self.DeclareVectorInputPort("command", n)
         self._past = self.DeclareDiscreteState(n * self._depth)

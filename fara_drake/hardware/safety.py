@@ -6,7 +6,12 @@ new command, e.g. a 1 kHz servo loop) and holds its torque over [t_k, t_k+1):
 - latch: the torque of the newest command received (Drake's `IiwaCommandReceiver` gives it
   and its time stamp). The command's stamp says for which t it was computed
   (fara_drake/hardware/link.py); its age (t_k - stamp) / T is 0 when it arrived in time
-  and >= 1 when the driver holds an older command (a deadline miss);
+  and >= 1 when the driver holds an older command (a deadline miss). A command stamped for
+  a later sample is not due yet: the latch holds what it held. That happens only at the
+  start, where `serve` answers the first status with the commands for t_0 and t_1 at once
+  and both can arrive before the first latch; `start` sets the held command to the first
+  one received, so the arm applies the command for t_0 over [t_0, t_1), as the in-process
+  run does (docs/hardware.md, "The start");
 - clamping: each joint's torque is clamped to its effort limit (the URDF's);
 - watchdog: when no new command has arrived for `watchdog` seconds, the torque is zero
   from that sample on and the driver stops (`STOP_WATCHDOG`, the time recorded);
@@ -58,10 +63,13 @@ class DriverLatch(LeafSystem):
         self.DeclareStateOutputPort("watch", self._watch)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
-    def step(self, t: float, torque, command_time: float, q, watch):
-        """(torque, age, watch) for the sample at t; lists of floats."""
+    def step(self, t: float, torque, command_time: float, q, watch, previous=None):
+        """(torque, age, watch) for the sample at t; lists of floats. `previous`: the
+        torque held over the last period (zeros when not given)."""
         stamp, fresh_at, kind, when, joint, clamped, missed = watch
         if kind == STOP_NONE:
+            if command_time > t + 0.5 * self.period:  # for a later sample: not due yet
+                torque, command_time = previous or [0.0] * self.n, stamp
             if command_time != stamp:
                 stamp, fresh_at = command_time, t
             out = [
@@ -90,10 +98,20 @@ class DriverLatch(LeafSystem):
             float(self._time_in.Eval(context)[0]),
             q,
             watch,
+            context.get_discrete_state(self._tau).get_value().tolist(),
         )
         discrete_state.get_mutable_vector(self._tau).SetFromVector(tau)
         discrete_state.get_mutable_vector(self._age).SetFromVector(age)
         discrete_state.get_mutable_vector(self._watch).SetFromVector(watch)
+
+    def start(self, root_context, torque, command_time: float) -> None:
+        """Before the first latch: the held command is the first one received (`torque`,
+        stamped `command_time`), latched at the start."""
+        own = self.GetMyMutableContextFromRoot(root_context)
+        own.SetDiscreteState(int(self._tau), np.asarray(torque, dtype=float))
+        watch = own.get_discrete_state(self._watch).get_value().copy()
+        watch[0], watch[1] = command_time, root_context.get_time()
+        own.SetDiscreteState(int(self._watch), watch)
 
     def watch(self, root_context) -> list:
         """The `watch` state in a root context of the diagram this system is in."""

@@ -2,7 +2,8 @@
 
 Any controller of fara_drake.controllers (built-in, plugin or `module:factory`) runs
 unchanged in a Drake diagram with its reference, and its torque goes out through Drake's
-`IiwaCommandSender` (torque only) and an `LcmPublisherSystem`:
+`IiwaCommandSender` (torque only; `PandaCommandSender` with the Panda's messages) and an
+`LcmPublisherSystem`:
 
     status (decoded) -> [q; qdot] -> controller <- reference
     controller torque -> IiwaCommandSender -> LcmPublisherSystem (forced) -> IIWA_COMMAND
@@ -28,7 +29,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
 from pydrake.systems.framework import DiagramBuilder, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem
 
@@ -36,6 +36,7 @@ from ..config.scenario import Scenario
 from ..controllers import make_controller
 from ..plant.references import ReferenceSource
 from .link import LinkSpec, MessageHandler, open_lcm
+from .messages import MESSAGES, MessageSet, add_command_sender
 
 LOOP_DELAY = 1  # control periods between a status and the arm applying its answer
 DEFAULT_STALE_PERIODS = 100
@@ -49,22 +50,13 @@ class StatusInbox(MessageHandler):
 
     kind = "a status"
 
-    def __init__(self, n: int, channel: str):
-        from drake import lcmt_iiwa_status
-
-        super().__init__(lcmt_iiwa_status, "num_joints", n, channel)
+    def __init__(self, n: int, channel: str, messages: MessageSet = MESSAGES["iiwa"]):
+        super().__init__(messages.status_type(), messages.status_joints, n, channel)
+        self.messages = messages
         self.queue = []
 
     def accept(self, wall: float, m) -> None:
-        self.queue.append(
-            (
-                wall,
-                m.utime,
-                m.joint_position_measured,
-                m.joint_velocity_estimated,
-                m.joint_torque_measured,
-            )
-        )
+        self.queue.append((wall, *self.messages.status(m)))
 
     def take(self) -> list:
         """The statuses that arrived since the last call, oldest first."""
@@ -93,7 +85,7 @@ def build_controller_side(
     scenario: Scenario, controller: str, params, link: LinkSpec, lcm=None
 ) -> ControllerParts:
     """The controller, its reference and the command sender (module docstring); inputs
-    `state` ([q; qdot]), `command_time` and, if the controller reads it,
+    `state` ([q; qdot]), `command_time` (iiwa) and, if the controller reads it,
     `applied_torque` (the status's measured torque) are fixed by the loop."""
     lcm = lcm if lcm is not None else open_lcm(link)
     n = scenario.num_joints
@@ -106,19 +98,16 @@ def build_controller_side(
     builder.ExportInput(ctrl.GetInputPort("state"), "state")
     if ctrl.HasInputPort("applied_torque"):
         builder.ExportInput(ctrl.GetInputPort("applied_torque"), "applied_torque")
-    sender = builder.AddNamedSystem(
-        "command_sender", IiwaCommandSender(n, IiwaControlMode.kTorqueOnly)
-    )
+    sender, time_port = add_command_sender(builder, link.message_set, n)
     builder.Connect(ctrl.GetOutputPort("torque"), sender.GetInputPort("torque"))
-    builder.ExportInput(sender.GetInputPort("time"), "command_time")
+    if time_port is not None:  # the Panda's sender stamps with its context's time
+        builder.ExportInput(time_port, "command_time")
     builder.ExportOutput(ctrl.GetOutputPort("torque"), "torque")
-    from drake import lcmt_iiwa_command
-
     publisher = builder.AddNamedSystem(
         "command_publisher",
         LcmPublisherSystem.Make(
             link.command_channel,
-            lcmt_iiwa_command,
+            link.message_set.command_type(),
             lcm,
             publish_triggers={TriggerType.kForced},
             publish_period=0.0,

@@ -58,13 +58,17 @@ def serve_timing(loop, answered: np.ndarray, latency: np.ndarray) -> dict:
     publication, compute time per step, jitter of the status's arrival, and deadline
     misses as this side sees them: statuses it answered without publishing (a newer one
     had arrived) or never received, and answers published after the next status had
-    arrived (overruns)."""
+    arrived (overruns). Lost statuses are the gaps in the stamps of the statuses answered
+    (a jump of g > 1 periods loses g - 1), filled by `loop.lost_policy`; repeated ones
+    came again, or out of order, within the session."""
     period = loop.period
     recv, done = loop.recv[answered], loop.done[answered]
     consecutive = np.diff(answered) == 1
     overruns = int(np.sum(done[:-1][consecutive] > recv[1:][consecutive]))
     expected = int(answered[-1] - answered[0] + 1) if answered.size else 0
-    lost = expected - answered.size  # statuses that never arrived
+    gaps = np.diff(answered) - 1
+    gaps = gaps[gaps > 0]
+    lost = int(gaps.sum())  # statuses that never arrived
     skipped = loop.skipped + lost
     return {
         "latency_ms": distribution(latency[answered]),
@@ -73,7 +77,11 @@ def serve_timing(loop, answered: np.ndarray, latency: np.ndarray) -> dict:
         "deadline_misses": misses(overruns + skipped, expected),
         "overruns": overruns,
         "skipped_statuses": int(skipped),
-        "lost_statuses": int(lost),
+        "lost_statuses": lost,
+        "lost_gaps": int(gaps.size),
+        "longest_gap_periods": int(gaps.max()) if gaps.size else 0,
+        "lost_policy": loop.lost_policy,
+        "repeated_statuses": int(loop.repeated),
         "budget_ms": period * 1e3,
         "wall_s": float(recv[-1] - recv[0]) if answered.size else None,
     }

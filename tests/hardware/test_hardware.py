@@ -78,6 +78,8 @@ def test_a_bad_channel_is_refused(status, command, says):
         ["serve", "--case", "sinusoidal", "--controller", "A4", "--lcm", "udpm://1.2.3.4:7667"],
         ["plant", "--case", "sinusoidal", "--status-channel", "two words"],
         ["plant", "--case", "sinusoidal", "--watchdog", "0.0001"],
+        ["plant", "--case", "sinusoidal", "--messages", "kuka"],
+        ["serve", "--case", "sinusoidal", "--controller", "A4", "--lost-status", "guess"],
     ],
 )
 def test_the_commands_refuse_bad_input_in_one_line_with_status_2(argv, capsys):
@@ -103,6 +105,25 @@ def test_the_latch_holds_the_newest_command_and_counts_its_age():
     # at t = 3 ms the newest command is still the one for t = 1 ms: two periods old
     _, age, watch = d.step(0.003, [1.0, -2.0], 0.001, [0.0, 0.0], watch)
     assert age == [2.0] and watch[6] == 1 and watch[1] == 0.003
+
+
+def test_a_command_for_a_later_sample_is_not_due_and_the_latch_holds():
+    """At the start both first commands (for t_0 and t_1) can be in before the first latch;
+    the newest, for t_1, is not due at t_0: the latch holds the first (`DriverLatch.start`),
+    and takes the one for t_1 at t_1."""
+    d = latch()
+    first = [0.0, 0.0, 0, 0, 0, 0, 0]  # start(): the command for t_0 held, latched at 0
+    tau, age, watch = d.step(0.0, [3.0, 4.0], 0.001, [0.0, 0.0], first, previous=[1.0, 2.0])
+    assert tau == [1.0, 2.0] and age == [0.0] and watch[0] == 0.0
+    tau, age, watch = d.step(0.001, [3.0, 4.0], 0.001, [0.0, 0.0], watch, previous=tau)
+    assert tau == [3.0, 4.0] and age == [0.0] and watch[:2] == [0.001, 0.001]
+
+
+def test_the_replay_refuses_a_negative_age():
+    from fara_drake.hardware.replay import ReplayLatch
+
+    with pytest.raises(ValueError, match=r"ages\[1\] = -1: a latched command is never"):
+        ReplayLatch(1, 0.001, [0, -1, 0])
 
 
 def test_the_latch_clamps_to_the_effort_limits():
@@ -279,8 +300,16 @@ A5_CHAOTIC = pytest.mark.xfail(
 )
 
 
-@pytest.mark.parametrize("method", ["A4", pytest.param("A5", marks=A5_CHAOTIC), "A5R"])
-def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
+@pytest.mark.parametrize(
+    "method, messages",
+    [
+        ("A4", "iiwa"),
+        pytest.param("A5", "iiwa", marks=A5_CHAOTIC),
+        ("A5R", "iiwa"),
+        ("A5R", "panda"),
+    ],
+)
+def test_two_processes_track_like_the_loop_they_ran(method, messages, tmp_path):
     """`plant` and `serve` over LCM for 3 s. When every command arrives in time the loop
     has one period of delay; the arm records the age of each command it latched, and the
     same loop with those ages run in one Simulator (replay.py; with no miss it is the run
@@ -292,19 +321,12 @@ def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
     the arm is reported as an expected failure with its numbers: the machine, not the
     loop, failed then. So is a session in which more than LOST of the statuses never
     reached the controller: it then updated twice with one measurement, which the replay
-    cannot model (docs/hardware.md, "Known limits")."""
-    url = unique_url()
-    arm = start("plant", url, tmp_path / "arm", "--duration", str(SESSION), "--watchdog", "1")
+    cannot model (docs/hardware.md, "Known limits"). The Panda's messages
+    (`--messages panda`, on PANDA_STATUS / PANDA_COMMAND) run the same loop."""
+    url, both = unique_url(), ("--duration", str(SESSION), "--messages", messages)
+    arm = start("plant", url, tmp_path / "arm", *both, "--watchdog", "1")
     ctrl = start(
-        "serve",
-        url,
-        tmp_path / "ctrl",
-        "--controller",
-        method,
-        "--duration",
-        str(SESSION),
-        "--stale-periods",
-        "1000",
+        "serve", url, tmp_path / "ctrl", *both, "--controller", method, "--stale-periods", "1000"
     )
     (ctrl_rc, ctrl_out, ctrl_err), (arm_rc, arm_out, arm_err) = finish(ctrl), finish(arm)
     rows = np.genfromtxt(tmp_path / "arm" / "timeseries.csv", delimiter=",", names=True)
@@ -333,6 +355,8 @@ def test_two_processes_track_like_the_loop_they_ran(method, tmp_path):
     ctrl_metrics = _read(tmp_path / "ctrl" / "metrics.json")
     assert ctrl_metrics["timing"]["compute_ms"]["count"] > 0.5 * len(rows)
     assert "deadline misses" in arm_out and "status to command" in ctrl_out
+    assert f"on {url} ({messages.upper()}_STATUS -> {messages.upper()}_COMMAND)" in ctrl_out
+    assert "statuses lost" in ctrl_out and "repeated_statuses" in ctrl_metrics["timing"]
 
 
 def _read(path):
