@@ -69,10 +69,9 @@ class CommandArrivals(MessageHandler):
 
     def accept(self, wall: float, message) -> None:
         self.count += 1
-        if self.first is None:
-            k = sample_index(message.utime, self.period)
-            self.first = (list(message.joint_torque), k * self.period)
         k = sample_index(message.utime, self.period)
+        if self.first is None:
+            self.first = (list(message.joint_torque), k * self.period)
         if 0 <= k < len(self.wall) and math.isnan(self.wall[k]):
             self.wall[k] = wall
 

@@ -287,7 +287,6 @@ def test_the_replay_holds_the_command_of_the_age_given():
 
 
 OVERLOADED = 20  # periods: a command held this long means the machine stalled a process
-LOST = 0.01  # of the statuses: more never reaching the controller, and the replay differs
 
 
 A5_CHAOTIC = pytest.mark.xfail(
@@ -319,9 +318,11 @@ def test_two_processes_track_like_the_loop_they_ran(method, messages, tmp_path):
     is what the replay does not model, the statuses the controller skipped. A session in
     which a command was held for OVERLOADED periods or more and the driver then stopped
     the arm is reported as an expected failure with its numbers: the machine, not the
-    loop, failed then. So is a session in which more than LOST of the statuses never
-    reached the controller: it then updated twice with one measurement, which the replay
-    cannot model (docs/hardware.md, "Known limits"). The Panda's messages
+    loop, failed then. So is a session in which OVERLOADED statuses or more in a row never
+    reached the controller: its memory then sampled an interpolation across a stall,
+    which the replay does not model. Isolated lost statuses are judged: interpolated, they
+    leave the session on its replay (1.00 with 278 of 3001 lost, docs/hardware.md). Before
+    that, a session with more than 1 % lost was an expected failure. The Panda's messages
     (`--messages panda`, on PANDA_STATUS / PANDA_COMMAND) run the same loop."""
     url, both = unique_url(), ("--duration", str(SESSION), "--messages", messages)
     arm = start("plant", url, tmp_path / "arm", *both, "--watchdog", "1")
@@ -343,11 +344,11 @@ def test_two_processes_track_like_the_loop_they_ran(method, messages, tmp_path):
     assert (ctrl_rc, arm_rc) == (0, 0), ctrl_err + arm_err
     assert len(rows) == round(SESSION / 1e-3) + 1
     ctrl_timing = _read(tmp_path / "ctrl" / "metrics.json")["timing"]
-    if ctrl_timing["lost_statuses"] > LOST * len(rows):
+    if ctrl_timing["longest_gap_periods"] >= OVERLOADED:
         pytest.xfail(
             f"{method}: {ctrl_timing['lost_statuses']} statuses never reached the "
-            f"controller (the machine stalled it); the replay is not the loop "
-            f"that ran"
+            f"controller, {ctrl_timing['longest_gap_periods']} in a row (the machine "
+            f"stalled it); the replay is not the loop that ran"
         )
     reference = in_process(method, rows["command_age"])
     measured = np.array(arm_metrics["rmse"])
