@@ -9,7 +9,7 @@ without a measurement of their own. `lost_policy` says what they sample:
   because it runs them late, on the arrival of t_b. Their commands are not sent (they are
   past); only the controller's memory sees the filled samples.
 - "hold": the last status received, of t_a (a sample-and-hold);
-- "repeat": the status of t_b (the loop's behaviour before issue 20's last step).
+- "repeat": the status of t_b (what the loop did before the policy existed).
 A controller whose memory differentiates the measurement sees a held or repeated sample as
 a jump: A5R's adaptive estimator reads it as noise (docs/hardware.md, "Lost statuses").
 """
@@ -169,7 +169,7 @@ class ControllerLoop:
         t = k * self.period  # the sample's time as the controller's Simulator computes it
         start = time.monotonic()
         if not first and k > self.last_k + 1:
-            self._through_lost(k, q, v, measured)
+            self._through_lost(k, q, v)
         self._ports["state"].FixValue(self.context, np.r_[q, v])
         if "applied_torque" in self._ports:
             self._ports["applied_torque"].FixValue(self.context, np.asarray(measured))
@@ -186,9 +186,10 @@ class ControllerLoop:
         self.recv[k], self.q[k], self.v[k] = wall, q, v
         self.last_k, self.last_wall = k, wall
 
-    def _through_lost(self, k: int, q, v, measured) -> None:
+    def _through_lost(self, k: int, q, v) -> None:
         """The controller's updates for the statuses lost between the last one answered and
-        the one of t_k (`lost_policy`, module docstring)."""
+        the one of t_k, q and v (`lost_policy`, module docstring). A measured torque
+        (`applied_torque`) stays the last one received."""
         a = self.last_k
         if self.lost_policy == "repeat":
             return
