@@ -29,6 +29,8 @@ from ..errors import InputError
 from .messages import MESSAGES, MessageSet
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
+STATUS_CHANNEL = MESSAGES["iiwa"].status_channel  # the default messages' channels
+COMMAND_CHANNEL = MESSAGES["iiwa"].command_channel
 MAX_CHANNEL = 63  # LCM_MAX_CHANNEL_NAME_LENGTH
 _CHANNEL = re.compile(r"^[A-Za-z0-9_.\-/]+$")
 _UDPM_OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2**31 - 1)}
