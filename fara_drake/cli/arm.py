@@ -69,11 +69,10 @@ def cmd_arm(args) -> int:
         print(line)
     if args.write_scenario:
         text = built.toml()
-        import tomllib
-
+        from ..config.documents import parse_toml
         from ..config.scenario import from_dict
 
-        from_dict(tomllib.loads(text), source="the written scenario")  # it loads back
+        from_dict(parse_toml(text, "the written scenario"), source="the written scenario")
         atomic_write_text(args.write_scenario, text)
         print(f"wrote {args.write_scenario}")
     return 0

@@ -8,11 +8,11 @@ import logging
 import os
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from ..config.documents import parse_toml
 from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
 from ..controllers import METHODS, available, get_method
 from ..controllers.params import parse_override
@@ -125,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
         "PATH.toml, any arm) instead of its own base",
     )
     tune = sub.add_parser("tune", help="tune every method's gains with an equal budget (Optuna)")
-    tune.add_argument("spec", help="the tuning spec, see fara_drake/optimize/tune/run.py")
+    tune.add_argument("spec", help="the tuning spec, see docs/specs.md")
     add_study_options(tune, "tune", "trials per method")
     add_yes_option(tune)
     cal = sub.add_parser(
@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="identify the model's unknowns from the paper's "
         "tables (Optuna); gains are never changed",
     )
-    cal.add_argument("spec", help="the calibration spec, see fara_drake/optimize/calibrate/run.py")
+    cal.add_argument("spec", help="the calibration spec, see docs/specs.md")
     add_study_options(cal, "calibrate", "counted trials")
     add_yes_option(cal)
     from .arm import add_arm_parser
@@ -271,8 +271,8 @@ def parse_setting(text: str):
             f"--set {text!r}: expected PATH=VALUE, for example simulator.max_step_size=1e-4"
         )
     try:
-        value = tomllib.loads(f"value = {raw.strip()}")["value"]
-    except tomllib.TOMLDecodeError:
+        value = parse_toml(f"value = {raw.strip()}", "--set", UsageError)["value"]
+    except UsageError:  # not TOML: a bare word
         value = raw.strip()
     return path.strip(), value
 

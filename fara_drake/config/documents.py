@@ -1,5 +1,6 @@
-"""Bounds on the files fara-drake reads (scenarios, sweep, tuning and calibration specs),
-checked before they are parsed into data.
+"""The one reader of the TOML and YAML documents fara-drake reads (scenarios, presets, sweep,
+tuning and calibration specs, calibrated models): `read_table_file` for a file,
+`parse_toml` for text. Both bound what they read before it is parsed into data:
 
 - `MAX_BYTES`: far beyond any spec written by hand or by a script (a sweep axis of a
   million values is about 7 MB), and small enough to parse in seconds.
@@ -13,6 +14,11 @@ checked before they are parsed into data.
 """
 
 from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from ..errors import ScenarioError
 
 MAX_BYTES = 32 * 1024 * 1024
 MAX_NODES = 1_000_000
@@ -83,3 +89,48 @@ def _expanded(node, seen: dict) -> tuple[int, int]:
 
 def _count(n: int) -> str:
     return f"more than {MAX_NODES:g}" if n > MAX_NODES else f"{n:g}"
+
+
+def read_table_file(path: Path, error=ScenarioError) -> dict:
+    """A TOML file (or YAML, through Drake's own loader) as plain data; a file that cannot
+    be read or parsed raises `error` naming it."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise error(f"{path}: cannot be read ({err.strerror})") from None
+    check_size(raw, path, error)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a text file (not UTF-8)") from None
+    if path.suffix in (".yaml", ".yml"):
+        data = _parse_yaml(text, path, error)
+    else:
+        data = parse_toml(text, path, error)
+    if not isinstance(data, dict):
+        raise error(f"{path}: expected a table of fields at the top level")
+    return data
+
+
+def parse_toml(text: str, where, error=ScenarioError) -> dict:
+    """TOML text as plain data; a document that does not parse raises `error` naming
+    `where` (a file, or what the text is: "--set value")."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{where}: not valid TOML ({err})") from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise error(f"{where}: not valid TOML here (nested too deeply to read)") from None
+    except ValueError as err:  # an integer past Python's digit limit, say
+        raise error(f"{where}: not valid TOML here ({str(err).split(':')[0][:120]})") from None
+
+
+def _parse_yaml(text: str, path, error):
+    from pydrake.common.yaml import yaml_load_data
+
+    check_yaml(text, path, error)
+    try:
+        return yaml_load_data(text)
+    except Exception as err:  # Drake's YAML errors are RuntimeError or yaml's own
+        raise error(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None

@@ -5,39 +5,43 @@ scenarios/<name>.toml. models/README.md derives every number of the realistic pr
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import InputError, ScenarioError
 from ..resources import scenarios_dir
+from .documents import read_table_file
+from .overrides import apply_overrides
+from .spec import entry, load
 
 PRESETS = ("realistic",)
-PRESET_TABLES = ("perturbations", "actuators", "sensors")
 
 
 class PresetError(ScenarioError):
     """A bad preset name or file; the message names it."""
 
 
+@dataclass(frozen=True)
+class PresetFile:
+    """A preset (scenarios/NAME.toml): tables of scenario fields applied on top of a
+    scenario, each as the override paths `TABLE.FIELD`; the fields it does not name keep
+    the scenario's values."""
+
+    perturbations: dict[str, Any] = entry({}, doc="fields of the scenario's `[perturbations]`")
+    actuators: dict[str, Any] = entry({}, doc="fields of the scenario's `[actuators]`")
+    sensors: dict[str, Any] = entry({}, doc="fields of the scenario's `[sensors]`")
+
+
 def load_preset(name: str) -> dict:
-    """The preset's tables as plain data ({"actuators": {...}, ...})."""
+    """The preset's tables as plain data ({"actuators": {...}, ...}): the tables the file
+    has, each checked to be a table (PresetFile)."""
     if name not in PRESETS:
         raise PresetError(f"preset = {name!r}: must be one of {', '.join(PRESETS)}")
     path = scenarios_dir() / f"{name}.toml"
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise PresetError(f"{path}: not valid TOML ({err})") from None
-    unknown = sorted(set(data) - set(PRESET_TABLES))
-    if unknown:
-        raise PresetError(
-            f"{path}: {unknown[0]!r} is not a preset table (allowed: {', '.join(PRESET_TABLES)})"
-        )
-    for key, table in data.items():
-        if not isinstance(table, dict):
-            raise PresetError(f"{path}: {key} must be a table, e.g. [{key}]")
+    data = read_table_file(path, PresetError)
+    load(PresetFile, data, str(path), PresetError)
     return data
 
 
@@ -49,6 +53,19 @@ def preset_overrides(name: str) -> dict:
         for table, values in load_preset(name).items()
         for key, value in values.items()
     }
+
+
+def with_preset(scenarios: tuple, name, source: str, error) -> tuple:
+    """`scenarios` with the preset `name` applied (its fields win over the scenarios'); a
+    bad name or a preset that does not fit a scenario raises `error` naming the field."""
+    try:
+        overrides = preset_overrides(name)
+    except PresetError as err:
+        raise error(f"{source}: {err}") from None
+    try:
+        return tuple(apply_overrides(s, overrides) for s in scenarios)
+    except InputError as err:
+        raise error(f"{source}: preset = {name!r} does not fit a scenario: {err}") from None
 
 
 @dataclass(frozen=True)

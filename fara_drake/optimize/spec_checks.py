@@ -1,18 +1,21 @@
-"""Checks of the fields of a spec (tune's, calibrate's): each returns the value or raises
-`error` with the field (`where`), its value and the rule it breaks."""
+"""What tune's and calibrate's specs share beyond their typed fields (config.spec): reading
+the file, and the scenarios a spec names. Each check raises `error` with the field
+(`where`), its value and the rule it breaks."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
+from ..errors import InputError
 from ..sim import metrics as metrics_lib
+
+CASES_RULE = f"expected a list of paper cases ({', '.join(PAPER_CASES)}) or scenario TOMLs"
 
 
 def read_spec(path, what: str, error) -> dict:
     """The TOML spec at `path` as data; `what` names it in the errors ("tuning spec")."""
-    from ..config.scenario import read_table_file
+    from ..config.documents import read_table_file
 
     path = Path(path)
     if not path.is_file():
@@ -31,42 +34,11 @@ def scenario_digest(scenario) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def whole(value, where, low, error):
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise error(f"{where} = {value!r}: expected a whole number >= {low}")
-    return value
-
-
-def names(value, where, error):
-    if not (isinstance(value, list) and value and all(isinstance(v, str) for v in value)):
-        raise error(f"{where} = {value!r}: expected a non-empty list of names")
-    if len(set(value)) != len(value):
-        raise error(f"{where} = {value!r}: a name is listed twice")
-    return value
-
-
-def unknown_fields(data: dict, known, source: str, error) -> None:
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise error(f"{source}: unknown field {unknown[0]!r} (known: {', '.join(sorted(known))})")
-
-
 def scenarios(value, folder: Path, duration, where, sources: dict, error, required=False):
     """Paper cases or scenario TOMLs (relative to `folder`), with `duration` applied;
     `sources` gets scenario name -> case name or absolute path."""
-    if (
-        not isinstance(value, list)
-        or (required and not value)
-        or not all(isinstance(v, str) for v in value)
-    ):
-        raise error(
-            f"{where} = {value!r}: expected a {'non-empty ' if required else ''}"
-            f"list of paper cases ({', '.join(PAPER_CASES)}) or scenario TOMLs"
-        )
+    if required and not value:
+        raise error(f"{where} = {list(value)!r}: expected a non-empty {CASES_RULE[11:]}")
     out = []
     for name in value:
         source = name if name in PAPER_CASES else str((folder / name).resolve())
@@ -74,7 +46,7 @@ def scenarios(value, folder: Path, duration, where, sources: dict, error, requir
             scenario = load_scenario(source)
             if duration is not None:
                 scenario = apply_overrides(scenario, {"duration": duration})
-        except ValueError as err:
+        except InputError as err:
             raise error(f"{where}: {err}") from None
         if scenario.duration <= metrics_lib.RMSE_START:
             raise error(
@@ -86,19 +58,3 @@ def scenarios(value, folder: Path, duration, where, sources: dict, error, requir
         sources[scenario.name] = source
         out.append(scenario)
     return tuple(out)
-
-
-def with_preset(value: tuple, name, source: str, error) -> tuple:
-    """The scenarios `value` with the preset `name` applied (presets.preset_overrides: its
-    fields win over the scenarios'); a bad name or a preset that does not fit a scenario
-    raises `error` naming the field."""
-    from ..config.presets import preset_overrides
-
-    try:
-        overrides = preset_overrides(name)
-    except ValueError as err:
-        raise error(f"{source}: {err}") from None
-    try:
-        return tuple(apply_overrides(s, overrides) for s in value)
-    except ValueError as err:
-        raise error(f"{source}: preset = {name!r} does not fit a scenario: {err}") from None

@@ -6,14 +6,13 @@ computed from the runs just made."""
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
-from ..config.presets import preset_overrides
-from ..config.scenario import apply_overrides
+from ..config.documents import read_table_file
+from ..errors import SweepError
 from ..output.plotting import COLORS, save, styled, subplots
 from ..output.results import atomic_write_text
 from ..resources import scenarios_dir
@@ -29,17 +28,14 @@ MARKERS = {"A5R": "s"}
 
 
 def part_spec(part: str, case: str, duration=None, values_per_axis=None):
-    """The sweep of one part on one case (the spec's base replaced by `case`, its preset
-    applied); `duration` and `values_per_axis` shrink it (CI-sized runs)."""
+    """The sweep of one part on one case (the spec's base replaced by `case`; its preset,
+    a SweepFile field, applied); `duration` and `values_per_axis` shrink it (CI-sized runs)."""
     path = STUDIES_DIR / f"realworld-{part}.toml"
-    data = tomllib.loads(path.read_text())
-    preset = data.pop("preset", None)
+    data = read_table_file(path, SweepError)
     data["base"] = case
     if duration is not None:
         data["duration"] = duration
     spec = spec_from_dict(data, path.parent, source=str(path))
-    if preset:
-        spec = dataclasses.replace(spec, base=apply_overrides(spec.base, preset_overrides(preset)))
     if values_per_axis:
         spec = dataclasses.replace(
             spec,

@@ -250,7 +250,12 @@ def test_reproduce_on_a_calibrated_model_writes_its_own_report_naming_the_values
     [
         ('[overrides]\n"params.A1.C0" = 3.0\n', "is a controller gain of A1"),
         ('[overrides]\n"arm.mass_scale[7]" = 3.0\n', "arm.mass_scale has 3 elements"),
-        ("colour = 1\n", "is not a calibrated model"),
+        ("colour = 1\n", "unknown field 'colour' (known: calibration, overrides, spread, status)"),
+        ("[calibration]\n", "overrides: missing"),
+        (
+            '[overrides]\n"arm.mass_scale[2]" = 1.0\n[spread]\nx = 3\n',
+            "spread.x = 3: expected a list of numbers",
+        ),
     ],
 )
 def test_a_bad_model_file_is_named(tmp_path, capsys, text, message):

@@ -1,32 +1,42 @@
 """A calibrated model: the file `fara-drake calibrate` writes (DIR/calibrated.toml) and
-`fara-drake reproduce --model` reads.
-
-    [calibration]            # how the values were identified (shown by reproduce's report)
-    spec = "paper"
-    ...
-    [overrides]              # the identified values and the fixed settings, as
-    "perturbations.torque_limit[2]" = 97.5        # apply_overrides paths
-    "params.A5.tde_torque" = "applied"
-    [spread]                 # each fitted value's spread, [low, high]
-    "perturbations.torque_limit[2]" = [91.0, 104.0]
-    [status]                 # identified | bounded below | bounded above | not identified
-    "perturbations.torque_limit[2]" = "identified"
-
-The shipped one, `calibrated`, is scenarios/calibrate/calibrated.toml (docs/calibrate/)."""
+`fara-drake reproduce --model` reads (ModelFile; docs/specs.md, "Calibrated model"). The
+shipped one, `calibrated`, is scenarios/calibrate/calibrated.toml (docs/calibrate/)."""
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+from ...config.documents import read_table_file
 from ...config.scenario import Scenario, apply_overrides, toml_value
+from ...config.spec import entry, load
+from ...errors import InputError
 from ...resources import scenarios_dir
 from .spec import CalibrateError, check_path, overrides
 
 SHIPPED = {"calibrated": "calibrate/calibrated.toml"}
 REPRESENTATIVE = "representative"
-SECTIONS = {"calibration", "overrides", "spread", "status"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelFile:
+    """A calibrated model file: the identified values as `apply_overrides` paths, with how
+    they were found (shown by reproduce's report)."""
+
+    calibration: dict[str, Any] = entry(
+        {}, doc="how the values were identified (spec, targets, trials, ...)"
+    )
+    overrides: dict[str, Any] = entry(
+        doc='`"path" = value`: the identified values and the fixed settings',
+        hint='e.g. [overrides] "perturbations.torque_limit[2]" = 97.5',
+    )
+    spread: dict[str, tuple[float, float]] = entry(
+        {}, doc='`"path" = [low, high]`: each fitted value\'s spread'
+    )
+    status: dict[str, str] = entry(
+        {}, doc='`"path" = ...`: identified, bounded below, bounded above or not identified'
+    )
 
 
 @dataclass(frozen=True)
@@ -56,33 +66,22 @@ def load_model(name: str, cases=()) -> CalibratedModel:
         raise CalibrateError(
             f"--model {name!r}: not {', '.join([REPRESENTATIVE, *SHIPPED])} and no such file"
         )
-    try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, UnicodeDecodeError) as err:
-        raise CalibrateError(f"--model {name!r}: cannot be read ({err})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise CalibrateError(f"--model {name!r}: {path} is not valid TOML ({err})") from None
-    unknown = sorted(set(data) - SECTIONS)
-    if unknown or not isinstance(data.get("overrides"), dict):
-        raise CalibrateError(
-            f"--model {name!r}: {path} is not a calibrated model (expected "
-            f"tables {', '.join(sorted(SECTIONS))}, with [overrides])"
-        )
-    values = data["overrides"]
-    for key in values:
+    where = f"--model {name!r}: {path}"
+    table = load(ModelFile, read_table_file(path, CalibrateError), where, CalibrateError)
+    for key in table.overrides:
         check_path(key, f"--model {name!r}: overrides.{key!r}", "a fixed setting")
     model = CalibratedModel(
         name,
         str(path),
-        dict(values),
-        {k: tuple(v) for k, v in data.get("spread", {}).items()},
-        dict(data.get("status", {})),
-        dict(data.get("calibration", {})),
+        dict(table.overrides),
+        dict(table.spread),
+        dict(table.status),
+        dict(table.calibration),
     )
     for scenario in cases:
         try:
             model.apply(scenario)
-        except ValueError as err:
+        except InputError as err:
             raise CalibrateError(f"--model {name!r}: on {scenario.name}: {err}") from None
     return model
 

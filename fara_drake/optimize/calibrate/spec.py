@@ -1,69 +1,196 @@
-"""The spec of `fara-drake calibrate` (TOML); the format is documented in
-fara_drake/optimize/calibrate/run.py. Everything is checked at load time, naming the field."""
+"""The spec of `fara-drake calibrate` (CalibrateFile, documented field by field in
+docs/specs.md), checked when it is loaded, naming the field; and the calibration it
+describes (CalibrateSpec: its cases loaded, its cells and unknowns resolved)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from ...config.scenario import PAPER_CASES, Scenario, apply_overrides, parse_path
+from ...config.scenario import PAPER_CASES
+from ...config.spec import entry, load, names, one_of, positive, resolved, whole_at_least
 from ...controllers import PAPER_METHODS, get_method
-from ...errors import SweepError
+from ...errors import InputError
 from ...paper.values import PAPER_IAE, PAPER_RMSE
-from ..spec_checks import is_number, names, read_spec, scenarios, unknown_fields, whole
+from ..spec_checks import CASES_RULE, read_spec, scenarios
+from .unknowns import (
+    GAIN_PATHS,
+    CalibrateError,
+    Unknown,
+    check_path,
+    first_trial,
+    fixed_settings,
+    overrides,
+    unknown_ranges,
+)
+
+__all__ = [
+    "CalibrateError",
+    "CalibrateFile",
+    "CalibrateSpec",
+    "Cell",
+    "GAIN_PATHS",
+    "Group",
+    "PAPER_TARGETS",
+    "Unknown",
+    "check_path",
+    "load_spec",
+    "overrides",
+    "spec_from_dict",
+]
 
 METRICS = ("iae", "rmse")
 SAMPLERS = ("tpe", "cmaes")
-SPEC_KEYS = {
-    "name",
-    "trials",
-    "seed",
-    "sampler",
-    "fast_trials",
-    "duration",
-    "near_best",
-    "slice_points",
-    "slice_refine",
-    "slice_passes",
-    "start",
-    "note",
-    "rmse_weight",
-    "unknowns",
-    "fixed",
-    "fit",
-    "validate",
-    "targets",
-}
-GROUP_KEYS = {"cases", "methods", "metrics"}
 PAPER_TARGETS = {"iae": PAPER_IAE, "rmse": PAPER_RMSE}
 PAPER_DURATION = 15.0
-NEAR_BEST = 0.01  # see calibrate.py, "Spread"
-SLICE_POINTS = 6  # see calibrate.py, "Slices"
-SLICE_REFINE = 3
-SLICE_PASSES = 2
-RMSE_WEIGHT = 0.1  # see calibrate.py, "Objective"
-# Scenario fields that set a controller's Table 1 parameters by another path.
-GAIN_PATHS = {"perturbations.tde_delay": "it sets A5's TDE delay j"}
-
-
-class CalibrateError(SweepError):
-    """A bad calibration spec or model file; the message names the field."""
+TARGETS_RULE = "expected positive numbers, one per joint"
+# [fit] and [validate]: one table, or an array of tables whose cells are united.
+GROUPS = {"rule": "expected at least one table of cases", "test": bool, "single": True}
 
 
 @dataclass(frozen=True)
-class Unknown:
-    """One value to identify: an `apply_overrides` path searched over [low, high]."""
+class Group:
+    """A `[fit]` or `[validate]` table: metric x method x joint cells on each case."""
 
-    path: str
-    low: float
-    high: float
-    log: bool
+    cases: tuple[str, ...] = entry(
+        doc="paper cases or scenario files (relative to the spec)",
+        rule=CASES_RULE,
+        hint=f"paper cases {', '.join(PAPER_CASES)} or scenario TOMLs",
+    )
+    methods: tuple[str, ...] = entry(PAPER_METHODS, doc="the methods", **names())
+    metrics: tuple[str, ...] = entry(("iae",), doc=f"{' and/or '.join(METRICS)}", **names())
 
-    def width(self, a: float, b: float) -> float:
-        """|b - a| as a share of the range, on the unknown's own scale."""
-        f = (lambda x: math.log(x)) if self.log else (lambda x: x)
-        return abs(f(b) - f(a)) / (f(self.high) - f(self.low))
+
+@dataclass(frozen=True)
+class Targets:
+    """`[targets.CASE.METHOD]`: targets of one's own instead of the paper's tables (then
+    every fitted and held-out cell needs one)."""
+
+    iae: tuple[float, ...] | None = entry(
+        None, doc="per joint", rule=TARGETS_RULE, test=lambda v: bool(v) and min(v) > 0
+    )
+    rmse: tuple[float, ...] | None = entry(
+        None, doc="per joint", rule=TARGETS_RULE, test=lambda v: bool(v) and min(v) > 0
+    )
+
+
+def _slices(x) -> bool:
+    return x == 0 or x >= 2
+
+
+@dataclass(frozen=True, kw_only=True)
+class CalibrateFile:
+    """A calibration spec: the values of the model the paper did not publish (link masses
+    and inertias, rotor inertias, actuator limits, any scenario field), identified from the
+    paper's own Tables 2-5 on Optuna. Controller gains are never changed. `[fit]` and
+    `[validate]` may each be an array of tables whose cells are united (`[[fit]]`: e.g.
+    every method on Case 1 and A5 alone on Case 2, scenarios/calibrate/blind.toml).
+
+    Unknowns. Any path of `apply_overrides` (models/README.md, "Changing the model", for the
+    arm's). Masses, inertias and rotors are physically valid by construction: a link's mass and
+    central inertia are scaled by positive factors, a rotor inertia is >= 0, and both ends of
+    every range are checked on every case when the spec is loaded. Element paths of the
+    actuator limits fill the other joints with the case's limits, or with the arm's effort
+    limits (Drake's own clamp) where it has none. A controller's gain is refused by name, as
+    is `perturbations.tde_delay` (A5's j): the gains are the paper's. Settings that are no
+    gain (`params.A5.tde_torque`, `params.A4.observer_scaling`) may be fixed, not fitted: one
+    calibration per setting compares them.
+
+    Objective (minimised): the weighted mean over the fitted cells of ln(measured / target)^2,
+    weight 1 for an IAE cell and `rmse_weight` for an RMSE cell. A log ratio treats 0.8x and
+    1.25x alike and cells of every size on one footing; its square root is the typical
+    relative miss. RMSE cells weigh 0.1 by default: A4's and A5's sub-microradian RMSE are set
+    by the 1 ms sampling (docs/integration.md) and move by tens of percent under any change,
+    so at weight 1 they would drown the IAE cells.
+
+    Slices. After the trials, the objective is evaluated along each unknown through the best
+    trial (the other unknowns at its values), at `slice_points` values evenly spread over the
+    range on its scale, ends included (6; 0 for none); then, `slice_refine` times (3), at the
+    middle of each bracket where the slice leaves the near-best bound (one per side), so its
+    edges are resolved to 1/8 of the grid's spacing. If a slice point beats the best trial,
+    the slices are run again through it (a coordinate search), up to `slice_passes` (2)
+    passes. They show how the cells depend on each
+    unknown alone (the figure), and find what the sampled trials miss: a direction in which
+    the objective is flat (a limit above every torque of the runs, say) or a better point
+    (which then becomes the identified value).
+
+    Spread. The points (trials and slice points) whose objective is within the best's, on the
+    scale of a typical miss: sqrt(objective) <= sqrt(best) + near_best, i.e. cells on average
+    at most `near_best` (1 %) further from their targets than at the best. An unknown's spread
+    is the range of its value over those points: the values the tables cannot tell apart from
+    the best at that tolerance, as far as the search visited them (a lower bound of the true
+    spread). An unknown whose
+    spread reaches the end of its range is only bounded from one side; one whose spread covers
+    most of its range is not identified by these cells; with fewer than 3 near-best points the
+    spread is unresolved (run more trials).
+
+    Outputs (fara_drake/optimize/calibrate/report.py): the best trial is re-run faithfully on every
+    fitted and held-out case, beside the base model (the cases as they are: plain
+    `fara-drake reproduce`); DIR/calibrated.toml, DIR/SUMMARY.md, DIR/summary.json and
+    DIR/figures/. Storage, resume and workers are those of `fara-drake tune`
+    (fara_drake/optimize/trials.py): one study "calibrate-<name>", default sqlite DIR/study.db.
+    """
+
+    name: str | None = entry(
+        None,
+        doc="the study is calibrate-NAME (default: the file's stem)",
+        rule="expected a non-empty string",
+        test=lambda s: bool(s.strip()),
+    )
+    note: str = entry("", doc="said in calibrated.toml, SUMMARY.md and reproduce's report")
+    trials: int = entry(100, doc="counted trials", **whole_at_least(1))
+    seed: int = entry(0, doc="of the sampler", **whole_at_least(0))
+    sampler: str = entry("tpe", doc='"tpe" (multivariate) or "cmaes"', **one_of(SAMPLERS))
+    fast_trials: bool = entry(True, doc="trials on RK5 at one step per control period")
+    near_best: float = entry(0.01, doc="the spread's tolerance (Spread)", **positive())
+    slice_points: int = entry(
+        6,
+        doc="per unknown, through the best trial (Slices)",
+        rule="0 (no slices) or at least 2 (the ends of each range)",
+        test=_slices,
+    )
+    slice_refine: int = entry(3, doc="bisections of each slice's edges", **whole_at_least(0))
+    slice_passes: int = entry(
+        2, doc="passes of slices, each through the best so far", **whole_at_least(1)
+    )
+    rmse_weight: float = entry(
+        0.1, doc="an RMSE cell's weight beside an IAE cell's 1 (Objective)", **positive()
+    )
+    duration: float | None = entry(
+        None,
+        doc=f"only with `[targets]` of its own: the tables are {PAPER_DURATION:g} s runs",
+        rule="expected a number of seconds",
+    )
+    fit: tuple[Group, ...] = entry(
+        doc="the cells fitted", hint='e.g. [fit] cases = ["sinusoidal"]', **GROUPS
+    )
+    validate: tuple[Group, ...] = entry(
+        (),
+        doc="held out: those of its cells that are not fitted, run with the identified values",
+        **GROUPS,
+    )
+    unknowns: dict[str, Any] = entry(
+        {},
+        doc='`"path" = {log = [low, high]}`, `{linear = [low, high]}` or `[low, high]` '
+        "(linear): `apply_overrides` paths, each with its range (Unknowns)",
+        rule='expected a table of "path" = {log = [low, high]} or {linear = [low, high]}',
+    )
+    fixed: dict[str, Any] = entry(
+        {},
+        doc='`"path" = value`: in every trial and in the result',
+        rule='expected a table of "path" = value',
+    )
+    start: dict[str, Any] = entry(
+        {},
+        doc='`"path" = value`: the first trial\'s values of some unknowns',
+        rule='expected a table of "path" = value',
+    )
+    targets: dict[str, dict[str, Targets]] | None = entry(
+        None,
+        doc="`[targets.CASE.METHOD]` (below); default: the paper's tables",
+        rule="expected tables [targets.CASE.METHOD] with iae / rmse lists",
+    )
 
 
 @dataclass(frozen=True)
@@ -143,62 +270,27 @@ def load_spec(path) -> CalibrateSpec:
 def spec_from_dict(
     data: dict, folder: Path = Path("."), source: str = "calibrate"
 ) -> CalibrateSpec:
-    unknown_fields(data, SPEC_KEYS, source, CalibrateError)
+    """The calibration of `data` (a CalibrateFile's table): its fields checked
+    (config.spec), then its cases, cells, fixed settings, unknowns and first trial."""
+    table = load(CalibrateFile, data, source, CalibrateError)
     where = lambda key: f"{source}: {key}"  # noqa: E731
-    trials = whole(data.get("trials", 100), where("trials"), 1, CalibrateError)
-    seed = whole(data.get("seed", 0), where("seed"), 0, CalibrateError)
-    sampler = data.get("sampler", "tpe")
-    if sampler not in SAMPLERS:
+    groups = {
+        key: [
+            _group(g, where(key if len(parts) == 1 else f"{key}[{i}]"))
+            for i, g in enumerate(parts)
+        ]
+        for key, parts in (("fit", table.fit), ("validate", table.validate))
+    }
+    cases, sources = _cases(groups, folder, table.duration, source)
+    if table.targets is None and table.duration is not None and table.duration != PAPER_DURATION:
         raise CalibrateError(
-            f"{where('sampler')} = {sampler!r}: must be one of {', '.join(SAMPLERS)}"
-        )
-    fast = data.get("fast_trials", True)
-    if not isinstance(fast, bool):
-        raise CalibrateError(f"{where('fast_trials')} = {fast!r}: expected true or false")
-    near_best = _positive(data.get("near_best", NEAR_BEST), where("near_best"))
-    slice_points = whole(
-        data.get("slice_points", SLICE_POINTS), where("slice_points"), 0, CalibrateError
-    )
-    if slice_points == 1:
-        raise CalibrateError(
-            f"{where('slice_points')} = 1: 0 (no slices) or at least 2 (the ends of each range)"
-        )
-    slice_refine = whole(
-        data.get("slice_refine", SLICE_REFINE), where("slice_refine"), 0, CalibrateError
-    )
-    slice_passes = whole(
-        data.get("slice_passes", SLICE_PASSES), where("slice_passes"), 1, CalibrateError
-    )
-    rmse_weight = _positive(data.get("rmse_weight", RMSE_WEIGHT), where("rmse_weight"))
-    duration = data.get("duration")
-    if duration is not None and not is_number(duration):
-        raise CalibrateError(f"{where('duration')} = {duration!r}: expected a number of seconds")
-    targets = data.get("targets")
-    groups = {key: _groups(data.get(key), where(key), key == "fit") for key in ("fit", "validate")}
-    sources, cases = {}, {}
-    for key, parts in groups.items():
-        for i, group in enumerate(parts):
-            at = where(f"{key}.cases" if len(parts) == 1 else f"{key}[{i}].cases")
-            for s in scenarios(
-                group["cases"],
-                folder,
-                duration,
-                at,
-                sources,
-                CalibrateError,
-                required=key == "fit",
-            ):
-                cases[s.name] = s
-                group.setdefault("names", []).append(s.name)
-    if targets is None and duration is not None and duration != PAPER_DURATION:
-        raise CalibrateError(
-            f"{where('duration')} = {duration!r}: the paper's tables are "
+            f"{where('duration')} = {table.duration!r}: the paper's tables are "
             f"{PAPER_DURATION:g} s runs; a horizon of its own needs targets of "
             f"its own ([targets])"
         )
-    table = _targets(targets, where("targets"))
+    targets = _targets(table.targets)
     cells = {
-        key: _union(_cells(group, table, rmse_weight, cases, where(key)) for group in parts)
+        key: _union(_cells(g, targets, table.rmse_weight, cases, where(key)) for g in parts)
         for key, parts in groups.items()
     }
     fitted = {c.key for c in cells["fit"]}
@@ -208,53 +300,75 @@ def spec_from_dict(
             f"{where('validate')}: every cell it names is fitted; a held-out "
             f"cell must not be fitted"
         )
-    fixed = _fixed(data.get("fixed", {}), where("fixed"), list(cases.values()))
-    unknowns = _unknowns(data.get("unknowns"), where("unknowns"), list(cases.values()), fixed)
-    start = _start(data.get("start", {}), where("start"), unknowns)
-    return CalibrateSpec(
-        str(data.get("name", Path(source).stem)),
-        trials,
-        seed,
-        sampler,
-        fast,
-        duration,
-        near_best,
-        slice_points,
-        slice_refine,
-        slice_passes,
-        rmse_weight,
-        unknowns,
-        fixed,
-        start,
-        cells["fit"],
-        cells["validate"],
-        cases,
-        sources,
-        "paper" if targets is None else "spec",
-        _text(data.get("note", ""), where("note")),
+    fixed = fixed_settings(table.fixed, where("fixed"), list(cases.values()))
+    unknowns = unknown_ranges(table.unknowns, where("unknowns"), list(cases.values()), fixed)
+    return resolved(
+        CalibrateSpec,
+        table,
+        source,
+        unknowns=unknowns,
+        fixed=fixed,
+        start=first_trial(table.start, where("start"), unknowns),
+        fit=cells["fit"],
+        validate=cells["validate"],
+        scenarios=cases,
+        sources=sources,
+        targets="paper" if table.targets is None else "spec",
+        note=" ".join(table.note.split()),
     )
 
 
-def _text(value, where) -> str:
-    if not isinstance(value, str):
-        raise CalibrateError(f"{where} = {value!r}: expected a string")
-    return " ".join(value.split())
+def _group(group: Group, where: str) -> dict:
+    """A [fit] or [validate] table with its methods and metrics checked by name."""
+    for m in group.methods:
+        try:
+            get_method(m)
+        except InputError as err:
+            raise CalibrateError(f"{where}.methods: {err}") from None
+    for m in group.metrics:
+        if m not in METRICS:
+            raise CalibrateError(f"{where}.metrics: {m!r} is not one of {', '.join(METRICS)}")
+    return {
+        "where": where,
+        "cases": group.cases,
+        "methods": group.methods,
+        "metrics": group.metrics,
+    }
 
 
-def _positive(value, where) -> float:
-    if not (is_number(value) and value > 0):
-        raise CalibrateError(f"{where} = {value!r}: expected a positive number")
-    return float(value)
+def _cases(groups: dict, folder: Path, duration, source: str) -> tuple[dict, dict]:
+    """Every case the groups name (case name -> Scenario, duration applied), and where each
+    came from; the names are added to each group ("names")."""
+    sources, cases = {}, {}
+    for key, parts in groups.items():
+        for group in parts:
+            found = scenarios(
+                group["cases"],
+                folder,
+                duration,
+                f"{group['where']}.cases",
+                sources,
+                CalibrateError,
+                required=key == "fit",
+            )
+            for s in found:
+                cases[s.name] = s
+                group.setdefault("names", []).append(s.name)
+    return cases, sources
 
 
-def _groups(value, where, required) -> list[dict]:
-    """[fit] / [validate] as one table, or as an array of tables ([[fit]]) whose cells are
-    united: e.g. every method on one case and A5 alone on the other."""
-    if isinstance(value, list):
-        if not value:
-            raise CalibrateError(f"{where} = []: expected at least one table of cases")
-        return [_group(v, f"{where}[{i}]", True) for i, v in enumerate(value)]
-    return [_group(value, where, required)]
+def _targets(value) -> dict:
+    """metric -> case -> method -> per-joint values: the paper's, or the spec's tables
+    [targets.CASE.METHOD] iae = [...], rmse = [...]."""
+    if value is None:
+        return PAPER_TARGETS
+    out = {m: {} for m in METRICS}
+    for case, methods in value.items():
+        for method, row in methods.items():
+            for metric in METRICS:
+                if getattr(row, metric) is not None:
+                    out[metric].setdefault(case, {})[method] = getattr(row, metric)
+    return out
 
 
 def _union(parts) -> tuple[Cell, ...]:
@@ -262,62 +376,6 @@ def _union(parts) -> tuple[Cell, ...]:
     for cells in parts:
         out.update((c.key, c) for c in cells if c.key not in out)
     return tuple(out.values())
-
-
-def _group(value, where, required) -> dict:
-    if value is None:
-        if required:
-            raise CalibrateError(f'{where}: missing; e.g. [fit] cases = ["sinusoidal"]')
-        return {"cases": [], "methods": list(PAPER_METHODS), "metrics": ["iae"]}
-    if not isinstance(value, dict):
-        raise CalibrateError(f"{where} = {value!r}: expected a table with cases, methods, metrics")
-    unknown_fields(value, GROUP_KEYS, where, CalibrateError)
-    if "cases" not in value:
-        raise CalibrateError(
-            f"{where}.cases: missing (paper cases {', '.join(PAPER_CASES)} or scenario TOMLs)"
-        )
-    methods = names(value.get("methods", list(PAPER_METHODS)), f"{where}.methods", CalibrateError)
-    for m in methods:
-        try:
-            get_method(m)
-        except ValueError as err:
-            raise CalibrateError(f"{where}.methods: {err}") from None
-    metrics = names(value.get("metrics", ["iae"]), f"{where}.metrics", CalibrateError)
-    for m in metrics:
-        if m not in METRICS:
-            raise CalibrateError(f"{where}.metrics: {m!r} is not one of {', '.join(METRICS)}")
-    return {"cases": value["cases"], "methods": methods, "metrics": metrics}
-
-
-def _targets(value, where) -> dict:
-    """metric -> case -> method -> per-joint values: the paper's, or the spec's table
-    [targets.CASE.METHOD] iae = [...], rmse = [...]."""
-    if value is None:
-        return PAPER_TARGETS
-    if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):
-        raise CalibrateError(
-            f"{where}: expected tables [targets.CASE.METHOD] with iae / rmse lists"
-        )
-    out = {m: {} for m in METRICS}
-    for case, methods in value.items():
-        for method, table in methods.items():
-            if not isinstance(table, dict):
-                raise CalibrateError(
-                    f"{where}.{case}.{method} = {table!r}: expected a table with iae and/or rmse"
-                )
-            unknown_fields(table, METRICS, f"{where}.{case}.{method}", CalibrateError)
-            for metric, values in table.items():
-                if not (
-                    isinstance(values, list)
-                    and values
-                    and all(is_number(x) and x > 0 for x in values)
-                ):
-                    raise CalibrateError(
-                        f"{where}.{case}.{method}.{metric} = {values!r}: "
-                        f"expected positive numbers, one per joint"
-                    )
-                out[metric].setdefault(case, {})[method] = tuple(float(x) for x in values)
-    return out
 
 
 def _cells(group, table, rmse_weight, cases, where) -> tuple[Cell, ...]:
@@ -337,190 +395,3 @@ def _cells(group, table, rmse_weight, cases, where) -> tuple[Cell, ...]:
                 weight = 1.0 if metric == "iae" else rmse_weight
                 out += [Cell(metric, case, method, j, values[j], weight) for j in range(n)]
     return tuple(out)
-
-
-# --- unknowns and fixed settings -----------------------------------------------------------
-
-
-def check_path(path: str, where: str, what: str = "an unknown") -> None:
-    """Refuses a path that would change a controller gain (never calibrated)."""
-    try:
-        keys = parse_path(path)
-    except ValueError as err:
-        raise CalibrateError(f"{where}: {err}") from None
-    if path in GAIN_PATHS:
-        raise CalibrateError(
-            f"{where}: {path!r} {GAIN_PATHS[path]}, a Table 1 parameter; "
-            f"calibrate never changes a controller gain (the unknowns are the "
-            f"plant's and the simulation's)"
-        )
-    if keys[0] != "params":
-        return
-    if len(keys) < 3 or not isinstance(keys[2], str):
-        raise CalibrateError(f"{where}: {path!r}: name one setting, e.g. params.A5.tde_torque")
-    method, name = keys[1], keys[2]
-    try:
-        cls = get_method(method).params
-    except ValueError as err:
-        raise CalibrateError(f"{where}: {path!r}: {err}") from None
-    field = cls.__dataclass_fields__.get(cls.aliases.get(name, name)) if cls else None
-    if field is not None and field.metadata.get("rule") is not None:
-        raise CalibrateError(
-            f"{where}: {path!r} is a controller gain of {method} (Table 1); "
-            f"calibrate never changes a gain: the unknowns are the plant's and "
-            f"the simulation's (settings that are no gain, such as "
-            f"params.A5.tde_torque, may be fixed)"
-        )
-    if field is not None and what == "an unknown":
-        raise CalibrateError(
-            f"{where}: {path!r} is a setting, not a number to fit: put it in "
-            f"[fixed] (one calibration per setting compares them)"
-        )
-
-
-def _fixed(value, where, cases) -> dict:
-    if not isinstance(value, dict):
-        raise CalibrateError(f'{where} = {value!r}: expected a table of "path" = value')
-    for path, x in value.items():
-        check_path(path, f"{where}.{path!r}", "a fixed setting")
-        for scenario in cases:
-            _apply(scenario, {path: x}, f"{where}.{path!r}")
-    return dict(value)
-
-
-def _unknowns(value, where, cases, fixed) -> tuple[Unknown, ...]:
-    if not isinstance(value, dict) or not value:
-        raise CalibrateError(
-            f'{where}: expected a table of "path" = {{log = [low, high]}} or '
-            f"{{linear = [low, high]}}, at least one"
-        )
-    out = []
-    for path, entry in value.items():
-        at = f"{where}.{path!r}"
-        check_path(path, at)
-        if path in fixed:
-            raise CalibrateError(f"{at}: also in [fixed]; a path is either fixed or fitted")
-        out.append(_range(path, entry, at))
-    # Each end of each range, the other unknowns at their low ends, with the fixed settings.
-    lows = {u.path: u.low for u in out}
-    for u in out:
-        for scenario in cases:
-            for x in (u.low, u.high):
-                values = {**fixed, **lows, u.path: x}
-                try:
-                    changes = overrides(scenario, values)
-                except CalibrateError as err:
-                    raise CalibrateError(f"{where}.{u.path!r}: {err}") from None
-                _apply(scenario, changes, f"{where}.{u.path!r}")
-    return tuple(out)
-
-
-def _start(value, where, unknowns) -> dict:
-    """The first trial's values of some unknowns (the others: the sampler's first pick)."""
-    if not isinstance(value, dict):
-        raise CalibrateError(f'{where} = {value!r}: expected a table of "path" = value')
-    ranges = {u.path: u for u in unknowns}
-    for path, x in value.items():
-        u = ranges.get(path)
-        if u is None:
-            raise CalibrateError(f"{where}.{path!r}: not one of the unknowns")
-        if not (is_number(x) and u.low <= x <= u.high):
-            raise CalibrateError(
-                f"{where}.{path!r} = {x!r}: must be a number in its range [{u.low:g}, {u.high:g}]"
-            )
-    return {k: float(v) for k, v in value.items()}
-
-
-def _range(path, entry, where) -> Unknown:
-    if isinstance(entry, list):
-        entry = {"linear": entry}
-    if not (isinstance(entry, dict) and len(entry) == 1 and set(entry) <= {"log", "linear"}):
-        raise CalibrateError(
-            f"{where} = {entry!r}: expected {{log = [low, high]}}, "
-            f"{{linear = [low, high]}} or [low, high] (linear)"
-        )
-    ((scale, bounds),) = entry.items()
-    if not (
-        isinstance(bounds, list)
-        and len(bounds) == 2
-        and all(is_number(x) for x in bounds)
-        and bounds[0] < bounds[1]
-    ):
-        raise CalibrateError(
-            f"{where} = {entry!r}: a range is [low, high], numbers with low < high"
-        )
-    if scale == "log" and bounds[0] <= 0:
-        raise CalibrateError(f"{where} = {entry!r}: a log range needs low > 0")
-    return Unknown(path, float(bounds[0]), float(bounds[1]), scale == "log")
-
-
-def _apply(scenario: Scenario, changes: dict, where: str) -> Scenario:
-    try:
-        return apply_overrides(scenario, changes)
-    except ValueError as err:
-        raise CalibrateError(f"{where}: {err}") from None
-
-
-# --- a trial's values as scenario overrides -------------------------------------------------
-
-LIMIT = "perturbations.torque_limit"
-
-
-def overrides(scenario: Scenario, values: dict) -> dict:
-    """`values` ({path: value}) as overrides of `scenario`. Per-joint lists that are
-    empty or one value for all joints in the scenario (actuator limits, lags, slew rates)
-    take a number for every joint at once, and their elements (`X[i]`) become one full
-    list: the joints not named keep the scenario's value; where the list is empty, the
-    actuator limits are the arm's effort limits (where Drake clamps anyway), and any other
-    list needs every joint named. (The arm's inertial lists do this themselves.)"""
-    out, lists = {}, {}
-    for path, value in values.items():
-        keys = parse_path(path)
-        whole = keys[:-1] if isinstance(keys[-1], int) else keys
-        current = _joint_list(scenario, whole)
-        if current is None:
-            out[path] = value
-        elif whole is keys:  # the whole list: a number for every joint
-            out[path] = [value] * scenario.num_joints if is_number(value) else value
-        else:
-            lists.setdefault(path.rpartition("[")[0], (current, {}))[1][keys[-1]] = value
-    for path, (current, elements) in lists.items():
-        out[path] = _full_list(scenario, path, current, elements)
-    return out
-
-
-def _joint_list(scenario: Scenario, keys):
-    """The tuple at `keys` if it is a per-joint list with fewer values than joints (and
-    not one the arm fills in itself), else None."""
-    value = scenario
-    for key in keys:
-        if isinstance(key, int) or hasattr(value, "per_joint") or key == "params":
-            return None
-        value = getattr(value, key, None)
-        if value is None:
-            return None
-    return value if isinstance(value, tuple) and len(value) < scenario.num_joints else None
-
-
-def _full_list(scenario, path: str, current: tuple, elements: dict) -> list[float]:
-    n = scenario.num_joints
-    if current:
-        full = [float(current[0])] * n
-    elif path == LIMIT:
-        from ...plant.model import effort_limits, make_plant
-
-        full = [float(x) for x in effort_limits(make_plant(scenario.arm))]
-    else:
-        missing = sorted(set(range(n)) - set(elements))
-        full = [None] * n
-        if missing and all(i < n for i in elements):
-            raise CalibrateError(
-                f"{path}[{missing[0]}]: {path} is empty in {scenario.name!r}, "
-                f"so every joint's value must be given (or {path} as one "
-                f"number for all)"
-            )
-    for i, value in elements.items():
-        if i >= n:
-            raise CalibrateError(f"{path}[{i}]: the scenario {scenario.name!r} has {n} joints")
-        full[i] = float(value)
-    return full

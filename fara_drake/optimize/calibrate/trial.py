@@ -23,8 +23,8 @@ class Task:
 
 
 def objective(cells, measured: dict) -> float:
-    """The weighted mean of ln(measured / target)^2 over `cells` (calibrate.py,
-    "Objective"); `measured` is {case: {method: Metrics dict}}."""
+    """The weighted mean of ln(measured / target)^2 over `cells` (docs/specs.md,
+    "Calibrate", Objective); `measured` is {case: {method: Metrics dict}}."""
     total = sum(c.weight for c in cells)
     return (
         math.fsum(c.weight * math.log(cell_value(c, measured) / c.target) ** 2 for c in cells)

@@ -1,122 +1,16 @@
-"""Gain tuning on Optuna, with the same budget of closed-loop trials for every method.
-
-A spec (TOML) names the methods, the budget, the objectives and the scenarios:
-
-    name = "fair"
-    methods = ["A1", "A5"]            # any registered method (default A1-A5)
-    trials = 100                      # per method: every method gets the same budget (50)
-    objectives = ["iae", "chattering"]  # one: single objective; several: a Pareto front (iae)
-    train = ["exponential"]           # paper cases or scenario TOMLs, relative to the spec
-    validate = ["sinusoidal"]         # held out: only Table 1's and the chosen gains run here
-    duration = 5.0                    # horizon of every run (default: each scenario's)
-    seed = 1                          # of the sampler (0)
-    sampler = "tpe"                   # one objective: "tpe" (default) or "cmaes";
-                                      # several: "nsga2" (default) or "tpe"
-    population = 20                   # NSGA-II's population size (20)
-    pruner = "median"                 # one objective: "median" (default), "percentile"
-                                      # (25th) or "none"; several: "none" only
-    prune_at = [2.0, 3.0, 4.0]        # horizons (s) of the intermediate reports (default:
-                                      # 40, 60, 80 % of the shortest train run, from 1.51 s)
-    fast_trials = true                # trials on RK5 at one step per control period (true)
-    torque_limit = 1500.0             # N m, one or one per joint (default below)
-    preset = "realistic"              # applied to every train and validate scenario (none)
-    torque_constraint = true          # the limit as a constraint, not a failure (false)
-
-    [space.A5]                        # optional, per method
-    Hbar = [0.1, 2.0]                 # narrow to [low, high] (every joint of a per-joint gain)
-    "Hbar[2]" = [0.1, 0.5]            # ... or one joint of it
-    a = 4.0                           # fix a value ({fix = [..]} fixes a per-joint one)
-
-Search space. Each method's space comes from its parameters' Rules (controllers/params.py)
-and Table 1's value d (the first train scenario's resolved parameters). A gain Table 1 gives
-as one number stays one number for every joint; one given per joint is tuned per joint.
-- a rule 0 < x (a gain) or 0 < x < H (a width such as A3's zeta): log scale over
-  [d/10, min(10 d, H)];
-- a rule L < x or L <= x with L > 0 (such as lambda > 1, varsigma >= 1): log scale over
-  [L + (d - L)/10, L + 10 (d - L)]; a parameter at its bound (CTC's ki = 0) stays fixed;
-- a two-sided rule L < x < H with L > 0 (exponents): uniform over [L, H], open ends moved
-  in by 0.1 % of the width;
-- a parameter marked `tune=False` (A5's TDE timing j and P) or without a rule is not tuned.
-Open ends of `[space]` ranges must keep the rule, and a range must contain Table 1's value:
-Table 1's gains are always the first trial, so tuning never reports worse than them.
-A sampled set breaking a rule between parameters (A2's theta1 > theta2) is recorded as a
-failed trial with the reason in its `invalid` attribute, costs no simulation and does not
-count towards the budget.
-
-Objectives. All are minimised. Objective k of a trial = the mean over the train scenarios of
-the sum over the joints of metric k (fara_drake.sim.metrics: rmse, iae, chattering,
-convergence_time, max_abs_torque); a joint that never converges counts the whole horizon.
-
-Failures. A run that diverges, fails, or commands a torque beyond the limit (by default the
-arm's actuator effort limits, which Drake would silently clamp, or the scenario's smaller
-torque_limit) is a penalised trial: complete, with every objective = inf (worse than any
-run, yet a member of NSGA-II's population, which counts complete trials only) and the
-reason in its `failure` attribute; it counts towards the budget and the tuning goes on.
-Runs are checked at every prune horizon, so such a run stops early. With
-`torque_constraint = true` a command beyond the limit is instead a constraint: the run goes
-on, its objectives are the measured ones, the trial is infeasible (c_j = peak |u_j| / L_j - 1
-> 0, stored per trial, fara_drake/optimize/tune/constraint.py) and only feasible gains are chosen;
-the sampler must then honour constraints (nsga2 or tpe).
-
-Preset. `preset` applies a preset's tables (fara_drake/config/presets.py, `--preset` of `run`) on
-top of every train and validate scenario, so every trial and every faithful re-run has its
-actuators and sensors; its fields win over the scenario's.
-
-Pruning (one objective). Each trial reports its objective on [0, h] at every horizon of
-`prune_at` (Optuna step = h in ms) and stops when Optuna's pruner says so. Workers never
-touch the storage: each decides with the same pruner on a snapshot of the study's finished
-trials taken when the trial started (as any asynchronous worker would see them); the main
-process then records the reports in the study. Optuna's pruners are single-objective, so a
-multi-objective tuning only stops runs early on failure.
-
-Speed. With `fast_trials` (default) trials integrate with RK5 at a fixed step of one control
-period instead of each scenario's own integrator. The numbers reported for Table 1's and
-the chosen gains are never those: the best candidates are re-run faithfully and chosen on
-the faithful numbers. The setting moves IAE by at most 0.17 % over the paper runs, but A4's
-and A5's Case 1 RMSE and chattering by up to 15 % (docs/integration.md, "The trials'
-setting"); for those objectives `fast_trials = false` ranks trials faithfully.
-
-Choice. One objective: the lowest faithful objective among Table 1 and the three best
-trials. Several: among Table 1 and the three best Pareto points no worse than Table 1 on
-objectives 2..k, the one with the lowest first objective whose faithful re-run is still no
-worse than Table 1's faithful one on objectives 2..k. Either way the choice is Table 1
-itself when no candidate beats it. With `torque_constraint`, only candidates feasible in
-their faithful re-run are chosen; an infeasible Table 1 is no reference (the lowest first
-objective among the feasible candidates wins), and no feasible candidate means no choice.
-
-Storage, resume, workers. One Optuna study per method, named "<name>-<method>", in any
-SQLAlchemy URL (default: an SQLite file DIR/study.db). Running again continues every study
-to `trials` counted trials; finished trials are never rerun, and trials left running by an
-interrupted process are marked failed and queued again with the same parameters. Only this
-process asks and tells (so SQLite sees one writer); local processes or Dask workers only
-simulate. One process holds a study at a time (a second is refused, optimize.storage), and
-a database that is not an Optuna storage is refused. A trial whose worker process dies (a
-segfault) is a failed, penalised trial; each trial has a wall-clock limit (runtime.deadline).
+"""Gain tuning on Optuna, with the same budget of closed-loop trials for every method: the
+tuning of a TuneSpec (optimize.tune.spec; the format and how each field acts: docs/specs.md,
+"Tune"), in the main process, then the faithful re-runs of the candidates and the choice.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from ...config.scenario import Scenario
-from ...controllers import PAPER_METHODS, get_method
-from ...sim import metrics as metrics_lib
-from ..spec_checks import (
-    is_number,
-    names,
-    read_spec,
-    scenario_digest,
-    scenarios,
-    unknown_fields,
-    whole,
-    with_preset,
-)
 from ..trials import (
     StudyState,
     default_storage,
@@ -135,36 +29,17 @@ from .constraint import (
     stored_constraint,
     tell_constraint,
 )
-from .space import Space, TuneError, build_space, with_gains
+from .space import Space, TuneError, with_gains
+from .spec import OBJECTIVES, TuneFile, TuneSpec, load_spec, spec_from_dict
 from .trial import Task, evaluate, fast
 
-OBJECTIVES = ("rmse", "iae", "chattering", "convergence_time", "max_abs_torque")
-SAMPLERS = {1: ("tpe", "cmaes"), 2: ("nsga2", "tpe")}
-PRUNERS = ("median", "percentile", "none")
-SPEC_KEYS = {
-    "name",
-    "methods",
-    "trials",
-    "objectives",
-    "train",
-    "validate",
-    "duration",
-    "seed",
-    "sampler",
-    "population",
-    "pruner",
-    "prune_at",
-    "fast_trials",
-    "torque_limit",
-    "space",
-    "preset",
-    "torque_constraint",
-}
 CANDIDATES = 3  # best trials re-run faithfully beside Table 1
 MAX_INVALID = 200  # invalid samples in a row before giving up on a space
 
 __all__ = [
+    "OBJECTIVES",
     "TuneError",
+    "TuneFile",
     "TuneSpec",
     "TuneResult",
     "MethodResult",
@@ -175,214 +50,6 @@ __all__ = [
     "candidates",
     "default_storage",
 ]
-
-
-# --- the spec ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TuneSpec:
-    name: str
-    methods: tuple[str, ...]
-    trials: int
-    objectives: tuple[str, ...]
-    train: tuple[Scenario, ...]  # as run faithfully (the spec's duration applied)
-    validate: tuple[Scenario, ...]
-    sources: dict  # scenario name -> paper case name or absolute TOML path
-    spaces: dict  # method -> Space
-    duration: float | None = None
-    seed: int = 0
-    sampler: str = "tpe"
-    population: int = 20
-    pruner: str = "median"
-    prune_at: tuple[float, ...] = ()
-    fast_trials: bool = True
-    torque_limit: tuple[float, ...] = ()
-    preset: str | None = None
-    torque_constraint: bool = False
-
-    @property
-    def multi(self) -> bool:
-        return len(self.objectives) > 1
-
-    def fingerprint(self) -> dict:
-        """What a resumed study must share with the spec (the budget may change): every
-        field that changes what a trial is, with the train scenarios by content (a file
-        edited between two runs is another scenario) and the sampler's seed."""
-        extra = {
-            k: v
-            for k, v in (("preset", self.preset), ("torque_constraint", self.torque_constraint))
-            if v
-        }
-        return json.loads(
-            json.dumps(
-                {
-                    **extra,
-                    "objectives": self.objectives,
-                    "train": [self.sources[s.name] for s in self.train],
-                    "train_content": [scenario_digest(s) for s in self.train],
-                    "seed": self.seed,
-                    "duration": self.duration,
-                    "fast_trials": self.fast_trials,
-                    "prune_at": self.prune_at,
-                    "pruner": self.pruner,
-                    "sampler": self.sampler,
-                    "population": self.population,
-                    "torque_limit": self.torque_limit,
-                    "spaces": {
-                        m: [dataclasses.asdict(d) for d in s.dimensions] + [s.fixed]
-                        for m, s in self.spaces.items()
-                    },
-                }
-            )
-        )
-
-
-def load_spec(path) -> TuneSpec:
-    return spec_from_dict(
-        read_spec(path, "tuning spec", TuneError), Path(path).parent, source=str(path)
-    )
-
-
-def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -> TuneSpec:
-    unknown_fields(data, SPEC_KEYS, source, TuneError)
-    where = lambda key: f"{source}: {key}"  # noqa: E731
-    methods = _names(data.get("methods", list(PAPER_METHODS)), where("methods"))
-    for m in methods:
-        try:
-            method = get_method(m)
-        except ValueError as err:
-            raise TuneError(f"{where('methods')}: {err}") from None
-        if method.params is None:
-            raise TuneError(
-                f"{where('methods')}: {m!r} takes no parameters (its factory has no "
-                f"`params` attribute), so it has nothing to tune"
-            )
-    objectives = _names(data.get("objectives", ["iae"]), where("objectives"))
-    for o in objectives:
-        if o not in OBJECTIVES:
-            raise TuneError(f"{where('objectives')}: {o!r} is not one of {', '.join(OBJECTIVES)}")
-    trials = _whole(data.get("trials", 50), where("trials"), 1)
-    seed = _whole(data.get("seed", 0), where("seed"), 0)
-    population = _whole(data.get("population", 20), where("population"), 2)
-    duration = data.get("duration")
-    if duration is not None and not (_number(duration) and duration > metrics_lib.RMSE_START):
-        raise TuneError(
-            f"{where('duration')} = {duration!r}: must be a number of seconds above "
-            f"{metrics_lib.RMSE_START:g} (where the RMSE and chattering windows start)"
-        )
-    sources = {}
-    train = _scenarios(
-        data.get("train", ["exponential"]),
-        folder,
-        duration,
-        where("train"),
-        sources,
-        required=True,
-    )
-    validate = _scenarios(data.get("validate", []), folder, duration, where("validate"), sources)
-    preset = data.get("preset")
-    if preset is not None:
-        train, validate = (with_preset(s, preset, source, TuneError) for s in (train, validate))
-    multi = len(objectives) > 1
-    sampler = data.get("sampler", SAMPLERS[2 if multi else 1][0])
-    if sampler not in SAMPLERS[2 if multi else 1]:
-        raise TuneError(
-            f"{where('sampler')} = {sampler!r}: with {len(objectives)} objective"
-            f"{'s' if multi else ''} it must be one of {', '.join(SAMPLERS[2 if multi else 1])}"
-        )
-    pruner = data.get("pruner", "none" if multi else "median")
-    if pruner not in PRUNERS or (multi and pruner != "none"):
-        raise TuneError(
-            f"{where('pruner')} = {pruner!r}: must be one of {', '.join(PRUNERS)}"
-            + (" ; Optuna's pruners need a single objective, so 'none' here" if multi else "")
-        )
-    shortest = min(s.duration for s in train)
-    prune_at = _horizons(
-        data.get("prune_at"), shortest, train[0].control_period, where("prune_at")
-    )
-    fast = data.get("fast_trials", True)
-    if not isinstance(fast, bool):
-        raise TuneError(f"{where('fast_trials')} = {fast!r}: expected true or false")
-    limit = data.get("torque_limit", [])
-    limit = [limit] if _number(limit) else limit
-    if not (
-        isinstance(limit, list)
-        and all(_number(x) and x > 0 for x in limit)
-        and len(limit) in (0, 1, train[0].num_joints)
-    ):
-        raise TuneError(
-            f"{where('torque_limit')} = {data.get('torque_limit')!r}: expected a "
-            f"positive number (N m) or one per joint"
-        )
-    space = data.get("space", {})
-    if not isinstance(space, dict) or not all(isinstance(v, dict) for v in space.values()):
-        raise TuneError(f"{where('space')}: expected one table per method, e.g. [space.A5]")
-    for m in space:
-        if m not in methods:
-            raise TuneError(
-                f"{where('space')}.{m}: {m!r} is not one of the methods {', '.join(methods)}"
-            )
-    constrain = data.get("torque_constraint", False)
-    if not isinstance(constrain, bool) or (constrain and sampler == "cmaes"):
-        raise TuneError(
-            f"{where('torque_constraint')} = {constrain!r}: expected true or false"
-            + ("; the cmaes sampler ignores constraints, use tpe" if constrain is True else "")
-        )
-    spaces = {
-        m: build_space(m, train[0], space.get(m, {}), f"{source}: space.{m}") for m in methods
-    }
-    for m, s in spaces.items():
-        if not s.dimensions:
-            raise TuneError(f"{source}: space.{m}: every parameter is fixed; nothing to tune")
-    return TuneSpec(
-        str(data.get("name", Path(source).stem)),
-        tuple(methods),
-        trials,
-        tuple(objectives),
-        train,
-        validate,
-        sources,
-        spaces,
-        duration,
-        seed,
-        sampler,
-        population,
-        pruner,
-        prune_at,
-        fast,
-        tuple(float(x) for x in limit),
-        preset,
-        constrain,
-    )
-
-
-def _number(x) -> bool:
-    return is_number(x)
-
-
-def _whole(value, where, low):
-    return whole(value, where, low, TuneError)
-
-
-def _names(value, where):
-    return names(value, where, TuneError)
-
-
-def _scenarios(value, folder, duration, where, sources, required=False):
-    return scenarios(value, folder, duration, where, sources, TuneError, required)
-
-
-def _horizons(value, duration, period, where):
-    low = metrics_lib.RMSE_START + 10 * period
-    if value is None:
-        return tuple(h for h in (0.4 * duration, 0.6 * duration, 0.8 * duration) if h >= low)
-    if not (isinstance(value, list) and all(_number(h) and low <= h < duration for h in value)):
-        raise TuneError(
-            f"{where} = {value!r}: expected horizons (s) in [{low:g}, {duration:g}) "
-            f"(after the RMSE window opens, before the shortest train run ends)"
-        )
-    return tuple(sorted(set(float(h) for h in value)))
 
 
 # --- the tuning, in the main process ----------------------------------------------------

@@ -1,5 +1,5 @@
 """The search space of `fara-drake tune`: one Optuna parameter per tunable gain, from
-the method's parameter rules (the bounds are documented in fara_drake/optimize/tune/run.py)."""
+the method's parameter rules (the bounds are documented in docs/specs.md, "Tune")."""
 
 from __future__ import annotations
 
