@@ -9,7 +9,7 @@ the dataclass from plain data (a TOML or YAML table, `config.documents`), by its
 
 - `bool`, `int`, `float`, `str`: the value must be exactly that (a whole number field
   refuses 2.0 and true; a number field refuses true, NaN and inf);
-- `tuple[X, ...]`: a list of X; `X | None`: X, or absent (None is the default);
+- `tuple[X, ...]`: a list of X; `X | None`: X, or absent or null (None is the default);
 - a dataclass: a table, loaded the same way; `tuple[D, ...]` of a dataclass D: an array of
   tables (`[[axis]]`), or one table where the field says `single=True` (`[fit]` or
   `[[fit]]`);
@@ -53,7 +53,7 @@ MISSING = dataclasses.MISSING
 TYPE_RULES = {
     bool: "expected true or false",
     int: "expected a whole number",
-    float: "expected a number",
+    float: "expected a finite number",
     str: "expected a string",
 }
 
@@ -144,6 +144,8 @@ def _convert(raw, hint, source, where, error, single=False):
     """`raw` as type `hint` (module docstring); nested tables name their own paths."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
+        if raw is None and type(None) in args:  # YAML's null: the field left out
+            return None
         inner = [a for a in args if a is not type(None)]
         return _convert(raw, inner[0], source, where, error, single)
     if dataclasses.is_dataclass(hint):
@@ -154,7 +156,7 @@ def _convert(raw, hint, source, where, error, single=False):
             return (load(inner, raw, source, error, where),)
         if not isinstance(raw, list):
             raise _WrongType(f"expected a list of {_plural(inner)}")
-        return tuple(_convert(x, inner, source, f"{where}[{i}]", error) for i, x in enumerate(raw))
+        return tuple(_element(x, inner, source, f"{where}[{i}]", error) for i, x in enumerate(raw))
     if origin is dict or hint is dict:
         if not isinstance(raw, Mapping):
             raise _WrongType("expected a table")
@@ -162,7 +164,7 @@ def _convert(raw, hint, source, where, error, single=False):
         if inner is None or inner is typing.Any:
             return dict(raw)
         return {k: _element(v, inner, source, f"{where}.{k}", error) for k, v in raw.items()}
-    return _scalar(raw, hint, source, where, error)
+    return _scalar(raw, hint, where)
 
 
 def _element(raw, hint, source, where, error):
@@ -173,7 +175,8 @@ def _element(raw, hint, source, where, error):
         raise error(f"{source}: {where} = {shown(raw)}: {err}") from None
 
 
-def _scalar(raw, hint, source, where, error):
+def _scalar(raw, hint, where):
+    """A plain value of type `hint` (bool, int, float, str or Any), exactly."""
     if hint is typing.Any:
         return raw
     if hint is float and _is_number(raw):
@@ -183,9 +186,7 @@ def _scalar(raw, hint, source, where, error):
     if hint in (bool, str) and isinstance(raw, hint):
         return raw
     if hint in TYPE_RULES:
-        raise _WrongType(TYPE_RULES[hint] + (" (finite)" if hint is float else ""))
-    if dataclasses.is_dataclass(hint):  # an element of an array of tables
-        return load(hint, raw, source, error, where)
+        raise _WrongType(TYPE_RULES[hint])
     raise TypeError(f"{where}: a spec field of type {hint} is not supported")
 
 

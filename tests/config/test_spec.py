@@ -4,6 +4,7 @@ inputs are the ones the hand-written parsers had; docs/specs.md is what the fiel
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import importlib.util
 import subprocess
@@ -21,7 +22,7 @@ from fara_drake.errors import InputError, SweepError
 from fara_drake.optimize.calibrate.model import ModelFile
 from fara_drake.optimize.calibrate.spec import CalibrateFile, Group
 from fara_drake.optimize.tune.spec import TuneFile
-from fara_drake.studies.sweep_spec import Axis, SweepFile, spec_from_dict
+from fara_drake.studies.sweep_spec import Axis, SweepFile, load_spec, points, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -211,6 +212,44 @@ def test_a_sweep_spec_applies_its_preset_to_the_base_scenario():
     assert spec.base.duration == 2.0
     with pytest.raises(SweepError, match=r"^s: preset = 'fast': must be one of realistic$"):
         spec_from_dict({"methods": ["A5"], "preset": "fast"}, source="s")
+
+
+def test_a_yaml_spec_is_the_same_spec_as_its_toml(tmp_path):
+    """One reader for both formats (config/documents.py), one schema behind it."""
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        'methods = ["A5"]\nduration = 2.0\n[[axis]]\nname = "disturbance.scale"\n'
+        "values = [1.0, 2.0]\n"
+    )
+    yaml = tmp_path / "s.yaml"
+    yaml.write_text(
+        "methods: [A5]\nduration: 2.0\npreset: null\naxis:\n  - name: disturbance.scale\n"
+        "    values: [1.0, 2.0]\n"
+    )
+    a, b = load_spec(toml), load_spec(yaml)
+    assert a.axes == b.axes and a.methods == b.methods and a.base == b.base
+    assert [p.values for p in points(a)] == [p.values for p in points(b)]
+    yaml.write_text("methods: [A5]\nduration: 2.0\nname: null\naxis:\n  - name: 5\n")
+    with pytest.raises(SweepError, match=r"s.yaml: axis\[0\].name = 5: expected a field path"):
+        load_spec(yaml)
+
+
+def test_every_toml_or_yaml_read_goes_through_the_one_reader():
+    """No module of the package but config/documents.py parses TOML or YAML itself."""
+    readers = set()
+    for path in (ROOT / "fara_drake").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found = {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                found = {node.module.split(".")[0]} | {
+                    f"{node.module}.{a.name}" for a in node.names if "yaml" in a.name
+                }
+            else:
+                continue
+            if found & {"tomllib", "tomli", "yaml"} or any("yaml" in name for name in found):
+                readers.add(str(path.relative_to(ROOT)))
+    assert readers == {"fara_drake/config/documents.py"}, readers
 
 
 # --------------------------------------------------------------------- docs/specs.md

@@ -288,18 +288,7 @@ def spec_from_dict(
             f"{PAPER_DURATION:g} s runs; a horizon of its own needs targets of "
             f"its own ([targets])"
         )
-    targets = _targets(table.targets)
-    cells = {
-        key: _union(_cells(g, targets, table.rmse_weight, cases, where(key)) for g in parts)
-        for key, parts in groups.items()
-    }
-    fitted = {c.key for c in cells["fit"]}
-    cells["validate"] = tuple(c for c in cells["validate"] if c.key not in fitted)
-    if any(g["cases"] for g in groups["validate"]) and not cells["validate"]:
-        raise CalibrateError(
-            f"{where('validate')}: every cell it names is fitted; a held-out "
-            f"cell must not be fitted"
-        )
+    cells = _all_cells(groups, _targets(table.targets), table.rmse_weight, cases, source)
     fixed = fixed_settings(table.fixed, where("fixed"), list(cases.values()))
     unknowns = unknown_ranges(table.unknowns, where("unknowns"), list(cases.values()), fixed)
     return resolved(
@@ -316,6 +305,23 @@ def spec_from_dict(
         targets="paper" if table.targets is None else "spec",
         note=" ".join(table.note.split()),
     )
+
+
+def _all_cells(groups: dict, targets: dict, rmse_weight, cases: dict, source: str) -> dict:
+    """ "fit" and "validate" -> their cells, each group's united; a fitted cell is never
+    held out, and a [validate] that names only fitted cells is refused."""
+    cells = {
+        key: _union(_cells(g, targets, rmse_weight, cases, f"{source}: {key}") for g in parts)
+        for key, parts in groups.items()
+    }
+    fitted = {c.key for c in cells["fit"]}
+    cells["validate"] = tuple(c for c in cells["validate"] if c.key not in fitted)
+    if any(g["cases"] for g in groups["validate"]) and not cells["validate"]:
+        raise CalibrateError(
+            f"{source}: validate: every cell it names is fitted; a held-out "
+            f"cell must not be fitted"
+        )
+    return cells
 
 
 def _group(group: Group, where: str) -> dict:
