@@ -20,6 +20,11 @@ the value and the rule: an unknown key (with the keys the table knows), a missin
 field, a value of the wrong type or outside its rule. Relations between fields are checked
 in the dataclass's `__post_init__` (raising InputError), and reported at the table's path.
 `markdown(cls)` writes a schema's documentation from the same fields (docs/specs.md).
+
+The scenario keeps its own converter (config.convert), built on the same idea: its fields
+include Drake's SimulatorConfig and one ControllerParams table per method, its whole
+number fields take 2.0, and its messages name the full dotted path ("unknown field
+'arm.foo'"), as tests/config/test_scenario.py and the bad-input table assert.
 """
 
 from __future__ import annotations
