@@ -30,7 +30,7 @@ class FaraDrakeError(Exception):
         return bounded(super().__str__())
 
 
-class InputError(FaraDrakeError, ValueError):
+class InputError(FaraDrakeError):
     """Bad input: the message names the field, its value and the rule it breaks."""
 
 
@@ -114,6 +114,13 @@ class ControllerExit(ControllerFailure):
 
     def __reduce__(self):
         return type(self), (self.controller, self.how, self.stage)
+
+
+class TrialFailed(FaraDrakeError):
+    """A tuning or calibration trial that ran but cannot be scored (a torque past the
+    limit, a metric that cannot form a ratio to its target): neither bad input nor a bug.
+    `optimize.trials.evaluated` records it as the trial's failure and the study goes on;
+    it never reaches the command line."""
 
 
 class RunTimedOut(BaseException):

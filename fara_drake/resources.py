@@ -12,6 +12,8 @@ from __future__ import annotations
 import importlib.resources
 from pathlib import Path
 
+from .errors import InputError
+
 PACKAGE = "fara_drake"
 FARA_AT2_URDF = f"package://{PACKAGE}/fara_at2.urdf"
 
@@ -44,7 +46,7 @@ def package_map():
 
 
 def resolve_path(path_or_url: str) -> Path:
-    """A file path for a plain path or a `package://` / `file://` URL; raises ValueError
+    """A file path for a plain path or a `package://` / `file://` URL; raises InputError
     naming the text if a package is unknown."""
     text = str(path_or_url)
     if "://" not in text:
@@ -52,4 +54,4 @@ def resolve_path(path_or_url: str) -> Path:
     try:
         return Path(package_map().ResolveUrl(text))
     except RuntimeError as err:
-        raise ValueError(f"{text!r}: cannot be resolved ({str(err).splitlines()[0]})") from None
+        raise InputError(f"{text!r}: cannot be resolved ({str(err).splitlines()[0]})") from None

@@ -76,7 +76,7 @@ def arm_loads(scenarios, grid_step: float = np.deg2rad(1.0)) -> ArmLoads:
     context = plant.CreateDefaultContext()
     n = plant.num_positions()
     if n > 4:
-        raise ValueError(
+        raise ScenarioError(
             f"arm_loads searches a grid over every joint; the arm has {n} joints (at most 4)"
         )
     low, high = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()

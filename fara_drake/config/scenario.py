@@ -427,9 +427,7 @@ def from_dict(data: Mapping, source: str = "scenario") -> Scenario:
             raise ScenarioError(f"base = {base!r} must be one of {', '.join(PAPER_CASES)}")
         data.setdefault("v0", [])  # at rest, on the file's own joints
         return apply_overrides(PAPER_CASES[base], dict(_flatten(data, Scenario)))
-    except InputError as err:
-        raise ScenarioError(f"{source}: {err}") from None
-    except ValueError as err:  # a spec's own __post_init__
+    except InputError as err:  # a spec's own __post_init__ among them
         raise ScenarioError(f"{source}: {err}") from None
 
 
@@ -480,12 +478,7 @@ def _build(cls, data, path: str):
     if missing:
         raise ScenarioError(f"missing field {path}{missing[0]}")
     values = {k: _convert(v, hints[k], f"{path}{k}") for k, v in data.items()}
-    try:
-        return cls(**values)
-    except InputError:
-        raise
-    except ValueError as err:
-        raise ScenarioError(str(err)) from None
+    return cls(**values)  # its __post_init__ raises InputError for a bad value
 
 
 def _convert(value, hint, name: str):
@@ -701,12 +694,7 @@ def _update_dataclass(current, items, where: str, n: int):
         ):
             value = current.per_joint(key)  # an element of a field that may be empty or one value
         changes[key] = _update(value, hints[key], rest, _join(where, key), n)
-    try:
-        return dataclasses.replace(current, **changes)
-    except InputError:
-        raise
-    except ValueError as err:
-        raise ScenarioError(str(err)) from None
+    return dataclasses.replace(current, **changes)  # __post_init__: InputError
 
 
 def _update_tuple(current, hint, items, where: str, n: int):

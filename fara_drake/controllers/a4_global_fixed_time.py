@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
 from .base import ModelBasedController, per_joint
 from .params import ABOVE_ONE, UNIT_OPEN, ControllerParams, Rule, param
 from .shaping import sig, sig_rate, sign
@@ -62,13 +63,13 @@ class A4Params(ControllerParams):
         if np.any(np.asarray(self.C8) < 2.0 * np.sqrt(np.asarray(self.C9))):
             self.fail("C8", self.C8, f"C8 >= 2 sqrt(C9) = {2.0 * np.sqrt(np.max(self.C9)):.4g}")
         if self.observer_scaling not in OBSERVER_SCALINGS:
-            raise ValueError(
+            raise ParameterError(
                 f"A4: parameter observer_scaling = {self.observer_scaling!r} must be "
                 f"one of {', '.join(OBSERVER_SCALINGS)}"
             )
         steps = self.observer_max_substeps
         if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise ValueError(
+            raise ParameterError(
                 f"A4: parameter observer_max_substeps = {steps!r} must be a whole number >= 1"
             )
 

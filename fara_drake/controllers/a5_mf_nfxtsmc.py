@@ -129,7 +129,7 @@ class A5Controller(SampledController):
     def __init__(self, params: A5Params, num_joints: int, period: float):
         k = round(params.j / period)
         if k < 1 or abs(k * period - params.j) > 1e-9 * period:
-            raise ValueError(
+            raise ParameterError(
                 f"A5: parameter j = {params.j:g} must be a whole number of "
                 f"control periods ({period:g} s)"
             )

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ScenarioError
 from . import estimators as est
 from .a5_mf_nfxtsmc import GAIN_NAMES, A5Params, a5_law, tde_estimate
 from .base import SampledController, per_joint
@@ -137,7 +137,7 @@ class A5RController(SampledController):
     ):
         k = round(params.j / period)
         if k < 1 or abs(k * period - params.j) > 1e-9 * period:
-            raise ValueError(
+            raise ParameterError(
                 f"A5R: parameter j = {params.j:g} must be a whole number of "
                 f"control periods ({period:g} s)"
             )
@@ -146,7 +146,7 @@ class A5RController(SampledController):
         self.beta_f = low_pass_gain(params.tde_filter, period)
         self.order = params.tde_filter_order if self.beta_f else 0
         if isinstance(sensor_delay, bool) or not isinstance(sensor_delay, int) or sensor_delay < 0:
-            raise ValueError(
+            raise ScenarioError(
                 f"A5R: sensor_delay = {sensor_delay!r} must be a whole number of "
                 f"control periods >= 0"
             )
@@ -227,7 +227,7 @@ def _limits(params: A5RParams, scenario_limits, n: int):
     if not len(scenario_limits):
         return None
     if len(scenario_limits) not in (1, n):
-        raise ValueError(
+        raise ScenarioError(
             f"A5R: the scenario's torque limit has {len(scenario_limits)} values; give 1 or {n}"
         )
     return np.broadcast_to(np.asarray(scenario_limits, dtype=float), (n,)).tolist()

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from ..errors import ControllerFailure, SimulationDiverged
+from ..errors import ControllerFailure, ScenarioError, SimulationDiverged
 
 
 class SampledController(LeafSystem):
@@ -24,7 +24,7 @@ class SampledController(LeafSystem):
     def __init__(self, num_joints: int, period: float, initial_memory=None):
         super().__init__()
         if not (np.isfinite(period) and period > 0):
-            raise ValueError(f"control_period = {period}: must be a positive number of seconds")
+            raise ScenarioError(f"control_period = {period}: must be a positive number of seconds")
         n = num_joints
         self.num_joints = n
         self.period = period

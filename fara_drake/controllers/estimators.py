@@ -58,7 +58,7 @@ def noise_variance(previous: float, d3: float, gain: float) -> float:
 
 def filter_noise_integral(order: int) -> float:
     """B(5/2, m - 5/2) = int x^4 / (1 + x^2)^m dx over the real line (m >= 3)."""
-    if order < 3:
+    if order < 3:  # a bug: A5RParams refuses order < 3 for the adaptive filter (check)
         raise ValueError(f"order = {order}: the acceleration noise falls only for order >= 3")
     return math.gamma(2.5) * math.gamma(order - 2.5) / math.gamma(order)
 

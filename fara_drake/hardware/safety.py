@@ -25,6 +25,8 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from ..errors import InputError
+
 STOP_NONE, STOP_WATCHDOG, STOP_RANGE = 0, 1, 2
 # The `watch` state: [stamp of the newest command, time it was first latched, stop kind,
 # stop time, stop joint (1-based), periods with a clamped torque, periods with a miss].
@@ -40,7 +42,7 @@ class DriverLatch(LeafSystem):
     def __init__(self, n: int, period: float, effort_limit, lower, upper, watchdog: float):
         super().__init__()
         if not (math.isfinite(watchdog) and watchdog >= period):
-            raise ValueError(
+            raise InputError(
                 f"watchdog = {watchdog!r}: must be at least one control period ({period:g} s)"
             )
         self.n, self.period, self.watchdog = n, period, watchdog

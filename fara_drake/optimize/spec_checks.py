@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
+from ..errors import InputError
 from ..sim import metrics as metrics_lib
 
 
@@ -74,7 +75,7 @@ def scenarios(value, folder: Path, duration, where, sources: dict, error, requir
             scenario = load_scenario(source)
             if duration is not None:
                 scenario = apply_overrides(scenario, {"duration": duration})
-        except ValueError as err:
+        except InputError as err:
             raise error(f"{where}: {err}") from None
         if scenario.duration <= metrics_lib.RMSE_START:
             raise error(
@@ -96,9 +97,9 @@ def with_preset(value: tuple, name, source: str, error) -> tuple:
 
     try:
         overrides = preset_overrides(name)
-    except ValueError as err:
+    except InputError as err:
         raise error(f"{source}: {err}") from None
     try:
         return tuple(apply_overrides(s, overrides) for s in value)
-    except ValueError as err:
+    except InputError as err:
         raise error(f"{source}: preset = {name!r} does not fit a scenario: {err}") from None

@@ -26,12 +26,14 @@ import time
 import urllib.parse
 from pathlib import Path
 
+from ..errors import InputError
+
 OPTUNA_TABLES = ("studies", "version_info")
 LOCK_SUFFIX = ":fara-drake-lock"
 SQLITE_HEADER = b"SQLite format 3\x00"
 
 
-def check_storage(url: str, error=ValueError, made_here: bool = False) -> None:
+def check_storage(url: str, error=InputError, made_here: bool = False) -> None:
     """Raises `error` for a database that is not an Optuna storage (module docstring), or
     a new SQLite file in a folder that does not exist (unless `made_here`: the default
     file, in the output folder the command makes)."""
@@ -118,7 +120,7 @@ def _first_line(err) -> str:
 
 
 @contextlib.contextmanager
-def claimed(url: str, names, error=ValueError):
+def claimed(url: str, names, error=InputError):
     """Holds the studies `names` of storage `url` while the block runs (module docstring);
     raises `error` if another process holds one."""
     import optuna

@@ -18,6 +18,7 @@ import time
 import traceback
 from pathlib import Path
 
+from ..errors import InputError
 from ..runtime.progress import hide_password
 
 
@@ -67,7 +68,7 @@ def open_study(
     fingerprint: dict,
     first: dict | None = None,
     first_attrs: dict | None = None,
-    error=ValueError,
+    error=InputError,
 ):
     """The study `name` in `storage`, created or resumed (module docstring). A new study
     gets `first` (parameter values, with user attributes `first_attrs`) as its first
@@ -253,14 +254,14 @@ def evaluated(run, result: dict, timeout: float | None = None, what: str = "a tr
     """`result` updated with what `run()` returns, or with status "failed" and the reason
     in `error` (a worker records every failure and the study goes on); `wall` is its time.
     `run()` has `timeout` seconds of wall-clock time (runtime.deadline; None: none)."""
-    from ..errors import RunTimedOut, SimulationDiverged
+    from ..errors import RunTimedOut, SimulationDiverged, TrialFailed
     from ..runtime.deadline import deadline
 
     start = time.perf_counter()
     try:
         with deadline(timeout, what):
             result.update(run())
-    except (SimulationDiverged, ValueError, ArithmeticError, RunTimedOut) as err:
+    except (SimulationDiverged, TrialFailed, InputError, ArithmeticError, RunTimedOut) as err:
         result.update(status="failed", error=str(err))
     except Exception as err:  # a bug of its own: its type and where, in one line
         result.update(

@@ -27,6 +27,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from ..errors import InputError
 from ..plant.loading import weld_base
 from ..plant.model import parse_arm, tip_body
 from .capsules import add_link_capsules
@@ -123,7 +124,7 @@ def desired_tip_path(trajectory, *, fps: float = 30.0) -> np.ndarray:
 
 def _check_fps(fps) -> None:
     if not fps > 0:
-        raise ValueError(f"fps = {fps!r}: must be positive")
+        raise InputError(f"fps = {fps!r}: must be positive")
 
 
 def set_stage(meshcat: Meshcat, view: CameraView) -> None:

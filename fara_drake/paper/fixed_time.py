@@ -27,22 +27,23 @@ from pydrake.systems.primitives import LogVectorOutput
 from ..controllers.a5_mf_nfxtsmc import A5Params
 from ..controllers.params import ABOVE_ONE, AT_LEAST_ONE, POSITIVE, UNIT_OPEN, Rule, show_value
 from ..controllers.shaping import adaptive_exponent, gain_shape, gain_shape_bar, sig
+from ..errors import InputError
 
 # The conditions the lemmas and theorems state on their parameters.
 _ALPHA = Rule(low=1.0, high=2.0)  # 1 < alpha_i < 2, below eq (24)
 
 
 def _check(where: str, **named: tuple[object, Rule]) -> None:
-    """Raise ValueError naming the first parameter whose value (any element) breaks its rule."""
+    """Raise InputError naming the first parameter whose value (any element) breaks its rule."""
     for name, (value, rule) in named.items():
         try:
             flat = np.ravel(np.asarray(value, dtype=float))
         except (TypeError, ValueError):
-            raise ValueError(f"{where}: {name} = {value!r} is not a number") from None
+            raise InputError(f"{where}: {name} = {value!r} is not a number") from None
         if flat.size == 0 or not np.all(np.isfinite(flat)):
-            raise ValueError(f"{where}: {name} = {value!r} is not a finite number")
+            raise InputError(f"{where}: {name} = {value!r} is not a finite number")
         if not all(rule.holds(float(x)) for x in flat):
-            raise ValueError(
+            raise InputError(
                 f"{where}: {name} = {show_value(value)} is out of range "
                 f"(requires {rule.text(name)})"
             )
@@ -133,7 +134,7 @@ class A5SettlingBounds:
 def a5_settling_bounds(params: A5Params, num_joints: int) -> A5SettlingBounds:
     """A5's guaranteed convergence times per joint, Theorems 2-3 and eq (44)."""
     if not isinstance(num_joints, (int, np.integer)) or num_joints < 1:
-        raise ValueError(
+        raise InputError(
             f"a5_settling_bounds: num_joints = {num_joints!r} is out of range "
             f"(requires a whole number >= 1)"
         )
@@ -213,13 +214,13 @@ class FixedTimeSystem:
 
     def __post_init__(self):
         if self.kind not in _KINDS:
-            raise ValueError(
+            raise InputError(
                 f"FixedTimeSystem: kind = {self.kind!r} is unknown "
                 f"(requires one of {', '.join(_KINDS)})"
             )
         names = _KINDS[self.kind][2]
         if set(self.params) != set(names):
-            raise ValueError(
+            raise InputError(
                 f"FixedTimeSystem {self.kind}: params {sorted(self.params)} "
                 f"must be exactly {list(names)}"
             )

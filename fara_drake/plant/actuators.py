@@ -25,8 +25,10 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import LinearSystem, Saturation
 
+from ..errors import ScenarioError
 
-class ActuatorError(ValueError):
+
+class ActuatorError(ScenarioError):
     """A bad actuator field; the message names it, its value and the rule."""
 
 

@@ -20,6 +20,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation, Sine
 
+from ..errors import ScenarioError
+
 PAPER_DISTURBANCE_AMPLITUDES = ((2.0, 1.0), (-1.0, -1.0), (0.5, -0.5))
 
 
@@ -37,7 +39,7 @@ class DisturbanceSpec:
     def __post_init__(self):
         widths = {len(row) for row in self.amplitudes}
         if widths != {len(self.frequencies)}:
-            raise ValueError(
+            raise ScenarioError(
                 f"disturbance.amplitudes = {self.amplitudes}: each joint needs one amplitude "
                 f"per frequency ({len(self.frequencies)})"
             )
@@ -70,20 +72,20 @@ class FrictionSpec:
                 value = tuple(value)
                 object.__setattr__(self, name, value)
                 if not value:
-                    raise ValueError(f"friction.{name} = []: give one number or one per joint")
+                    raise ScenarioError(f"friction.{name} = []: give one number or one per joint")
             for x in value if isinstance(value, tuple) else (value,):
                 if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
-                    raise ValueError(
+                    raise ScenarioError(
                         f"friction.{name} = {value!r}: expected a number (or one per joint)"
                     )
                 if not (np.isfinite(x) and x >= 0):
-                    raise ValueError(f"friction.{name} = {value}: must be >= 0")
+                    raise ScenarioError(f"friction.{name} = {value}: must be >= 0")
 
     def per_joint(self, name: str, n: int) -> np.ndarray:
         """`viscous` or `coulomb` as n values; a list of another length is refused."""
         value = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
         if value.size not in (1, n):
-            raise ValueError(
+            raise ScenarioError(
                 f"friction.{name} has {value.size} values; the arm has {n} joints (give 1 or {n})"
             )
         return np.broadcast_to(value, (n,)).copy()
@@ -125,7 +127,7 @@ def add_applied_forces(
     if disturbance.enabled:
         A = disturbance.scale * np.asarray(disturbance.amplitudes, dtype=float)
         if A.shape[0] != n:
-            raise ValueError(
+            raise ScenarioError(
                 f"disturbance.amplitudes has {A.shape[0]} rows; the arm has {n} joints"
             )
         k = len(disturbance.frequencies)

@@ -103,7 +103,7 @@ def add_models(parser: Parser, arm) -> list:
         if missing:
             _warn_once(path, missing)
         return parser.AddModelsFromString(stripped, "urdf")
-    except (RuntimeError, ValueError, OSError, UnicodeDecodeError) as err:
+    except (RuntimeError, ValueError, OSError, UnicodeDecodeError) as err:  # Drake's parser
         text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ScenarioError(f"arm.urdf = {arm.urdf!r}: Drake cannot load it ({text})") from None
 

@@ -11,7 +11,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
 
-from ..errors import ScenarioError
+from ..errors import InputError, ScenarioError
 from ..resources import FARA_AT2_URDF, resolve_path
 from .loading import add_models, check_joints, hold_entries, package_entries, weld_base
 from .urdf_checks import check_urdf
@@ -65,7 +65,7 @@ class ArmSpec:
     def __post_init__(self):
         try:
             path = resolve_path(self.urdf)
-        except ValueError as err:
+        except InputError as err:
             raise ScenarioError(f"arm.urdf = {err}") from None
         if not path.is_file():
             raise ScenarioError(f"arm.urdf = {self.urdf!r}: no such file")

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, MultibodyForces, SpatialInertia
 
+from ..errors import ScenarioError
 from .model import ArmSpec, apply_arm_parameters, make_plant
 
 
@@ -29,7 +30,7 @@ class NominalModel:
 
     def __init__(self, arm: ArmSpec, factor: float):
         if not (np.isfinite(factor) and factor > 0):
-            raise ValueError(f"model_uncertainty = {factor}: must be a positive number")
+            raise ScenarioError(f"model_uncertainty = {factor}: must be a positive number")
         self.factor = factor
         self.plant = make_plant(arm)
         self.context = self.plant.CreateDefaultContext()

@@ -12,6 +12,8 @@ from functools import cached_property
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..errors import ScenarioError
+
 KINDS = ("exponential", "sinusoidal")
 
 
@@ -30,9 +32,11 @@ class ReferenceSpec:
 
     def __post_init__(self):
         if self.kind not in KINDS:
-            raise ValueError(f"reference.kind = {self.kind!r}: must be one of {', '.join(KINDS)}")
+            raise ScenarioError(
+                f"reference.kind = {self.kind!r}: must be one of {', '.join(KINDS)}"
+            )
         if len(self.offset) != len(self.amplitude):
-            raise ValueError(
+            raise ScenarioError(
                 f"reference.offset has {len(self.offset)} values and "
                 f"reference.amplitude {len(self.amplitude)}: they must match"
             )

@@ -27,10 +27,12 @@ from pydrake.common import RandomDistribution
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, MatrixGain, RandomSource
 
+from ..errors import ScenarioError
+
 VELOCITY_SOURCES = ("true", "difference")
 
 
-class SensorError(ValueError):
+class SensorError(ScenarioError):
     """A bad sensor field; the message names it, its value and the rule."""
 
 

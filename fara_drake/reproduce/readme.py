@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 from ..controllers import PAPER_METHODS
+from ..errors import InputError
 from ..output.results import atomic_write_text
 from ..paper.values import PAPER_IAE, PAPER_RMSE
 
@@ -62,6 +63,6 @@ def update_readme(readme, done) -> None:
     )
     text = readme.read_text()
     if START not in text or END not in text:
-        raise ValueError(f"{readme}: no {START} ... {END} block to replace")
+        raise InputError(f"{readme}: no {START} ... {END} block to replace")
     text = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
     atomic_write_text(readme, text)

@@ -22,7 +22,7 @@ def process_pool(jobs: int, fork_if_alone: bool = False) -> ProcessPoolExecutor:
     workers start without importing Drake again). The workers ignore Ctrl-C and end with
     the main process (fara_drake.runtime.workers.init_worker)."""
     if isinstance(jobs, bool) or not isinstance(jobs, numbers.Integral) or jobs < 1:
-        raise ValueError(f"jobs = {jobs!r}: must be a whole number >= 1")
+        raise InputError(f"jobs = {jobs!r}: must be a whole number >= 1")
     alone = (
         fork_if_alone
         and threading.active_count() == 1

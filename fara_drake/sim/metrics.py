@@ -15,6 +15,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..errors import InputError
+
 RMSE_START = 1.5
 CONVERGENCE_THRESHOLD = 1e-3
 
@@ -35,7 +37,7 @@ class Metrics:
 def rmse(t, e, start: float = RMSE_START) -> np.ndarray:
     window = t >= start - 1e-12
     if not window.any():
-        raise ValueError(f"RMSE window t >= {start} s is empty: the run ends at {t[-1]:.3f} s")
+        raise InputError(f"RMSE window t >= {start} s is empty: the run ends at {t[-1]:.3f} s")
     return np.sqrt(np.mean(e[window] ** 2, axis=0))
 
 
@@ -59,7 +61,7 @@ def convergence_time(t, e, threshold: float = CONVERGENCE_THRESHOLD) -> np.ndarr
 def chattering(t, tau, start: float = RMSE_START) -> np.ndarray:
     window = t >= start - 1e-12
     if window.sum() < 2:
-        raise ValueError(f"chattering window t >= {start} s has fewer than 2 samples")
+        raise InputError(f"chattering window t >= {start} s has fewer than 2 samples")
     return np.mean(np.abs(np.diff(tau[window], axis=0)), axis=0)
 
 

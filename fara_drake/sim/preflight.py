@@ -99,12 +99,7 @@ def check_buildable(scenario, controller: str, params=None) -> None:
     controller refuses or one that overflows its law is found before a run starts. Raises
     InputError (or ControllerFailure for a user's factory that fails)."""
     check_inputs(scenario, params)
-    try:
-        parts = build_diagram(scenario, controller, params)
-    except InputError:
-        raise
-    except ValueError as err:  # a part's own check while the diagram is composed
-        raise ScenarioError(str(err)) from None
+    parts = build_diagram(scenario, controller, params)
     from ..plant.limits import JointLimits, check_start
 
     check_start(scenario, JointLimits.of_plant(parts.plant))

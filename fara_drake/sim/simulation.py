@@ -11,8 +11,6 @@ from ..controllers.params import ControllerParams
 from ..errors import (
     ControllerExit,
     ControllerFailure,
-    InputError,
-    ScenarioError,
     SimulationDiverged,
 )
 from ..plant.limits import JointLimits
@@ -70,12 +68,7 @@ def simulate_stages(
     if params is None and isinstance(controller, str):
         params = resolve_params(scenario, controller)
     check_inputs(scenario, params)
-    try:
-        parts = build_diagram(scenario, controller, params, meshcat=meshcat)
-    except InputError:
-        raise
-    except ValueError as err:  # a part's own check while the diagram is composed
-        raise ScenarioError(str(err)) from None
+    parts = build_diagram(scenario, controller, params, meshcat=meshcat)
     simulator = initial_simulator(scenario, parts)
     context = simulator.get_mutable_context()
     guard = DivergenceGuard(

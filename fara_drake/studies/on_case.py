@@ -84,7 +84,7 @@ def _limits(scenario) -> JointLimits:
 
     try:
         return JointLimits.of_plant(make_plant(scenario.arm))
-    except ValueError as err:
+    except InputError as err:
         raise SweepError(f"case: {err}") from None
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..output.ownership import claim
 from ..output.plotting import COLORS, save, styled, subplots
 from ..output.results import atomic_write_text
@@ -44,7 +45,7 @@ def run_study(
     initial-conditions studies (any arm) get the convergence-time summary. With `case`
     (a paper case or a scenario file) the study runs on it (studies/on_case.py)."""
     if name not in STUDIES:
-        raise ValueError(f"study = {name!r}: must be one of {', '.join(STUDIES)}")
+        raise InputError(f"study = {name!r}: must be one of {', '.join(STUDIES)}")
     if name == "realworld":  # four sweeps on both cases: fara_drake/studies/realworld.py
         from .realworld import CASES, run_realworld_study
 

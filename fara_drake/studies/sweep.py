@@ -244,7 +244,7 @@ def _check_runs(spec: SweepSpec, source: str) -> None:
             check_inputs(spec.base, params)
             if method in METHODS:
                 check_buildable(spec.base, method, params)
-        except ValueError as err:
+        except InputError as err:
             raise SweepError(f"{source}: {method} on the base scenario: {err}") from None
 
 
@@ -372,7 +372,7 @@ def run_point(base: Scenario, point: Point, timeout=None) -> dict:
         row.update(status="diverged", error=str(err))
     except RunTimedOut as err:
         row.update(status="error", error=str(err))
-    except (InputError, ValueError, ArithmeticError) as err:
+    except (InputError, ArithmeticError) as err:
         row.update(status="error", error=str(err))
     except Exception as err:  # a sweep records every failure and goes on
         row.update(

@@ -23,6 +23,7 @@ import optuna
 import pytest
 
 from fara_drake.cli import main
+from fara_drake.errors import InputError
 
 PLUGIN = """
 from dataclasses import dataclass
@@ -117,11 +118,11 @@ def test_a_resume_with_another_seed_or_train_content_is_refused_naming_it(tmp_pa
     spec.write_text(spec.read_text().replace("trials = 3", "trials = 9"))
     _MethodState.open(load_spec(spec), "A1", storage)  # so does another budget
     spec.write_text(spec.read_text() + "seed = 1\n")
-    with pytest.raises(ValueError, match=r"different spec \(seed changed\)"):
+    with pytest.raises(InputError, match=r"different spec \(seed changed\)"):
         _MethodState.open(load_spec(spec), "A1", storage)
     spec.write_text(spec.read_text().replace("seed = 1\n", ""))
     case.write_text(case.read_text() + "[disturbance]\nscale = 2.0\n")
-    with pytest.raises(ValueError, match=r"different spec \(train_content changed\)"):
+    with pytest.raises(InputError, match=r"different spec \(train_content changed\)"):
         _MethodState.open(load_spec(spec), "A1", storage)
 
 
@@ -214,7 +215,7 @@ def test_a_claim_left_by_a_killed_process_is_taken_over(tmp_path):
     )
     try:
         assert holder.stdout.readline().strip() == "held"
-        with pytest.raises(ValueError, match=f"pid {holder.pid} on"):
+        with pytest.raises(InputError, match=f"pid {holder.pid} on"):
             with claimed(storage, ["s"]):
                 pass
     finally:

@@ -12,6 +12,7 @@ from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.controllers import estimators as est
 from fara_drake.controllers import kalman
 from fara_drake.controllers.a5r_robust import A5RController, A5RParams
+from fara_drake.errors import InputError
 from fara_drake.sim import metrics
 from fara_drake.sim.simulation import simulate
 
@@ -208,7 +209,7 @@ def test_the_kalman_filter_is_consistent_with_its_model():
     ],
 )
 def test_the_estimator_parameters_are_checked(overrides, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError, match=message):
         A5RParams().with_overrides(overrides)
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from fara_drake.config.scenario import apply_overrides, from_dict, load_scenario, to_toml
+from fara_drake.errors import InputError
 from fara_drake.sim.simulation import resolve_params, simulate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -101,7 +102,7 @@ def test_a5s_tde_torque_is_not_inherited():
     s = scenario_with({"A5": {"tde_torque": "applied", "a": 4.0}})
     p = s.params_for("A5R")
     assert (p.tde_torque, p.a) == ("commanded", 4.0)
-    with pytest.raises(ValueError, match="A5R: parameter tde_torque = 'applied'"):
+    with pytest.raises(InputError, match="A5R: parameter tde_torque = 'applied'"):
         scenario_with({"A5R": {"tde_torque": "applied"}})
 
 

@@ -26,7 +26,7 @@ from fara_drake.controllers.a4_global_fixed_time import A4Controller, A4Params
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Controller, A5Params, a5_law
 from fara_drake.controllers.ctc import CTCParams
 from fara_drake.controllers.shaping import adaptive_exponent, sign
-from fara_drake.errors import ParameterError, SimulationDiverged
+from fara_drake.errors import InputError, ParameterError, SimulationDiverged
 from fara_drake.plant.model import ArmSpec
 from fara_drake.plant.nominal import NominalModel
 
@@ -314,7 +314,7 @@ def test_make_controller_for_the_model_free_method_and_wrong_parameters():
 
 @pytest.mark.parametrize("steps", [0, -1, 2.5, True, "4"])
 def test_a4_observer_substep_limit_must_be_a_whole_number(steps):
-    with pytest.raises(ValueError, match=f"observer_max_substeps = {steps!r} must be a whole"):
+    with pytest.raises(InputError, match=f"observer_max_substeps = {steps!r} must be a whole"):
         A4Params(observer_max_substeps=steps)
 
 
@@ -394,5 +394,5 @@ def test_controllers_sample_at_every_period_from_t_zero():
 
 def test_period_must_be_positive(nominal):
     for period in (0.0, -1e-3, math.nan, math.inf):
-        with pytest.raises(ValueError, match="control_period = .*: must be a positive"):
+        with pytest.raises(InputError, match="control_period = .*: must be a positive"):
             A1Controller(A1Params(), nominal, period)

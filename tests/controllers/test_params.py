@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from fara_drake.controllers import METHODS, get_method
 from fara_drake.controllers.params import ParameterError, parse_override
+from fara_drake.errors import InputError
 
 RULED = [
     (name, f.name, f.metadata["rule"])
@@ -85,7 +86,7 @@ def test_out_of_range_values_are_rejected_by_name(method, field_name, rule, dist
     ],
 )
 def test_relations_and_bad_types(method, overrides, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError, match=message):
         get_method(method).params().with_overrides(overrides)
 
 
@@ -142,3 +143,48 @@ def test_rule_edges_open_and_closed():
     assert opened.text("x") == "0 < x < 1" and Rule(high=2.0).text("y") == "y < 2"
     assert Rule(high=2.0, high_closed=True).text("y") == "y <= 2"
     assert Rule(low=1.0, low_closed=True).text("z") == "z >= 1"
+
+
+# Issue 17: bad input is an InputError (the command line's exit 2), never a ValueError (which
+# the command line reports as fara-drake's own bug, exit 4). One sample per controller, over
+# the places a parameter is refused: a rule of params.py, a relation or a setting checked in
+# check_relations (A2, A4, A5R; A4's two settings were ValueErrors before).
+BAD_PARAMETERS = [
+    ("A1", {"C0": -6.0}, r"A1: parameter C0 = -6 is out of range \(the paper requires C0 > 0\)"),
+    ("A2", {"theta1": 1.05}, "theta1 > theta2"),
+    ("A3", {"zeta": 1.0}, r"A3: parameter zeta = 1 is out of range \(.* 0 < zeta < 1\)"),
+    ("A4", {"observer_max_substeps": 0}, "observer_max_substeps = 0 must be a whole number >= 1"),
+    ("A4", {"observer_scaling": "fast"}, "observer_scaling = 'fast' must be one of"),
+    ("A5", {"alpha": 2.0}, r"A5: parameter alpha = 2 is out of range \(.* 1 < alpha < 2\)"),
+    ("A5R", {"tde_estimator": "median"}, "A5R: parameter tde_estimator = 'median' must be"),
+    ("A5R", {"tde_filter_order": 5}, "tde_filter_order = 5 must be a whole number from 1 to 4"),
+    ("CTC", {"ki": -1.0}, r"CTC: parameter ki = -1 is out of range \(.* ki >= 0\)"),
+]
+
+
+@pytest.mark.parametrize(
+    "method, overrides, message",
+    BAD_PARAMETERS,
+    ids=[f"{m}-{next(iter(o))}" for m, o, _ in BAD_PARAMETERS],
+)
+def test_a_bad_parameter_is_an_input_error_not_a_value_error(method, overrides, message):
+    with pytest.raises(InputError, match=message) as raised:
+        get_method(method).params().with_overrides(overrides)
+    assert isinstance(raised.value, ParameterError) and not isinstance(raised.value, ValueError)
+
+
+def test_a_parameter_refused_when_the_controller_is_built_is_an_input_error():
+    """A5's and A5R's j must be a whole number of control periods (eq 33's delay), checked
+    only once the period is known; these were ValueErrors before."""
+    from fara_drake.config.scenario import PAPER_CASES, apply_overrides
+    from fara_drake.controllers import make_controller
+    from fara_drake.controllers.a5r_robust import A5RController, A5RParams
+
+    scenario = apply_overrides(PAPER_CASES["exponential"], {"control_period": 0.002})
+    for method in ("A5", "A5R"):
+        params = get_method(method).params()  # j = 1 ms: half a period of 2 ms
+        with pytest.raises(ParameterError, match=rf"{method}: parameter j = 0.001 must be a wh"):
+            make_controller(method, params, scenario=scenario)
+    with pytest.raises(InputError, match="A5R: sensor_delay = -1 must be a whole number") as err:
+        A5RController(A5RParams(), 3, 1e-3, sensor_delay=-1)
+    assert not isinstance(err.value, ValueError)

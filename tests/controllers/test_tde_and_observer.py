@@ -10,6 +10,7 @@ from paper_equations import paper_a4, paper_a5, spow
 
 from fara_drake.controllers.a4_global_fixed_time import A4Controller, A4Params
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Controller, A5Params, tde_estimate
+from fara_drake.errors import InputError
 from fara_drake.plant.model import ArmSpec
 from fara_drake.plant.nominal import NominalModel
 
@@ -126,11 +127,11 @@ def test_a5_update_with_tracking_error_uses_the_estimate():
 
 
 def test_delay_must_be_whole_periods():
-    with pytest.raises(ValueError, match="j = 0.0015 must be a whole number of control periods"):
+    with pytest.raises(InputError, match="j = 0.0015 must be a whole number of control periods"):
         A5Controller(A5Params(j=0.0015, P=0.003), 3, T)
-    with pytest.raises(ValueError, match="j = 0.0005"):
+    with pytest.raises(InputError, match="j = 0.0005"):
         A5Controller(A5Params(j=0.0005, P=0.002), 3, T)
-    with pytest.raises(ValueError, match="j = 0.001 must be a whole number"):  # 1e-9 s off
+    with pytest.raises(InputError, match="j = 0.001 must be a whole number"):  # 1e-9 s off
         A5Controller(A5Params(j=1.000001e-3, P=0.003), 3, T)
     assert A5Controller(A5Params(j=0.003, P=0.006), 3, T).k == 3
     assert A5Controller(A5Params(j=3 * 0.1, P=0.6), 3, 0.1).k == 3  # 0.30000000000000004

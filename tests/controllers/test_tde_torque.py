@@ -7,6 +7,7 @@ import pytest
 from fara_drake.config.scenario import PAPER_CASES, apply_overrides
 from fara_drake.controllers import get_method
 from fara_drake.controllers.params import ParameterError
+from fara_drake.errors import InputError
 from fara_drake.sim.diagram import build_diagram
 from fara_drake.sim.simulation import resolve_params, simulate
 
@@ -77,5 +78,5 @@ def test_a_bad_setting_is_refused_by_name():
 
 
 def test_a5r_refuses_the_setting_it_replaces_by_its_anti_windup():
-    with pytest.raises(ValueError, match="A5R: parameter tde_torque = 'applied': A5R feeds"):
+    with pytest.raises(InputError, match="A5R: parameter tde_torque = 'applied': A5R feeds"):
         get_method("A5R").params().with_overrides({"tde_torque": "applied"})

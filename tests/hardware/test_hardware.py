@@ -20,6 +20,7 @@ import pytest
 
 from fara_drake.cli import main
 from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.errors import InputError
 from fara_drake.hardware.link import LinkError, LinkSpec, check_url
 from fara_drake.hardware.safety import STOP_NONE, STOP_RANGE, STOP_WATCHDOG, DriverLatch
 from fara_drake.hardware.timing import distribution, jitter, misses
@@ -128,7 +129,7 @@ def test_the_range_stop_names_the_joint_that_left_its_range():
 
 
 def test_a_watchdog_shorter_than_a_period_is_refused():
-    with pytest.raises(ValueError, match="watchdog = 0.0005"):
+    with pytest.raises(InputError, match="watchdog = 0.0005"):
         latch(watchdog=0.0005)
 
 

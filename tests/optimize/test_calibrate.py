@@ -12,6 +12,7 @@ import pytest
 
 from fara_drake.cli.main import main
 from fara_drake.config.scenario import PAPER_CASES, apply_overrides
+from fara_drake.errors import InputError
 from fara_drake.optimize.calibrate.model import load_model
 from fara_drake.optimize.calibrate.run import CalibrateError, near_best, spread
 from fara_drake.optimize.calibrate.spec import Cell, Unknown, overrides
@@ -127,7 +128,7 @@ def test_element_limits_fill_the_other_joints_with_the_arms_effort_limits():
     assert overrides(case, {f"actuators.lag[{i}]": 0.01 * i + 0.01 for i in range(3)}) == {
         "actuators.lag": [0.01, 0.02, 0.03]
     }
-    with pytest.raises(ValueError, match=r"actuators.lag\[1\]: actuators.lag is empty"):
+    with pytest.raises(InputError, match=r"actuators.lag\[1\]: actuators.lag is empty"):
         overrides(case, {"actuators.lag[0]": 0.01})
 
 

@@ -13,6 +13,7 @@ import pytest
 from fara_drake.cli.main import main
 from fara_drake.config.scenario import load_scenario
 from fara_drake.controllers.params import ABOVE_ONE, AT_LEAST_ONE, POSITIVE, UNIT_OPEN, Rule
+from fara_drake.errors import InputError
 from fara_drake.optimize.tune.run import choose, load_spec, run_tune, spec_from_dict
 from fara_drake.optimize.tune.space import default_bounds
 from fara_drake.sim.simulation import simulate, simulate_stages
@@ -286,7 +287,7 @@ def test_a_resumed_study_must_come_from_the_same_spec(tmp_path):
 
     storage = default_storage(tmp_path)
     _MethodState.open(spec, "A1", storage)
-    with pytest.raises(ValueError, match=r"different spec \(duration.* changed\)"):
+    with pytest.raises(InputError, match=r"different spec \(duration.* changed\)"):
         _MethodState.open(other, "A1", storage)
 
 

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fara_drake.controllers.a5_mf_nfxtsmc import A5Params
+from fara_drake.errors import InputError
 from fara_drake.paper.fixed_time import (
     REMARK3,
     FixedTimeSystem,
@@ -104,7 +105,7 @@ def test_a5_bounds_are_per_joint_and_t_max_is_the_worst_joint():
     ],
 )
 def test_bad_arguments_name_the_parameter(call, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError, match=message):
         call()
 
 

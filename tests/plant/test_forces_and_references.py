@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.errors import InputError
 from fara_drake.plant.forces import DisturbanceSpec, FrictionSpec
 from fara_drake.plant.model import make_plant
 from fara_drake.plant.references import EXPONENTIAL_CASE, SINUSOIDAL_CASE, ReferenceSpec
@@ -178,7 +179,7 @@ def test_no_sign_system_without_coulomb_friction():
     [("viscous", -1.0), ("coulomb", -0.01), ("coulomb_width", np.nan), ("viscous", np.inf)],
 )
 def test_friction_coefficients_must_be_finite_and_non_negative(field, value):
-    with pytest.raises(ValueError, match=f"friction.{field} = .*: must be >= 0"):
+    with pytest.raises(InputError, match=f"friction.{field} = .*: must be >= 0"):
         FrictionSpec(**{field: value})
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JointActuatorIndex, RevoluteJoint
 
+from fara_drake.errors import InputError
 from fara_drake.plant.model import ArmSpec, effort_limits, make_plant, worst_tde_condition
 from fara_drake.plant.nominal import NominalModel
 
@@ -88,10 +89,10 @@ def test_nominal_model_is_exactly_scaled(plant):
 
 
 def test_bad_uncertainty_factor_is_rejected():
-    with pytest.raises(ValueError, match="model_uncertainty = -1"):
+    with pytest.raises(InputError, match="model_uncertainty = -1"):
         NominalModel(ArmSpec(), -1.0)
 
 
 def test_missing_urdf_is_named():
-    with pytest.raises(ValueError, match="arm.urdf = '/nope.urdf'"):
+    with pytest.raises(InputError, match="arm.urdf = '/nope.urdf'"):
         ArmSpec(urdf="/nope.urdf")

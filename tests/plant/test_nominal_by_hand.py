@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from paper_equations import paper_inverse_dynamics
 
+from fara_drake.errors import InputError
 from fara_drake.plant.model import ArmSpec, make_plant
 from fara_drake.plant.nominal import NominalModel
 
@@ -101,5 +102,5 @@ def test_one_link_arm_by_hand(tmp_path, q, qdot, qddot):
 
 @pytest.mark.parametrize("factor", [0.0, -0.9, math.nan, math.inf])
 def test_uncertainty_factor_must_be_positive(factor):
-    with pytest.raises(ValueError, match="model_uncertainty = .*: must be a positive number"):
+    with pytest.raises(InputError, match="model_uncertainty = .*: must be a positive number"):
         NominalModel(ArmSpec(), factor)

@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from fara_drake.errors import InputError
 from fara_drake.sim import metrics
 
 N = 15001  # 0 .. 15 s at 1 ms, as a paper run
@@ -52,7 +53,7 @@ def test_rmse_other_start_and_a_single_sample_window():
     assert metrics.rmse(t, e, start=14.998)[0] == pytest.approx(expected, rel=1e-12)
     assert metrics.rmse(t, e, start=15.0)[0] == pytest.approx(15000.0, rel=1e-15)
     with pytest.raises(
-        ValueError,
+        InputError,
         match=r"RMSE window t >= 15.001 s is empty: the run ends "
         r"at 15.000 s",
     ):
@@ -112,7 +113,7 @@ def test_chattering_counts_only_steps_inside_the_window(grid):
 def test_chattering_window_needs_two_samples():
     t = GRIDS["k T"]
     assert metrics.chattering(t, np.arange(N, dtype=float)[:, None], start=14.999)[0] == 1.0
-    with pytest.raises(ValueError, match="chattering window t >= 15.0 s has fewer than 2"):
+    with pytest.raises(InputError, match="chattering window t >= 15.0 s has fewer than 2"):
         metrics.chattering(t, np.zeros((N, 1)), start=15.0)
 
 

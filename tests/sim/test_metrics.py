@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from fara_drake.errors import InputError
 from fara_drake.sim import metrics
 
 T = np.linspace(0.0, 15.0, 15001)
@@ -40,5 +41,5 @@ def test_chattering_of_a_square_wave():
 
 def test_empty_window_is_an_error():
     short = np.linspace(0, 1.0, 11)
-    with pytest.raises(ValueError, match="RMSE window"):
+    with pytest.raises(InputError, match="RMSE window"):
         metrics.rmse(short, np.zeros((11, 1)))

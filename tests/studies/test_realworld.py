@@ -26,7 +26,7 @@ from fara_drake.config.scenario import (
 )
 from fara_drake.controllers import make_controller
 from fara_drake.controllers.a5r_robust import A5RParams
-from fara_drake.errors import SimulationDiverged
+from fara_drake.errors import InputError, SimulationDiverged
 from fara_drake.plant.actuators import ActuatorSpec, SlewRateLimiter, add_actuators, sampled_lag
 from fara_drake.plant.sensors import Sensors, SensorSpec, quantize
 from fara_drake.sim import metrics
@@ -199,9 +199,9 @@ def test_bad_actuator_and_sensor_fields_are_named(tables, message):
 
 
 def test_per_joint_lengths_and_contradictions_are_named_at_build():
-    with pytest.raises(ValueError, match=r"actuators.slew_rate has 2 values; give 1 or 3"):
+    with pytest.raises(InputError, match=r"actuators.slew_rate has 2 values; give 1 or 3"):
         simulate(case2(actuators={"slew_rate": [1.0, 2.0]}).replace(duration=0.01), "A1")
-    with pytest.raises(ValueError, match="noise_v = 0.001 has no effect with sensors.velocity"):
+    with pytest.raises(InputError, match="noise_v = 0.001 has no effect with sensors.velocity"):
         simulate(
             case2(perturbations={"noise_v": 1e-3}, sensors={"velocity": "difference"}).replace(
                 duration=0.01
@@ -251,7 +251,7 @@ def test_a5r_with_every_addition_off_is_a5_exactly(run_paper, estimator):
     ],
 )
 def test_a5r_parameters_are_checked(overrides, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError, match=message):
         A5RParams().with_overrides(overrides)
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...config.scenario import Scenario, apply_overrides, toml_value
+from ...errors import InputError
 from ...resources import scenarios_dir
 from .spec import CalibrateError, check_path, overrides
 
@@ -82,7 +83,7 @@ def load_model(name: str, cases=()) -> CalibratedModel:
     for scenario in cases:
         try:
             model.apply(scenario)
-        except ValueError as err:
+        except InputError as err:
             raise CalibrateError(f"--model {name!r}: on {scenario.name}: {err}") from None
     return model
 

@@ -101,6 +101,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...config.scenario import apply_overrides, parse_path
+from ...errors import InputError
 from ..trials import (
     StudyState,
     make_sampler,
@@ -203,7 +204,7 @@ class _CalibrationState(StudyState):
             try:
                 for s in self.scenarios:
                     apply_overrides(s, overrides(s, values))
-            except ValueError as err:
+            except InputError as err:
                 trial.set_user_attr("invalid", str(err))
                 self.study.tell(trial, state=TrialState.FAIL)
                 continue

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ...config.scenario import PAPER_CASES, Scenario, apply_overrides, parse_path
 from ...controllers import PAPER_METHODS, get_method
-from ...errors import SweepError
+from ...errors import InputError, SweepError
 from ...paper.values import PAPER_IAE, PAPER_RMSE
 from ..spec_checks import is_number, names, read_spec, scenarios, unknown_fields, whole
 
@@ -280,7 +280,7 @@ def _group(value, where, required) -> dict:
     for m in methods:
         try:
             get_method(m)
-        except ValueError as err:
+        except InputError as err:
             raise CalibrateError(f"{where}.methods: {err}") from None
     metrics = names(value.get("metrics", ["iae"]), f"{where}.metrics", CalibrateError)
     for m in metrics:
@@ -346,7 +346,7 @@ def check_path(path: str, where: str, what: str = "an unknown") -> None:
     """Refuses a path that would change a controller gain (never calibrated)."""
     try:
         keys = parse_path(path)
-    except ValueError as err:
+    except InputError as err:
         raise CalibrateError(f"{where}: {err}") from None
     if path in GAIN_PATHS:
         raise CalibrateError(
@@ -361,7 +361,7 @@ def check_path(path: str, where: str, what: str = "an unknown") -> None:
     method, name = keys[1], keys[2]
     try:
         cls = get_method(method).params
-    except ValueError as err:
+    except InputError as err:
         raise CalibrateError(f"{where}: {path!r}: {err}") from None
     field = cls.__dataclass_fields__.get(cls.aliases.get(name, name)) if cls else None
     if field is not None and field.metadata.get("rule") is not None:
@@ -457,7 +457,7 @@ def _range(path, entry, where) -> Unknown:
 def _apply(scenario: Scenario, changes: dict, where: str) -> Scenario:
     try:
         return apply_overrides(scenario, changes)
-    except ValueError as err:
+    except InputError as err:
         raise CalibrateError(f"{where}: {err}") from None
 
 

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 
 from ...config.scenario import Scenario, apply_overrides
+from ...errors import TrialFailed
 from ...sim import metrics as metrics_lib
 from ..trials import evaluated
 from .spec import Cell, overrides
@@ -66,7 +67,7 @@ def _evaluate(task: Task) -> dict:
         if not (cell_value(c, measured) > 0 and math.isfinite(cell_value(c, measured)))
     ]
     if bad:
-        raise ValueError(
+        raise TrialFailed(
             f"{bad[0].key} = {cell_value(bad[0], measured)!r}: a ratio to the "
             f"target needs a positive finite value"
         )

@@ -106,6 +106,7 @@ import numpy as np
 
 from ...config.scenario import Scenario
 from ...controllers import PAPER_METHODS, get_method
+from ...errors import InputError
 from ...sim import metrics as metrics_lib
 from ..spec_checks import (
     is_number,
@@ -251,7 +252,7 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     for m in methods:
         try:
             method = get_method(m)
-        except ValueError as err:
+        except InputError as err:
             raise TuneError(f"{where('methods')}: {err}") from None
         if method.params is None:
             raise TuneError(
@@ -553,7 +554,7 @@ class _MethodState(StudyState):
             try:
                 for s in self.spec.train:
                     with_gains(s, self.method, overrides)
-            except ValueError as err:
+            except InputError as err:
                 trial.set_user_attr("invalid", str(err))
                 self.study.tell(trial, state=TrialState.FAIL)
                 continue

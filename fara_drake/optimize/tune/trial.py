@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...config.scenario import Scenario, apply_overrides
+from ...errors import TrialFailed
 from ...sim import metrics as metrics_lib
 from ..trials import evaluated
 from .constraint import torque_constraint
@@ -119,7 +120,7 @@ def _check_torque(part, limit) -> None:
     if over.size:
         j = int(over[0])
         at = float(part.t[int(np.argmax(np.abs(part.tau[:, j])))])
-        raise ValueError(
+        raise TrialFailed(
             f"torque beyond the limit {np.broadcast_to(limit, peak.shape)[j]:g} "
             f"N m: {peak[j]:.4g} N m on joint {j + 1} at t = {at:.3f} s "
             f"({part.scenario.name})"
