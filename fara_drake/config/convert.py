@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 from pydrake.systems.analysis import SimulatorConfig
 
-from ..errors import InputError, ScenarioError
+from ..errors import ScenarioError
 from .schema import MAX_WHOLE, default_simulator_config, typed_params
 
 
@@ -37,12 +37,7 @@ def build(cls, data, path: str):
     if missing:
         raise ScenarioError(f"missing field {path}{missing[0]}")
     values = {k: convert(v, hints[k], f"{path}{k}") for k, v in data.items()}
-    try:
-        return cls(**values)
-    except InputError:
-        raise
-    except ValueError as err:
-        raise ScenarioError(str(err)) from None
+    return cls(**values)  # its __post_init__ raises InputError for a bad value
 
 
 def convert(value, hint, name: str):

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pydrake.systems.analysis import SimulatorConfig
 
 from ..controllers.params import ControllerParams
-from ..errors import InputError, ScenarioError
+from ..errors import ScenarioError
 from .convert import convert, set_config_fields
 from .schema import Scenario, typed_params
 
@@ -148,12 +148,7 @@ def _update_dataclass(current, items, where: str, n: int):
         ):
             value = current.per_joint(key)  # an element of a field that may be empty or one value
         changes[key] = _update(value, hints[key], rest, _join(where, key), n)
-    try:
-        return dataclasses.replace(current, **changes)
-    except InputError:
-        raise
-    except ValueError as err:
-        raise ScenarioError(str(err)) from None
+    return dataclasses.replace(current, **changes)  # __post_init__: InputError
 
 
 def _update_tuple(current, hint, items, where: str, n: int):

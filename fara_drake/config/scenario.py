@@ -121,9 +121,7 @@ def from_dict(data: Mapping, source: str = "scenario") -> Scenario:
             raise ScenarioError(f"base = {base!r} must be one of {', '.join(PAPER_CASES)}")
         data.setdefault("v0", [])  # at rest, on the file's own joints
         return apply_overrides(PAPER_CASES[base], dict(_flatten(data, Scenario)))
-    except InputError as err:
-        raise ScenarioError(f"{source}: {err}") from None
-    except ValueError as err:  # a spec's own __post_init__
+    except InputError as err:  # a spec's own __post_init__ among them
         raise ScenarioError(f"{source}: {err}") from None
 
 

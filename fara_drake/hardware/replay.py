@@ -19,6 +19,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from ..config.scenario import Scenario
 from ..controllers import make_controller
+from ..errors import InputError
 from ..plant.actuators import add_actuators
 from ..plant.references import ReferenceSource
 from ..plant.sensors import add_sensors
@@ -39,7 +40,7 @@ class ReplayLatch(LeafSystem):
         self.ages = np.asarray(ages, dtype=int)
         if self.ages.size and self.ages.min() < 0:
             k = int(np.argmax(self.ages < 0))
-            raise ValueError(
+            raise InputError(
                 f"ages[{k}] = {self.ages[k]}: a latched command is never for a later sample "
                 f"(ages >= 0)"
             )

@@ -23,6 +23,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from ..config.scenario import Scenario
+from ..errors import InputError
 from .link import LinkError, LinkSpec, sample_index, stamp
 from .serve import DEFAULT_STALE_PERIODS, DEFAULT_WAIT, ControllerParts, StatusInbox
 
@@ -43,7 +44,7 @@ class ControllerLoop:
         lost_policy: str = "interpolate",
     ):
         if lost_policy not in LOST_POLICIES:
-            raise ValueError(
+            raise InputError(
                 f"--lost-status {lost_policy!r}: must be one of {', '.join(LOST_POLICIES)}"
             )
         self.parts, self.scenario, self.link = parts, scenario, link

@@ -138,7 +138,7 @@ def add_models(parser: Parser, arm) -> list:
         if frictional:
             _warn_once((str(path), "friction"), joint_friction_warning(path, frictional))
         return parser.AddModelsFromString(stripped, "urdf")
-    except (RuntimeError, ValueError, OSError, UnicodeDecodeError) as err:
+    except (RuntimeError, ValueError, OSError, UnicodeDecodeError) as err:  # Drake's parser
         text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ScenarioError(f"arm.urdf = {arm.urdf!r}: Drake cannot load it ({text})") from None
 

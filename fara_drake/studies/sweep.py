@@ -93,7 +93,7 @@ def run_point(base: Scenario, point: Point, timeout=None) -> dict:
         row.update(status="diverged", error=str(err))
     except RunTimedOut as err:
         row.update(status="error", error=str(err))
-    except (InputError, ValueError, ArithmeticError) as err:
+    except (InputError, ArithmeticError) as err:
         row.update(status="error", error=str(err))
     except Exception as err:  # a sweep records every failure and goes on
         row.update(

@@ -265,7 +265,7 @@ def _check_runs(spec: SweepSpec, source: str) -> None:
             check_inputs(spec.base, params)
             if method in METHODS:
                 check_buildable(spec.base, method, params)
-        except ValueError as err:
+        except InputError as err:
             raise SweepError(f"{source}: {method} on the base scenario: {err}") from None
 
 

@@ -20,6 +20,7 @@ import pytest
 
 from fara_drake.cli import main
 from fara_drake.config.scenario import PAPER_CASES
+from fara_drake.errors import InputError
 from fara_drake.hardware.link import LinkError, LinkSpec, check_url
 from fara_drake.hardware.safety import STOP_NONE, STOP_RANGE, STOP_WATCHDOG, DriverLatch
 from fara_drake.hardware.timing import distribution, jitter, misses
@@ -122,7 +123,7 @@ def test_a_command_for_a_later_sample_is_not_due_and_the_latch_holds():
 def test_the_replay_refuses_a_negative_age():
     from fara_drake.hardware.replay import ReplayLatch
 
-    with pytest.raises(ValueError, match=r"ages\[1\] = -1: a latched command is never"):
+    with pytest.raises(InputError, match=r"ages\[1\] = -1: a latched command is never"):
         ReplayLatch(1, 0.001, [0, -1, 0])
 
 
@@ -149,7 +150,7 @@ def test_the_range_stop_names_the_joint_that_left_its_range():
 
 
 def test_a_watchdog_shorter_than_a_period_is_refused():
-    with pytest.raises(ValueError, match="watchdog = 0.0005"):
+    with pytest.raises(InputError, match="watchdog = 0.0005"):
         latch(watchdog=0.0005)
 
 

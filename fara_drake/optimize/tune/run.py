@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...config.scenario import Scenario
+from ...errors import InputError
 from ..trials import (
     StudyState,
     default_storage,
@@ -220,7 +221,7 @@ class _MethodState(StudyState):
             try:
                 for s in self.spec.train:
                     with_gains(s, self.method, overrides)
-            except ValueError as err:
+            except InputError as err:
                 trial.set_user_attr("invalid", str(err))
                 self.study.tell(trial, state=TrialState.FAIL)
                 continue
