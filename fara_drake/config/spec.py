@@ -58,7 +58,7 @@ MISSING = dataclasses.MISSING
 TYPE_RULES = {
     bool: "expected true or false",
     int: "expected a whole number",
-    float: "expected a finite number",
+    float: "expected a number",
     str: "expected a string",
 }
 
@@ -190,6 +190,8 @@ def _scalar(raw, hint, where):
         return raw
     if hint in (bool, str) and isinstance(raw, hint):
         return raw
+    if hint is float and isinstance(raw, (int, float)) and not isinstance(raw, bool):
+        raise _WrongType("must be finite")  # the scenario loader's words for nan and inf
     if hint in TYPE_RULES:
         raise _WrongType(TYPE_RULES[hint])
     raise TypeError(f"{where}: a spec field of type {hint} is not supported")
