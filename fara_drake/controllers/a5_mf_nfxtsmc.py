@@ -110,6 +110,18 @@ def tde_estimate(tau_delayed, hbar, q, q_delayed, q_delayed2, j, started: bool):
     ]
 
 
+def delay_samples(method: str, j: float, period: float) -> int:
+    """k = j / T, the TDE delay of eqs (33)-(34) in control periods; j must be a whole
+    number (>= 1) of them."""
+    k = round(j / period)
+    if k < 1 or abs(k * period - j) > 1e-9 * period:
+        raise ValueError(
+            f"{method}: parameter j = {j:g} must be a whole number of "
+            f"control periods ({period:g} s)"
+        )
+    return k
+
+
 class A5Controller(SampledController):
     """TDE + fixed-time sliding surface + fixed-time reaching law. Model-free: no plant
     terms, only Hbar. Memory = the last 2k samples of q and the last k torques (j = k T),
@@ -127,12 +139,7 @@ class A5Controller(SampledController):
     name = "A5"
 
     def __init__(self, params: A5Params, num_joints: int, period: float):
-        k = round(params.j / period)
-        if k < 1 or abs(k * period - params.j) > 1e-9 * period:
-            raise ValueError(
-                f"A5: parameter j = {params.j:g} must be a whole number of "
-                f"control periods ({period:g} s)"
-            )
+        k = delay_samples("A5", params.j, period)
         n = num_joints
         super().__init__(n, period, initial_memory=np.zeros(3 * k * n))
         self.k = k

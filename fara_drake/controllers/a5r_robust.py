@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import estimators as est
-from .a5_mf_nfxtsmc import GAIN_NAMES, A5Params, a5_law, tde_estimate
+from .a5_mf_nfxtsmc import GAIN_NAMES, A5Params, a5_law, delay_samples, tde_estimate
 from .base import SampledController, per_joint
 from .params import POSITIVE, Rule, param
 
@@ -135,12 +135,7 @@ class A5RController(SampledController):
         torque_limit=(),
         sensor_delay: int = 0,
     ):
-        k = round(params.j / period)
-        if k < 1 or abs(k * period - params.j) > 1e-9 * period:
-            raise ValueError(
-                f"A5R: parameter j = {params.j:g} must be a whole number of "
-                f"control periods ({period:g} s)"
-            )
+        k = delay_samples("A5R", params.j, period)
         n = num_joints
         self.beta_v = low_pass_gain(params.velocity_filter, period)
         self.beta_f = low_pass_gain(params.tde_filter, period)
@@ -189,15 +184,8 @@ class A5RController(SampledController):
         betas = [self.beta_f] * n
         if self.own:  # (e) another phi_hat, or the filter's gains from the noise measured
             phi_hat, betas, own = self._own_estimate(first, q, qdot, q_hist, own, phi_hat, betas)
-        edot, extra = [a - b for a, b in zip(qdot_d, qdot)], []
-        if self.beta_v:  # the velocity error, filtered: no lag bias while tracking
-            previous = edot if first else rest[:n]
-            edot = [a + self.beta_v * (x - a) for a, x in zip(previous, edot)]
-            rest, extra = rest[n:], edot
-        for m in range(self.order):  # cascade of equal first-order stages, eq (33) filtered
-            stage = rest[m * n : (m + 1) * n]
-            phi_hat = [a + beta * (x - a) for a, x, beta in zip(stage, phi_hat, betas)]
-            extra = extra + phi_hat
+        edot = [a - b for a, b in zip(qdot_d, qdot)]
+        edot, phi_hat, extra = self._filtered(first, edot, phi_hat, betas, rest)
         # (d) q now, from the d-period-old measurement and its velocity.
         now = q if not d else [a + d * self.period * v for a, v in zip(q, qdot)]
         e = [a - b for a, b in zip(q_d, now)]
@@ -207,6 +195,20 @@ class A5RController(SampledController):
         if self.own:  # on to the next sample, under the torque held from the measurement on
             own = self.phi.to_next(own, q, (tau + tau_hist)[d * n : (d + 1) * n])
         return tau, s, q + q_hist[:-n] + tau + tau_hist[:-n] + extra + own
+
+    def _filtered(self, first, edot, phi_hat, betas, rest):
+        """(edot, phi_hat, their new filter states): the velocity error and eq (33)'s
+        estimate through the filters that are on, from their states `rest`."""
+        n, extra = self.num_joints, []
+        if self.beta_v:  # the velocity error, filtered: no lag bias while tracking
+            previous = edot if first else rest[:n]
+            edot = [a + self.beta_v * (x - a) for a, x in zip(previous, edot)]
+            rest, extra = rest[n:], edot
+        for m in range(self.order):  # cascade of equal first-order stages, eq (33) filtered
+            stage = rest[m * n : (m + 1) * n]
+            phi_hat = [a + beta * (x - a) for a, x, beta in zip(stage, phi_hat, betas)]
+            extra = extra + phi_hat
+        return edot, phi_hat, extra
 
     def _own_estimate(self, first, q, qdot, q_hist, own, phi_hat, betas):
         """(phi_hat, filter gains, estimator state) of the chosen tde_estimator; at the

@@ -104,35 +104,10 @@ def build_arm(
     builder = DiagramBuilder()
     plant, _ = add_scenario_plant(builder, scenario)
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    from drake import lcmt_iiwa_command, lcmt_iiwa_status
+    from drake import lcmt_iiwa_status
 
-    sub = builder.AddNamedSystem(
-        "command_subscriber",
-        LcmSubscriberSystem.Make(
-            link.command_channel, lcmt_iiwa_command, lcm, use_cpp_serializer=True
-        ),
-    )
-    receiver = builder.AddNamedSystem(
-        "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
-    )
-    builder.Connect(sub.get_output_port(), receiver.GetInputPort("lcmt_iiwa_command"))
-    true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
-    builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
-    builder.Connect(true_q.get_output_port(0), receiver.GetInputPort("position_measured"))
-    latch = builder.AddNamedSystem(
-        "driver",
-        DriverLatch(
-            n,
-            period,
-            effort_limits(plant),
-            plant.GetPositionLowerLimits(),
-            plant.GetPositionUpperLimits(),
-            watchdog,
-        ),
-    )
-    builder.Connect(receiver.GetOutputPort("torque"), latch.GetInputPort("torque"))
-    builder.Connect(receiver.GetOutputPort("time"), latch.GetInputPort("command_time"))
-    builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
+    receiver = _add_command_receiver(builder, plant, link, lcm, n)
+    latch = _add_driver(builder, plant, receiver, n, period, watchdog)
     p = scenario.perturbations
     applied = add_actuators(
         builder, latch.GetOutputPort("torque"), scenario.actuators, p.torque_limit, n, period
@@ -156,6 +131,46 @@ def build_arm(
     arrivals = CommandArrivals(n, link.command_channel, period, steps)
     lcm.Subscribe(link.command_channel, arrivals)
     return ArmParts(diagram, plant, latch, publisher, loggers, arrivals, clock, lcm)
+
+
+def _add_command_receiver(builder, plant, link, lcm, n):
+    """The command channel's subscriber -> IiwaCommandReceiver (torque only), which
+    reads the arm's true q."""
+    from drake import lcmt_iiwa_command
+
+    sub = builder.AddNamedSystem(
+        "command_subscriber",
+        LcmSubscriberSystem.Make(
+            link.command_channel, lcmt_iiwa_command, lcm, use_cpp_serializer=True
+        ),
+    )
+    receiver = builder.AddNamedSystem(
+        "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
+    )
+    builder.Connect(sub.get_output_port(), receiver.GetInputPort("lcmt_iiwa_command"))
+    true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
+    builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
+    builder.Connect(true_q.get_output_port(0), receiver.GetInputPort("position_measured"))
+    return receiver
+
+
+def _add_driver(builder, plant, receiver, n, period, watchdog):
+    """The DriverLatch between the received torque and the arm (module docstring)."""
+    latch = builder.AddNamedSystem(
+        "driver",
+        DriverLatch(
+            n,
+            period,
+            effort_limits(plant),
+            plant.GetPositionLowerLimits(),
+            plant.GetPositionUpperLimits(),
+            watchdog,
+        ),
+    )
+    builder.Connect(receiver.GetOutputPort("torque"), latch.GetInputPort("torque"))
+    builder.Connect(receiver.GetOutputPort("time"), latch.GetInputPort("command_time"))
+    builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
+    return latch
 
 
 def _add_status(builder, measured, latch, applied, n, period, link, lcm, message_type):

@@ -73,15 +73,30 @@ def open_study(
     gets `first` (parameter values, with user attributes `first_attrs`) as its first
     trial. Raises `error` for a storage that cannot be opened or a study that does not
     match `objectives` and `fingerprint`."""
-    import optuna
-    from optuna.trial import TrialState
-
     from .storage import check_storage
 
     shown = hide_password(storage)
     check_storage(storage, error)
+    study = _create_study(storage, shown, name, sampler, objectives, error)
+    if len(study.directions) != objectives:
+        raise error(
+            f"study {name!r} in {shown} has {len(study.directions)} objective(s); "
+            f"the spec has {objectives}: use another --out, --storage or name"
+        )
+    _check_fingerprint(study, shown, fingerprint, error)
+    trials = study.get_trials(deepcopy=False)
+    if not trials and first is not None:
+        study.enqueue_trial(first, user_attrs=first_attrs or {})
+    _requeue_interrupted(study, trials, first_attrs or {})
+    return study
+
+
+def _create_study(storage: str, shown: str, name: str, sampler, objectives: int, error):
+    """optuna.create_study, its errors as one line naming --storage."""
+    import optuna
+
     try:
-        study = optuna.create_study(
+        return optuna.create_study(
             storage=storage,
             study_name=name,
             sampler=sampler,
@@ -97,11 +112,10 @@ def open_study(
         raise error(
             f"--storage {shown!r}: {type(err).__name__}: {str(err).splitlines()[0]}"
         ) from None
-    if len(study.directions) != objectives:
-        raise error(
-            f"study {name!r} in {shown} has {len(study.directions)} objective(s); "
-            f"the spec has {objectives}: use another --out, --storage or name"
-        )
+
+
+def _check_fingerprint(study, shown: str, fingerprint: dict, error) -> None:
+    """A new study keeps the spec's fingerprint; a resumed one must have the same."""
     stored = study.user_attrs.get("spec")
     if stored is None:
         study.set_user_attr("spec", fingerprint)
@@ -110,21 +124,39 @@ def open_study(
             k for k in set(fingerprint) | set(stored) if stored.get(k) != fingerprint.get(k)
         )
         raise error(
-            f"study {name!r} in {shown} was made from a different spec "
+            f"study {study.study_name!r} in {shown} was made from a different spec "
             f"({', '.join(changed)} changed); only trials may change on resume: "
             f"use another --out, --storage or name"
         )
-    trials = study.get_trials(deepcopy=False)
-    if not trials and first is not None:
-        study.enqueue_trial(first, user_attrs=first_attrs or {})
-    for t in trials:  # left running by an interrupted process: fail and queue again
+
+
+def _requeue_interrupted(study, trials, attrs: dict) -> None:
+    """Trials left running by an interrupted process: failed, and queued again with the
+    same parameters (and those of their user attributes named in `attrs`)."""
+    from optuna.trial import TrialState
+
+    for t in trials:
         if t.state == TrialState.RUNNING:
             study.tell(t.number, state=TrialState.FAIL)
             study.enqueue_trial(
                 t.params,
-                user_attrs={k: v for k, v in t.user_attrs.items() if k in (first_attrs or {})},
+                user_attrs={k: v for k, v in t.user_attrs.items() if k in attrs},
             )
-    return study
+
+
+def trial_event(trial, result: dict, done: int, total: int, **extra) -> dict:
+    """The progress event of a finished trial (`extra`: what names its study)."""
+    return {
+        "kind": "trial",
+        **extra,
+        "number": trial.number,
+        "status": result["status"],
+        "values": result.get("values"),
+        "error": result.get("error", ""),
+        "wall": result["wall"],
+        "done": done,
+        "total": total,
+    }
 
 
 def trial_kind(trial) -> str:

@@ -18,7 +18,8 @@ import os
 from pathlib import Path
 
 from ..errors import InputError
-from .results import _LEFTOVER, atomic_write_text
+from .leftovers import LEFTOVER
+from .results import atomic_write_text
 
 MARKER = ".fara-drake.json"
 COMMANDS = ("sweep", "study", "tune", "calibrate")
@@ -39,7 +40,7 @@ def _contents(folder: Path) -> list[str]:
         names = os.listdir(folder)
     except (FileNotFoundError, NotADirectoryError):
         return []
-    return sorted(n for n in names if n != MARKER and not _LEFTOVER.match(n))
+    return sorted(n for n in names if n != MARKER and not LEFTOVER.match(n))
 
 
 def _legacy(folder: Path, command: str) -> bool:

@@ -9,8 +9,8 @@
   files, staging and old folders) are cleaned up by the next write.
 - `safe_name` turns any name (a scenario's, a controller's `file.py:factory`, a spec's)
   into one folder name, so no name steers a path outside its output root.
-- `check_output_dir` finds, before any work starts, an output folder that cannot be
-  written: an existing file, a path under a file, a name too long, no write permission.
+- `check_output_dir` (output/checks.py) finds, before any work starts, an output folder
+  that cannot be written; killed writers' leftovers are named in output/leftovers.py.
 """
 
 from __future__ import annotations
@@ -30,13 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from .checks import check_output_dir as check_output_dir  # re-exported, as before
+from .leftovers import leftover_name, remove_leftovers, restore_interrupted_swap
 
 RUN_FILES = ("metrics.json", "timeseries.csv", "tracking.png", "recording.html")
-# Leftovers are named `.<target>.<kind>-<pid>-<random>` so a later writer can tell a dead
-# writer's (removed) from a live one's (left alone).
-_LEFTOVER = re.compile(r"^\.(?P<target>.+)\.(?P<kind>tmp|staging|old)-(?P<pid>\d+)-[^.]+$")
-_LONGEST_SUFFIX = len(".staging-4194304-abcdefgh") + 1
 MAX_NAME = 80
 
 
@@ -86,69 +83,6 @@ def folder_mode() -> int:
     return 0o777 & ~_umask()
 
 
-# ---------------------------------------------------------------------------- leftovers
-
-
-def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def remove_leftovers(folder: str | Path, target: str | None = None) -> list[Path]:
-    """Removes the temporary files and staging or old folders that writers which are no
-    longer running left in `folder` (only those of `target` if given); returns them."""
-    folder = Path(folder)
-    removed = []
-    try:
-        entries = list(os.scandir(folder))
-    except (FileNotFoundError, NotADirectoryError):
-        return removed
-    for entry in entries:
-        match = _LEFTOVER.match(entry.name)
-        if not match or (target is not None and match["target"] != target):
-            continue
-        if _pid_alive(int(match["pid"])):
-            continue
-        path = Path(entry.path)
-        if entry.is_dir(follow_symlinks=False):
-            shutil.rmtree(path, ignore_errors=True)
-        else:
-            path.unlink(missing_ok=True)
-        removed.append(path)
-    return removed
-
-
-def _restore_interrupted_swap(target: Path) -> None:
-    """A writer killed between the two renames of a swap left the old folder under its
-    hidden name and no target: put the old folder back, so the target is whole again."""
-    if target.exists() or not target.parent.is_dir():
-        return
-    olds = []
-    for entry in os.scandir(target.parent):
-        match = _LEFTOVER.match(entry.name)
-        if (
-            match
-            and match["target"] == target.name
-            and match["kind"] == "old"
-            and entry.is_dir()
-            and not _pid_alive(int(match["pid"]))
-        ):
-            olds.append((entry.stat().st_mtime_ns, entry.path))
-    if olds:
-        os.rename(max(olds)[1], target)  # the newest old folder
-
-
-def _leftover_name(target: Path, kind: str) -> str:
-    return f".{target.name}.{kind}-{os.getpid()}-"
-
-
 # ------------------------------------------------------------------------ atomic files
 
 
@@ -159,7 +93,7 @@ def atomic_write_bytes(path: str | Path, data: bytes, clean: bool = True) -> Pat
     path.parent.mkdir(parents=True, exist_ok=True)
     if clean:
         remove_leftovers(path.parent, path.name)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=_leftover_name(path, "tmp"))
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=leftover_name(path, "tmp"))
     try:
         with os.fdopen(fd, "wb") as f:
             os.fchmod(f.fileno(), file_mode())
@@ -213,7 +147,7 @@ def swap_in(stage: Path, target: Path, exchange=_exchange, rename=os.rename) -> 
     if exchange(stage, target):
         shutil.rmtree(stage, ignore_errors=True)  # now holds the old files
         return
-    old = target.with_name(_leftover_name(target, "old") + secrets.token_hex(4))
+    old = target.with_name(leftover_name(target, "old") + secrets.token_hex(4))
     rename(target, old)
     rename(stage, target)
     shutil.rmtree(old, ignore_errors=True)
@@ -224,7 +158,7 @@ def staging_folder(target: str | Path) -> Path:
     (removed by the next writer if this process dies)."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=target.parent, prefix=_leftover_name(target, "staging")))
+    stage = Path(tempfile.mkdtemp(dir=target.parent, prefix=leftover_name(target, "staging")))
     os.chmod(stage, folder_mode())
     return stage
 
@@ -236,7 +170,7 @@ def replace_folder(target: str | Path, files: dict[str, bytes], swap=swap_in) ->
     if target.is_symlink():  # replace the folder the link names; the link stays
         target = Path(os.path.realpath(target))
     target.parent.mkdir(parents=True, exist_ok=True)
-    _restore_interrupted_swap(target)
+    restore_interrupted_swap(target)
     remove_leftovers(target.parent, target.name)
     stage = staging_folder(target)
     try:
@@ -249,116 +183,6 @@ def replace_folder(target: str | Path, files: dict[str, bytes], swap=swap_in) ->
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return target
-
-
-# ---------------------------------------------------------------------- output checks
-
-
-def _nearest_existing(path: Path) -> Path:
-    for candidate in (path, *path.parents):
-        try:
-            candidate.stat()
-            return candidate
-        except OSError:  # missing, under a file, a name too long: look further up
-            continue
-    return Path(path.anchor or ".")
-
-
-def check_output_dir(
-    path: str | Path, field: str = "--out", own_files: tuple[str, ...] | None = None
-) -> Path:
-    """Raises InputError (naming `field`, the path and the rule) if `path` cannot be made a
-    folder of results: it is an existing file, lies under a file, a name in it is too long
-    for the file system, or its nearest existing folder is not writable (a probe file is
-    created and removed there). With `own_files`, an existing folder may hold only those
-    names (the folder is replaced as a whole, so nothing else may be lost)."""
-    text = str(path)
-    show = f"{field} {text if len(text) <= 100 else text[:60] + '...' + text[-20:]!r}"
-    # `..` after a folder that does not exist yet: the OS would resolve it only once the
-    # folder is made, so read the path as mkdir will, without it.
-    path = Path(os.path.abspath(path))
-    if path == Path(path.anchor):
-        raise InputError(
-            f"{show}: is the file system's root; an output must be a folder of its own"
-        )
-    existing = _nearest_existing(path)
-    if existing.exists() and not existing.is_dir():
-        where = (
-            "is an existing file"
-            if existing == path
-            else f"lies under {str(existing)!r}, which is a file"
-        )
-        raise InputError(f"{show}: {where}; an output must be a folder")
-    _check_lengths(path, existing, show)
-    _probe(existing, show)
-    if path.is_dir():
-        _probe(path, show)
-        if own_files is not None:
-            _check_not_working_folder(path, show)
-            foreign = sorted(
-                p.name
-                for p in path.iterdir()
-                if p.name not in own_files and not _LEFTOVER.match(p.name)
-            )
-            if foreign:
-                raise InputError(
-                    f"{show}: the folder holds files that are not a run's results "
-                    f"({', '.join(foreign[:3])}); it would be replaced as a whole, "
-                    f"so choose a new or a run's folder"
-                )
-    return path
-
-
-def _check_not_working_folder(path: Path, show: str) -> None:
-    """A folder replaced as a whole is renamed: never the working folder or one above it."""
-    here = Path(os.path.realpath(os.getcwd()))
-    if here == Path(os.path.realpath(path)) or Path(os.path.realpath(path)) in here.parents:
-        raise InputError(
-            f"{show}: is the working folder or holds it; the output folder is "
-            f"replaced as a whole, so name a folder inside it"
-        )
-
-
-def _check_lengths(path: Path, existing: Path, show: str) -> None:
-    """Every folder still to be made fits the file system's name limit, the last one with
-    room for the hidden staging name beside it, and so does the whole path."""
-    folder = existing if existing.is_dir() else existing.parent
-    try:
-        name_max = os.pathconf(folder, "PC_NAME_MAX")
-        path_max = os.pathconf(folder, "PC_PATH_MAX")
-    except (OSError, ValueError):
-        name_max, path_max = 255, 4096
-    absolute = path.absolute()
-    new_parts = absolute.parts[len(existing.parts) :] if absolute != existing else ()
-    for part in new_parts or absolute.parts[-1:]:
-        if len(os.fsencode(part)) + _LONGEST_SUFFIX > name_max:
-            raise InputError(
-                f"{show}: a name in it is {len(os.fsencode(part))} bytes long; "
-                f"the file system allows {name_max - _LONGEST_SUFFIX} for an output"
-            )
-    if len(os.fsencode(str(absolute))) + 2 * _LONGEST_SUFFIX > path_max:
-        raise InputError(
-            f"{show}: the path is {len(os.fsencode(str(absolute)))} bytes long; "
-            f"the file system allows {path_max - 2 * _LONGEST_SUFFIX} for an output"
-        )
-
-
-def _probe(folder: Path, show: str) -> None:
-    """Creates and removes a file in `folder`; its modification time is put back, so the
-    check leaves no trace."""
-    try:
-        before = os.stat(folder)
-        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".probe.tmp-{os.getpid()}-")
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as err:
-        raise InputError(
-            f"{show}: cannot write in {str(folder)!r} ({err.strerror or type(err).__name__})"
-        ) from None
-    try:
-        os.utime(folder, ns=(before.st_atime_ns, before.st_mtime_ns))
-    except OSError:
-        pass
 
 
 # ------------------------------------------------------------------------ run records

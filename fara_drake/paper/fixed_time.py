@@ -51,27 +51,20 @@ def _check(where: str, **named: tuple[object, Rule]) -> None:
 # ---------------------------------------------------------------- settling-time bounds
 
 
+def _check_lemma(where: str, q1, q2, w1, w2) -> None:
+    """The conditions Lemmas 1 and 2 share: q1, q2 > 0, w1 > 1, 0 < w2 < 1."""
+    _check(where, q1=(q1, POSITIVE), q2=(q2, POSITIVE), w1=(w1, ABOVE_ONE), w2=(w2, UNIT_OPEN))
+
+
 def lemma1_bound(q1, q2, w1, w2):
     """T_max^L1 <= 1/(q1 (w1 - 1)) + 1/(q2 (1 - w2)), eq (6)."""
-    _check(
-        "lemma1_bound",
-        q1=(q1, POSITIVE),
-        q2=(q2, POSITIVE),
-        w1=(w1, ABOVE_ONE),
-        w2=(w2, UNIT_OPEN),
-    )
+    _check_lemma("lemma1_bound", q1, q2, w1, w2)
     return 1.0 / (q1 * (w1 - 1.0)) + 1.0 / (q2 * (1.0 - w2))
 
 
 def lemma2_bound(q1, q2, w1, w2):
     """T_max^L2 <= ln(1 + q2/q1)/(q2 (w1 - 1)) + ln(1 + q1/q2)/(q1 (1 - w2)), eq (8)."""
-    _check(
-        "lemma2_bound",
-        q1=(q1, POSITIVE),
-        q2=(q2, POSITIVE),
-        w1=(w1, ABOVE_ONE),
-        w2=(w2, UNIT_OPEN),
-    )
+    _check_lemma("lemma2_bound", q1, q2, w1, w2)
     return np.log1p(q2 / q1) / (q2 * (w1 - 1.0)) + np.log1p(q1 / q2) / (q1 * (1.0 - w2))
 
 
@@ -285,11 +278,21 @@ def simulate_settling(
         publish_period=(publish_period, POSITIVE),
         min_step=(min_step, POSITIVE),
     )
+    simulator, logger = _settling_simulator(rate_fn, r0, accuracy, publish_period, min_step)
+    simulator.Initialize()
+    simulator.AdvanceTo(t_end)
+    log = logger.FindLog(simulator.get_context())
+    t, r = log.sample_times().copy(), log.data()[0].copy()
+    return SettlingRun(t, r, _first_crossing(t, np.abs(r), threshold))
+
+
+def _settling_simulator(rate_fn, r0: float, accuracy: float, publish_period: float, min_step):
+    """The system in a Diagram with a VectorLogSink of r, and its Simulator on
+    error-controlled RK3 that steps over the minimum step instead of throwing."""
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("fixed_time", ScalarFixedTimeSystem(rate_fn, r0))
     logger = LogVectorOutput(plant.GetOutputPort("r"), builder, publish_period)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator = Simulator(builder.Build())
     ApplySimulatorConfig(
         SimulatorConfig(
             integration_scheme="runge_kutta3", accuracy=accuracy, max_step_size=publish_period
@@ -299,11 +302,7 @@ def simulate_settling(
     integrator = simulator.get_mutable_integrator()
     integrator.set_requested_minimum_step_size(min_step)
     integrator.set_throw_on_minimum_step_size_violation(False)
-    simulator.Initialize()
-    simulator.AdvanceTo(t_end)
-    log = logger.FindLog(simulator.get_context())
-    t, r = log.sample_times().copy(), log.data()[0].copy()
-    return SettlingRun(t, r, _first_crossing(t, np.abs(r), threshold))
+    return simulator, logger
 
 
 def _first_crossing(t: np.ndarray, magnitude: np.ndarray, threshold: float) -> float:

@@ -35,8 +35,9 @@ from ..runtime.workers import pool_of
 from . import figures as fig
 from . import manifest
 from .manifest import MANIFEST
-from .report import markdown, write_tables
+from .report import markdown
 from .runs import execute, paper_specs
+from .tables import write_tables
 
 FIGURE_NUMBERS = {"exponential": (4, 5, 8, 9), "sinusoidal": (10, 11, 14, 15)}
 OUTPUTS = ("REPORT.md", "runs", "figures", "tables", "recordings")
@@ -87,24 +88,15 @@ def reproduce(
         )
         with pool_of(process_pool, jobs) as pool:
             results, fig1, figures = _run_pipeline(pool, specs, stage, progress)
-        save(fig.figure1(fig1), stage / "figures" / "fig01_fixed_time.png")
-        figures = [("Figure 1: fixed-time systems", "figures/fig01_fixed_time.png")] + figures
+        figures = [_figure1(fig1, stage)] + figures
         paths = []
         if recordings:
             progress("recording Meshcat playbacks ...")
             paths = record(results, stage)
         write = lambda rel, text: atomic_write_text(stage / rel, text)  # noqa: E731
         write_tables(results, fig1, write)
-        context = {
-            "quick": quick,
-            "jobs": jobs,
-            "cpus": os.cpu_count(),
-            "versions": versions(),
-            "figures": figures,
-            "recordings": paths,
-            "model": model,
-            "wall": time.perf_counter() - start,
-        }
+        context = _context(quick, jobs, figures, paths, model)
+        context["wall"] = time.perf_counter() - start
         write("REPORT.md", markdown(results, fig1, context))
         _swap(stage, out_dir)
     finally:
@@ -114,6 +106,24 @@ def reproduce(
         "results": results,
         "fig1": fig1,
         "wall": time.perf_counter() - start,
+    }
+
+
+def _figure1(fig1, stage) -> tuple[str, str]:
+    save(fig.figure1(fig1), stage / "figures" / "fig01_fixed_time.png")
+    return ("Figure 1: fixed-time systems", "figures/fig01_fixed_time.png")
+
+
+def _context(quick, jobs, figures, recordings, model) -> dict:
+    """What REPORT.md says about the invocation (its wall time is added last)."""
+    return {
+        "quick": quick,
+        "jobs": jobs,
+        "cpus": os.cpu_count(),
+        "versions": versions(),
+        "figures": figures,
+        "recordings": recordings,
+        "model": model,
     }
 
 

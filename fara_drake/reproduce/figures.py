@@ -60,6 +60,11 @@ def figure1(data):
             lw=1,
             label=f"{kind} bound {entry['bound']:.3f} s",
         )
+    _label_figure1(fig, a, b, c)
+    return fig
+
+
+def _label_figure1(fig, a, b, c) -> None:
     a.set(title="(a) r(t), r(0) <= 5 (dashed: bounds)", xlabel="t (s)", ylabel="r")
     b.set(title="(b) |r(t)|, r(0) up to 100", xlabel="t (s)", ylabel="|r|", ylim=(1e-9, 200))
     c.set(
@@ -72,7 +77,6 @@ def figure1(data):
         "Figure 1: fixed-time systems of Lemma 1 (L1), Lemma 2 (L2) and Theorem 1 (T1), "
         "Remark 3 parameters"
     )
-    return fig
 
 
 @styled

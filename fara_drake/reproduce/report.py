@@ -2,78 +2,29 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import platform
 from datetime import UTC, datetime
 
 import numpy as np
 
 from ..controllers import PAPER_METHODS
-from ..paper.fixed_time import a5_settling_bounds
-from ..paper.values import PAPER_IAE, PAPER_RMSE, TABLE_NUMBERS
+from ..paper.values import TABLE_NUMBERS
 from ..plant.model import apply_arm_parameters, effort_limits, make_plant
 from ..sim.simulation import resolve_params
+from .tables import (
+    a5_bounds,
+    cases_of,
+    convergence_rows,
+    effort_rows,
+    fmt,
+    fmt_time,
+    joints_of,
+    labels_of,
+    paper_values,
+)
+from .tables import write_tables as write_tables  # re-exported, as before
 
-PAPER = {"rmse": PAPER_RMSE, "iae": PAPER_IAE}
 TITLES = {"rmse": "RMSE over 1.5 s <= t <= end (rad)", "iae": "IAE over the whole run (rad s)"}
-
-
-def fmt(x) -> str:
-    return "n/a" if x is None or not np.isfinite(x) else f"{x:.4e}"
-
-
-def fmt_time(x) -> str:
-    return "never" if x is None or not np.isfinite(x) else f"{x:.3f}"
-
-
-def csv_text(header, rows) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    return buffer.getvalue()
-
-
-def cases_of(results):
-    return list(dict.fromkeys(r.spec.case for r in results.values()))
-
-
-def labels_of(results, case):
-    return [r.spec.label for r in results.values() if r.spec.case == case]
-
-
-def joints_of(results) -> int:
-    return next(iter(results.values())).trajectory.q.shape[1]
-
-
-def joint_columns(prefix, n) -> list[str]:
-    return [f"{prefix}{i}" for i in range(1, n + 1)]
-
-
-def paper_values(key, case, label, n):
-    """The paper's per-joint values, or None where it has none (or not for n joints)."""
-    values = PAPER[key].get(case, {}).get(label)
-    return values if values is not None and len(values) == n else None
-
-
-def a5_bounds(results):
-    """A5's bounds (eqs 25, 43, 44) with the A5 parameters the runs' scenario gives, on its
-    number of joints."""
-    scenario = next(iter(results.values())).trajectory.scenario
-    return a5_settling_bounds(resolve_params(scenario, "A5"), scenario.num_joints)
-
-
-def paper_table_csv(results, key, case) -> str:
-    """Table 2-5 as CSV: measured, paper and measured/paper per joint."""
-    rows, n = [], joints_of(results)
-    for label in labels_of(results, case):
-        measured = getattr(results[f"{case}-{label}"].metrics, key)
-        paper = paper_values(key, case, label, n) or (None,) * n
-        ratio = [m / p if p else None for m, p in zip(measured, paper)]
-        rows.append([label, *map(repr, measured), *paper, *ratio])
-    header = ["method"] + [c for k in ("measured", "paper", "ratio") for c in joint_columns(k, n)]
-    return csv_text(header, [[("" if v is None else v) for v in row] for row in rows])
 
 
 def paper_table_md(results, key, case) -> list[str]:
@@ -94,75 +45,6 @@ def paper_table_md(results, key, case) -> list[str]:
             cells += [fmt(m), fmt(p) if p else "-", f"{m / p:.3g}" if p else "-"]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines + [""]
-
-
-def convergence_rows(results, case):
-    return [
-        [label, *results[f"{case}-{label}"].metrics.convergence_time]
-        for label in labels_of(results, case)
-    ]
-
-
-def effort_rows(results, case):
-    rows = []
-    for label in labels_of(results, case):
-        m = results[f"{case}-{label}"].metrics
-        rows.append([label, *m.chattering, *m.max_abs_torque, *m.max_torque_time])
-    return rows
-
-
-def write_tables(results, fig1, write) -> None:
-    """tables/*.csv; `write(relative_path, text)` stores one file."""
-    n = joints_of(results)
-    for case in cases_of(results):
-        for key in ("rmse", "iae"):
-            number = TABLE_NUMBERS.get((key, case))
-            name = f"table{number}_{key}_{case}" if number else f"{key}_{case}"
-            write(f"tables/{name}.csv", paper_table_csv(results, key, case))
-        write(
-            f"tables/convergence_{case}.csv",
-            csv_text(
-                ["method"] + [f"{c}_s" for c in joint_columns("joint", n)],
-                [[r[0], *map(repr, r[1:])] for r in convergence_rows(results, case)],
-            ),
-        )
-        write(
-            f"tables/chattering_peak_{case}.csv",
-            csv_text(
-                ["method"]
-                + [c for k in ("chattering", "peak", "peak_time") for c in joint_columns(k, n)],
-                [[r[0], *map(repr, r[1:])] for r in effort_rows(results, case)],
-            ),
-        )
-    bounds = a5_bounds(results)
-    write(
-        "tables/a5_bounds.csv",
-        csv_text(
-            ["joint", "sliding_eq25_s", "reaching_eq43_s", "total_s"],
-            [
-                [
-                    i + 1,
-                    repr(float(bounds.sliding[i])),
-                    repr(float(bounds.reaching[i])),
-                    repr(float(bounds.total[i])),
-                ]
-                for i in range(n)
-            ]
-            + [["T_max_eq44", "", "", repr(float(bounds.t_max))]],
-        ),
-    )
-    write(
-        "tables/figure1_settling.csv",
-        csv_text(
-            ["r0"] + [f"{k}_s" for k in fig1] + [f"{k}_bound_s" for k in fig1],
-            [
-                [r0]
-                + [repr(fig1[k]["runs"][r0].settling_time) for k in fig1]
-                + [repr(fig1[k]["bound"]) for k in fig1]
-                for r0 in next(iter(fig1.values()))["runs"]
-            ],
-        ),
-    )
 
 
 def markdown(results, fig1, context) -> str:
@@ -196,7 +78,6 @@ def markdown(results, fig1, context) -> str:
 
 def _header(results, c) -> list[str]:
     scenario = next(iter(results.values())).trajectory.scenario
-    plant = make_plant(scenario.arm)
     lines = [
         f"Generated {datetime.now(UTC):%Y-%m-%d %H:%M} UTC by `fara-drake reproduce"
         f"{' --quick' if c['quick'] else ''}` in {c['wall']:.1f} s wall on {c['jobs']} "
@@ -211,6 +92,29 @@ def _header(results, c) -> list[str]:
             "numbers are not comparable with the paper's 15 s tables.**",
             "",
         ]
+    lines += ["## What was run", "", _cases_line(results, scenario), _plant_line(scenario)]
+    lines += ["- Gains (Table 1 defaults):", ""]
+    for method in PAPER_METHODS:
+        params = resolve_params(scenario, method).as_dict()
+        shown = ", ".join(f"{k} = {_value(v)}" for k, v in params.items())
+        lines.append(f"  - {method}: {shown}")
+    walls = ", ".join(f"{r.spec.name} {r.wall:.2f}" for r in results.values())
+    return lines + ["", f"Wall time per run (s): {walls}.", ""]
+
+
+def _cases_line(results, scenario) -> str:
+    return (
+        f"- Cases: {', '.join(cases_of(results))}, {scenario.duration:g} s each, "
+        f"controller period {scenario.control_period * 1e3:g} ms (zero-order hold), "
+        f"disturbance d(t) and friction f(qdot) = {scenario.friction.viscous:g} qdot + "
+        f"{scenario.friction.coulomb:g} sign(qdot) (sign regularized below "
+        f"{scenario.friction.coulomb_width:g} rad/s), model error Hhat = "
+        f"{scenario.model_uncertainty:g} H for A1-A4."
+    )
+
+
+def _plant_line(scenario) -> str:
+    plant = make_plant(scenario.arm)
     arm_context = plant.CreateDefaultContext()
     apply_arm_parameters(plant, arm_context, scenario.arm)
     masses = [
@@ -218,15 +122,7 @@ def _header(results, c) -> list[str]:
         for a in plant.GetJointActuatorIndices()
     ]
     limits = scenario.perturbations.torque_limit
-    lines += [
-        "## What was run",
-        "",
-        f"- Cases: {', '.join(cases_of(results))}, {scenario.duration:g} s each, "
-        f"controller period {scenario.control_period * 1e3:g} ms (zero-order hold), "
-        f"disturbance d(t) and friction f(qdot) = {scenario.friction.viscous:g} qdot + "
-        f"{scenario.friction.coulomb:g} sign(qdot) (sign regularized below "
-        f"{scenario.friction.coulomb_width:g} rad/s), model error Hhat = "
-        f"{scenario.model_uncertainty:g} H for A1-A4.",
+    return (
         f"- Plant: `{scenario.arm.urdf.split('/')[-1]}` (models/README.md), link masses "
         f"{', '.join(f'{m:g}' for m in masses)} kg, effort limits "
         f"{', '.join(f'{x:g}' for x in effort_limits(plant))} N m; continuous "
@@ -237,16 +133,8 @@ def _header(results, c) -> list[str]:
             else f"accuracy {scenario.simulator.accuracy:g}"
         )
         + " (docs/integration.md)."
-        + (f" Actuator limits {', '.join(f'{x:g}' for x in limits)} N m." if limits else ""),
-        "- Gains (Table 1 defaults):",
-        "",
-    ]
-    for method in PAPER_METHODS:
-        params = resolve_params(scenario, method).as_dict()
-        shown = ", ".join(f"{k} = {_value(v)}" for k, v in params.items())
-        lines.append(f"  - {method}: {shown}")
-    walls = ", ".join(f"{r.spec.name} {r.wall:.2f}" for r in results.values())
-    return lines + ["", f"Wall time per run (s): {walls}.", ""]
+        + (f" Actuator limits {', '.join(f'{x:g}' for x in limits)} N m." if limits else "")
+    )
 
 
 def model_section(model) -> list[str]:

@@ -140,6 +140,34 @@ def _exitcode(pool) -> int | None:
     return None
 
 
+def _until_broken(pool, fn, queue: list, jobs: int, running: dict, suspects: list):
+    """Yields (item, fn(item)) as `pool` finishes the items of `queue` (taken from its
+    end), at most 2 jobs in flight; returns True if the pool broke, with the items still
+    in flight in `running` and the one whose result broke it in `suspects`."""
+    broken = False
+    while (queue or running) and not broken:
+        while queue and len(running) < 2 * jobs and not broken:
+            item = queue.pop()
+            try:
+                running[pool.submit(fn, item)] = item
+            except BrokenProcessPool:
+                queue.append(item)
+                broken = True
+        if not running:
+            break
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for future in done:
+            item = running.pop(future)
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                suspects.append(item)
+                broken = True
+                continue
+            yield item, result
+    return broken
+
+
 def isolated_map(fn, items, jobs: int, make_pool):
     """Yields (item, fn(item) or WorkerCrash) for every item, in the order they finish.
     `make_pool(jobs)` makes a process pool (see the module docstring for crashes); at most
@@ -148,27 +176,8 @@ def isolated_map(fn, items, jobs: int, make_pool):
     pool = make_pool(jobs)
     try:
         while queue:
-            running, suspects, broken = {}, [], False
-            while (queue or running) and not broken:
-                while queue and len(running) < 2 * jobs and not broken:
-                    item = queue.pop()
-                    try:
-                        running[pool.submit(fn, item)] = item
-                    except BrokenProcessPool:
-                        queue.append(item)
-                        broken = True
-                if not running:
-                    break
-                done, _ = wait(running, return_when=FIRST_COMPLETED)
-                for future in done:
-                    item = running.pop(future)
-                    try:
-                        result = future.result()
-                    except BrokenProcessPool:
-                        suspects.append(item)
-                        broken = True
-                        continue
-                    yield item, result
+            running, suspects = {}, []
+            broken = yield from _until_broken(pool, fn, queue, jobs, running, suspects)
             if not broken:
                 break
             if not suspects and not running:

@@ -47,13 +47,7 @@ def build_diagram(
     plant, scene_graph = add_scenario_plant(builder, scenario, meshcat)
     n = plant.num_positions()
     reference = builder.AddNamedSystem("reference", ReferenceSource(scenario.reference))
-    if isinstance(controller, str):
-        ctrl = make_controller(controller, params, scenario=scenario)
-    elif isinstance(controller, System):
-        ctrl = controller
-    else:
-        raise InputError(f"controller = {controller!r}: expected a name or a Drake System")
-    name = controller if isinstance(controller, str) else ctrl.get_name()
+    ctrl, name = _controller_system(controller, params, scenario)
     ctrl = builder.AddNamedSystem("controller", ctrl)
     measured = _add_measurement(builder, plant.get_state_output_port(), scenario)
     for port, source in (("state", measured), ("reference", reference.get_output_port())):
@@ -67,6 +61,29 @@ def build_diagram(
     if ctrl.HasInputPort("applied_torque"):  # a controller that reads what reached the joints
         builder.Connect(torque, ctrl.GetInputPort("applied_torque"))
 
+    loggers = _add_loggers(builder, scenario, plant, reference, ctrl, command, torque)
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name(f"{scenario.name}-{name}")
+    return ScenarioDiagram(diagram, plant, ctrl, loggers, scene_graph, name)
+
+
+def _controller_system(controller, params, scenario: Scenario) -> tuple[System, str]:
+    """(the controller's System, its name): made from a name, or the user's own System."""
+    if isinstance(controller, str):
+        return make_controller(controller, params, scenario=scenario), controller
+    if isinstance(controller, System):
+        return controller, controller.get_name()
+    raise InputError(f"controller = {controller!r}: expected a name or a Drake System")
+
+
+def _add_loggers(builder, scenario, plant, reference, ctrl, command, torque) -> dict:
+    """A VectorLogSink per signal a run records, sampled at the control period: state,
+    reference, the command, what reached the joints (where actuators change it) and the
+    controller's sliding surface (where it has one)."""
     period = scenario.control_period
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
@@ -79,13 +96,7 @@ def build_diagram(
         loggers["sliding_surface"] = LogVectorOutput(
             ctrl.GetOutputPort("sliding_surface"), builder, period
         )
-    if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer
-
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
-    diagram = builder.Build()
-    diagram.set_name(f"{scenario.name}-{name}")
-    return ScenarioDiagram(diagram, plant, ctrl, loggers, scene_graph, name)
+    return loggers
 
 
 def add_scenario_plant(builder, scenario: Scenario, meshcat=None):

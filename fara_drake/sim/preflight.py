@@ -56,16 +56,7 @@ def check_inputs(scenario, params=None) -> None:
         "the nominal model is the arm with every inertia scaled by it (paper: 0.9)",
     )
     _check_disturbance(scenario)
-    f = scenario.friction
-    _check_bound("friction.viscous", float(np.max(f.viscous)), MAX_VISCOUS, "N m s/rad")
-    _check_bound("friction.coulomb", float(np.max(f.coulomb)), MAX_TORQUE, "N m")
-    if 0 < f.coulomb_width < MIN_COULOMB_WIDTH:
-        _fail(
-            "friction.coulomb_width",
-            f.coulomb_width,
-            f"must be 0 (the exact sign) or >= {MIN_COULOMB_WIDTH:g} rad/s (its inverse is "
-            f"the gain of the smoothed sign, which must stay finite)",
-        )
+    _check_friction(scenario.friction)
     p = scenario.perturbations
     _check_bound("perturbations.payload", p.payload, MAX_PAYLOAD, "kg")
     _check_bound(
@@ -75,22 +66,36 @@ def check_inputs(scenario, params=None) -> None:
         "rad; more is no measurement of a joint angle",
     )
     _check_bound("perturbations.noise_v", p.noise_v, MAX_NOISE_V, "rad/s")
-    if p.tde_delay > scenario.duration:
-        _fail(
-            "perturbations.tde_delay",
-            p.tde_delay,
-            f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
-            f"sample of this run)",
-        )
-    delay = dict(params.as_dict()).get("j") if params is not None else None
-    if isinstance(delay, float) and delay > scenario.duration:
-        _fail(
-            f"params.{params.method}.j",
-            delay,
-            f"must not exceed duration = {scenario.duration:g} s (TDE would see no delayed "
-            f"sample of this run)",
-        )
+    _check_tde_delays(scenario, params)
     _check_reference(scenario)
+
+
+def _check_friction(f) -> None:
+    _check_bound("friction.viscous", float(np.max(f.viscous)), MAX_VISCOUS, "N m s/rad")
+    _check_bound("friction.coulomb", float(np.max(f.coulomb)), MAX_TORQUE, "N m")
+    if 0 < f.coulomb_width < MIN_COULOMB_WIDTH:
+        _fail(
+            "friction.coulomb_width",
+            f.coulomb_width,
+            f"must be 0 (the exact sign) or >= {MIN_COULOMB_WIDTH:g} rad/s (its inverse is "
+            f"the gain of the smoothed sign, which must stay finite)",
+        )
+
+
+def _check_tde_delays(scenario, params) -> None:
+    """The TDE delay (the perturbation's, and a method's own j) fits in the run."""
+    delays = [("perturbations.tde_delay", scenario.perturbations.tde_delay)]
+    delay = dict(params.as_dict()).get("j") if params is not None else None
+    if isinstance(delay, float):
+        delays.append((f"params.{params.method}.j", delay))
+    for field, value in delays:
+        if value > scenario.duration:
+            _fail(
+                field,
+                value,
+                f"must not exceed duration = {scenario.duration:g} s (TDE would see no "
+                f"delayed sample of this run)",
+            )
 
 
 def check_buildable(scenario, controller: str, params=None) -> None:

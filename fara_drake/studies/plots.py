@@ -42,42 +42,52 @@ def write_plots(spec, rows, folder) -> list[str]:
             x = np.array([scalar(r.get(axis.name, np.nan)) for r in rows], dtype=float)
         except (TypeError, ValueError):
             continue  # a non-numeric axis (an integrator's name, say) has no x scale
-        fig, axes = subplots(1, len(PLOTTED), figsize=(5 * len(PLOTTED), 4))
-        for ax, (key, label) in zip(axes, PLOTTED):
-            y = worst(rows, key)
-            for method in spec.methods:
-                mask = np.array([r["method"] == method for r in rows])
-                order = np.argsort(x[mask])
-                style = "o" if axis.random else "o-"
-                ax.plot(
-                    x[mask][order],
-                    y[mask][order],
-                    style,
-                    ms=3,
-                    color=COLORS.get(method),
-                    label=method,
-                )
-            ax.set(xlabel=axis.name, ylabel=f"max over joints: {label}")
-            if key != "convergence_time":
-                ax.set_yscale("log")
-        axes[0].legend()
-        fig.suptitle(f"{spec.name}: metrics against {axis.name}")
         name = f"plots/{_slug(axis.name)}.png"
-        save(fig, folder / name)
+        save(_against_axis(spec, rows, axis, x), folder / name)
         made.append(name)
     if any(a.random for a in spec.axes):
-        fig, axes = subplots(1, len(PLOTTED), figsize=(5 * len(PLOTTED), 4))
-        for ax, (key, label) in zip(axes, PLOTTED):
-            y = worst(rows, key)
-            data = [y[[r["method"] == m for r in rows]] for m in spec.methods]
-            ax.boxplot([d[np.isfinite(d)] for d in data], tick_labels=list(spec.methods))
-            ax.set(ylabel=f"max over joints: {label}")
-            if key != "convergence_time":
-                ax.set_yscale("log")
-        fig.suptitle(f"{spec.name}: over {spec.samples} random samples")
-        save(fig, folder / "plots/boxes.png")
+        save(_boxes(spec, rows), folder / "plots/boxes.png")
         made.append("plots/boxes.png")
     return made
+
+
+def _against_axis(spec, rows, axis, x):
+    """Each metric against the axis's values `x`, a line (or dots, if random) per method."""
+    fig, axes = subplots(1, len(PLOTTED), figsize=(5 * len(PLOTTED), 4))
+    for ax, (key, label) in zip(axes, PLOTTED):
+        y = worst(rows, key)
+        for method in spec.methods:
+            mask = np.array([r["method"] == method for r in rows])
+            order = np.argsort(x[mask])
+            style = "o" if axis.random else "o-"
+            ax.plot(
+                x[mask][order],
+                y[mask][order],
+                style,
+                ms=3,
+                color=COLORS.get(method),
+                label=method,
+            )
+        ax.set(xlabel=axis.name, ylabel=f"max over joints: {label}")
+        if key != "convergence_time":
+            ax.set_yscale("log")
+    axes[0].legend()
+    fig.suptitle(f"{spec.name}: metrics against {axis.name}")
+    return fig
+
+
+def _boxes(spec, rows):
+    """Box plots of each metric per method over the random samples."""
+    fig, axes = subplots(1, len(PLOTTED), figsize=(5 * len(PLOTTED), 4))
+    for ax, (key, label) in zip(axes, PLOTTED):
+        y = worst(rows, key)
+        data = [y[[r["method"] == m for r in rows]] for m in spec.methods]
+        ax.boxplot([d[np.isfinite(d)] for d in data], tick_labels=list(spec.methods))
+        ax.set(ylabel=f"max over joints: {label}")
+        if key != "convergence_time":
+            ax.set_yscale("log")
+    fig.suptitle(f"{spec.name}: over {spec.samples} random samples")
+    return fig
 
 
 def _slug(text: str) -> str:

@@ -14,6 +14,7 @@ from matplotlib.ticker import NullFormatter
 
 from ..config.presets import preset_overrides
 from ..config.scenario import apply_overrides
+from ..output.markdown import table
 from ..output.plotting import COLORS, save, styled, subplots
 from ..output.results import atomic_write_text
 from ..resources import scenarios_dir
@@ -26,6 +27,12 @@ CASES = ("exponential", "sinusoidal")
 TRACKS = 1e-3  # rad: a run "tracks" when its RMSE is below this on every joint
 NOISE_POINT = (6e-6, 1e-3)  # the issue's encoder-class noise: one 20-bit count, 1e-3 rad/s
 MARKERS = {"A5R": "s"}
+RUN_COLUMNS = (  # (head, metric) of the tables of single runs
+    ("RMSE (rad)", "rmse"),
+    ("chattering (N m)", "chattering"),
+    ("peak command (N m)", "max_abs_torque"),
+    ("convergence (s)", "convergence_time"),
+)
 
 
 def part_spec(part: str, case: str, duration=None, values_per_axis=None):
@@ -163,25 +170,40 @@ def _torque_limit(present, out):
     axis = "perturbations.torque_limit"
     lines = ["## (a) Torque limit (the same on every joint)", ""]
     for case, (spec, rows) in present.items():
-        limits = sorted({scalar(r[axis]) for r in rows})
-        lines += [
-            f"### {case}",
-            "",
-            "| method | tracks from (N m) | " + " | ".join(f"{v:g}" for v in limits) + " |",
-            "|---|---|" + "---|" * len(limits),
-        ]
-        for m in _methods(spec):
-            ok = {v: any(tracks(r) for r in _by(rows, m, **{axis: v})) for v in limits}
-            above = [v for i, v in enumerate(limits) if all(ok[u] for u in limits[i:])]
-            cells = []
-            for v in limits:
-                r = _by(rows, m, **{axis: v})
-                cells.append(_short(r[0]) if r else "-")
-            lines.append(f"| {m} | {min(above):g} | " if above else f"| {m} | never | ")
-            lines[-1] += " | ".join(cells) + " |"
+        lines += _value_table(
+            case,
+            spec,
+            rows,
+            axis,
+            lambda v: f"{v:g}",
+            lambda r: _short(r[0]) if r else "-",
+            ("tracks from (N m)", _tracks_from),
+        )
         lines += ["", "Cells: worst-joint RMSE (rad), or how the run ended.", ""]
     name = _figure(present, axis, "torque limit (N m)", out / "plots/torque_limit.png", logx=True)
     return lines + [f"![torque limit]({name})", ""]
+
+
+def _tracks_from(by_value: dict) -> str:
+    """The lowest value from which every larger one tracks, or "never"."""
+    limits = list(by_value)
+    ok = {v: any(tracks(r) for r in by_value[v]) for v in limits}
+    above = [v for i, v in enumerate(limits) if all(ok[u] for u in limits[i:])]
+    return f"{min(above):g}" if above else "never"
+
+
+def _value_table(case, spec, rows, axis, title, cell, extra=None) -> list[str]:
+    """### case, and a table with a row per method and a column per value of `axis`: the
+    `title(value)` head, the `cell(rows of the method at that value)`; `extra` = (head,
+    function of {value: rows}) adds a column after the method's name."""
+    values = sorted({scalar(r[axis]) for r in rows})
+    lead = [] if extra is None else [extra[0]]
+    table_rows = []
+    for m in _methods(spec):
+        by_value = {v: _by(rows, m, **{axis: v}) for v in values}
+        first = [] if extra is None else [extra[1](by_value)]
+        table_rows.append([m, *first, *(cell(by_value[v]) for v in values)])
+    return [f"### {case}", ""] + table(["method", *lead, *map(title, values)], table_rows)
 
 
 def _short(row) -> str:
@@ -199,19 +221,15 @@ def _noise(present, out):
         if (nq, nv) not in pairs:  # a shrunk sweep: its largest noise instead
             nq, nv = max(pairs)
         at_point = [r for r in rows if scalar(r[q_axis]) == nq and scalar(r[v_axis]) == nv]
-        lines += [
-            f"### {case}: noise_q = {nq:g} rad, noise_v = {nv:g} rad/s",
-            "",
-            "| method | RMSE (rad) | chattering (N m) | peak command (N m) |",
-            "|---|---|---|---|",
-        ]
-        for m in _methods(spec):
-            for r in (x for x in at_point if x["method"] == m):
-                lines.append(
-                    f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
-                    f"{_cell(r, 'max_abs_torque')} |"
-                )
-        lines.append("")
+        title = f"{case}: noise_q = {nq:g} rad, noise_v = {nv:g} rad/s"
+        lines += _runs_table(title, spec, at_point, RUN_COLUMNS[:3]) + [""]
+    figures = _noise_figures(present, out)
+    return lines + [f"![noise]({f})" for f in figures] + [""]
+
+
+def _noise_figures(present, out) -> list[str]:
+    """RMSE and chattering against each noise, the other one at NOISE_POINT."""
+    q_axis, v_axis = "perturbations.noise_q", "perturbations.noise_v"
     figures, (nq, nv) = [], NOISE_POINT
     for axis, fixed, label, name in (
         (q_axis, (v_axis, nv), "noise on q (rad)", "noise_q"),
@@ -231,30 +249,16 @@ def _noise(present, out):
                     logx=True,
                 )
             )
-    return lines + [f"![noise]({f})" for f in figures] + [""]
+    return figures
 
 
 def _encoder(present, out):
     axis = "sensors.encoder_counts"
     lines = ["## (c) Encoder quantization (velocity = backward difference of the counts)", ""]
     for case, (spec, rows) in present.items():
-        counts = sorted({scalar(r[axis]) for r in rows})
-        lines += [
-            f"### {case}",
-            "",
-            "| method | " + " | ".join(f"{int(np.log2(c))} bit" for c in counts) + " |",
-            "|---|" + "---|" * len(counts),
-        ]
-        for m in _methods(spec):
-            cells = []
-            for c in counts:
-                r = _by(rows, m, **{axis: c})
-                cells.append(
-                    f"{_short(r[0])}, {_worst(r[0], 'chattering'):.1e} N m"
-                    if r and r[0]["status"] == "ok"
-                    else (_short(r[0]) if r else "-")
-                )
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines += _value_table(
+            case, spec, rows, axis, lambda c: f"{int(np.log2(c))} bit", _encoder_cell
+        )
         lines += ["", "Cells: worst-joint RMSE (rad), worst-joint chattering.", ""]
     name = _figure(
         present,
@@ -266,21 +270,16 @@ def _encoder(present, out):
     return lines + [f"![encoder]({name})", ""]
 
 
+def _encoder_cell(r) -> str:
+    if r and r[0]["status"] == "ok":
+        return f"{_short(r[0])}, {_worst(r[0], 'chattering'):.1e} N m"
+    return _short(r[0]) if r else "-"
+
+
 def _preset(present, out):
     lines = ["## (d) The realistic preset (`scenarios/realistic.toml`, models/README.md)", ""]
     for case, (spec, rows) in present.items():
-        lines += [
-            f"### {case}",
-            "",
-            "| method | RMSE (rad) | chattering (N m) | peak command (N m) | convergence (s) |",
-            "|---|---|---|---|---|",
-        ]
-        for m in _methods(spec):
-            for r in (x for x in rows if x["method"] == m):
-                lines.append(
-                    f"| {m} | {_cell(r, 'rmse')} | {_cell(r, 'chattering')} | "
-                    f"{_cell(r, 'max_abs_torque')} | {_cell(r, 'convergence_time')} |"
-                )
+        lines += _runs_table(case, spec, rows, RUN_COLUMNS)
         lines += (
             [""]
             + _winner(rows, "rmse", "worst-joint RMSE")
@@ -288,6 +287,17 @@ def _preset(present, out):
             + [""]
         )
     return lines
+
+
+def _runs_table(title: str, spec, rows, columns) -> list[str]:
+    """### title, and a row per run of each method: its per-joint values of `columns`."""
+    cells = [
+        [m] + [_cell(r, key) for _, key in columns]
+        for m in _methods(spec)
+        for r in rows
+        if r["method"] == m
+    ]
+    return [f"### {title}", ""] + table(["method"] + [head for head, _ in columns], cells)
 
 
 def _winner(rows, key, label) -> list[str]:

@@ -57,8 +57,18 @@ def run_study(
     out = claim(out or f"results/studies/{name}", "study")
     rows = run_sweep(spec, out, jobs, scheduler, progress, timeout=timeout)
     plots = write_plots(spec, rows, out)
+    lines = _head(name, rows, case)
+    if name.startswith("initial-conditions"):
+        lines += _initial_conditions(spec, rows, out)
+    else:
+        lines += _by_axis(spec, rows)
+    lines += [f"![{p}]({p})" for p in plots] + [""]
+    return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
+
+
+def _head(name: str, rows, case) -> list[str]:
     on = f" on `{case}`" if case else ""
-    lines = [
+    return [
         f"# Study: {name}",
         "",
         f"{len(rows)} closed-loop runs, "
@@ -66,12 +76,6 @@ def run_study(
         f"`scenarios/studies/{name}.toml`{on}, table `results.csv`.",
         "",
     ]
-    if name.startswith("initial-conditions"):
-        lines += _initial_conditions(spec, rows, out)
-    else:
-        lines += _by_axis(spec, rows)
-    lines += [f"![{p}]({p})" for p in plots] + [""]
-    return atomic_write_text(out / "SUMMARY.md", "\n".join(lines) + "\n")
 
 
 def a5_t_max(spec) -> tuple[float, int]:
@@ -91,6 +95,31 @@ def _initial_conditions(spec, rows, out: Path) -> list[str]:
     norm = np.array([np.linalg.norm([r[k] for k in varied]) for r in rows])
     conv = worst(rows, "convergence_time")
     fig, ax = subplots(figsize=(8, 5))
+    lines = _convergence_table(ax, spec, rows, norm, conv)
+    ax.axhline(t_max, color="k", ls="--", label=f"A5 T_max (eq 44) = {t_max:.3f} s")
+    ax.set(
+        xlabel="initial error norm ||e(0)|| (rad)",
+        ylabel="convergence time, slowest joint (s)",
+        title="Convergence time (|e| < 1e-3 rad) against the initial error",
+    )
+    ax.legend()
+    save(fig, out / "plots/convergence_vs_initial_error.png")
+    return (
+        [
+            f"A5's guaranteed bound T_max (eq 44) = {t_max:.4f} s, from the base scenario's A5 "
+            f"parameters on its {n} joints. Initial errors on {len(varied)} of them. "
+            "Convergence: first time after which |e| < 1e-3 rad on every joint (slowest joint "
+            "shown).",
+            "",
+        ]
+        + lines
+        + ["", "![convergence](plots/convergence_vs_initial_error.png)", ""]
+    )
+
+
+def _convergence_table(ax, spec, rows, norm, conv) -> list[str]:
+    """Per method: its runs' convergence times plotted on `ax` against the initial error
+    norm, and a table row of how many converged, the largest, the median and the slope."""
     lines = [
         "| method | runs | converged | largest convergence time (s) | median (s) | "
         "slope vs initial error (s/rad) |",
@@ -113,25 +142,7 @@ def _initial_conditions(spec, rows, out: Path) -> list[str]:
             f"{np.max(conv[ok]) if ok.any() else np.nan:.3f} | "
             f"{np.median(conv[ok]) if ok.any() else np.nan:.3f} | {slope:.3f} |"
         )
-    ax.axhline(t_max, color="k", ls="--", label=f"A5 T_max (eq 44) = {t_max:.3f} s")
-    ax.set(
-        xlabel="initial error norm ||e(0)|| (rad)",
-        ylabel="convergence time, slowest joint (s)",
-        title="Convergence time (|e| < 1e-3 rad) against the initial error",
-    )
-    ax.legend()
-    save(fig, out / "plots/convergence_vs_initial_error.png")
-    return (
-        [
-            f"A5's guaranteed bound T_max (eq 44) = {t_max:.4f} s, from the base scenario's A5 "
-            f"parameters on its {n} joints. Initial errors on {len(varied)} of them. "
-            "Convergence: first time after which |e| < 1e-3 rad on every joint (slowest joint "
-            "shown).",
-            "",
-        ]
-        + lines
-        + ["", "![convergence](plots/convergence_vs_initial_error.png)", ""]
-    )
+    return lines
 
 
 def _mean(values) -> str:

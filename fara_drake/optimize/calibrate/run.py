@@ -98,8 +98,6 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from ...config.scenario import apply_overrides, parse_path
 from ..trials import (
     StudyState,
@@ -109,16 +107,17 @@ from ..trials import (
     run_trials,
     study_session,
     trial_counts,
+    trial_event,
     trial_kind,
 )
 from ..tune.trial import fast
-from .spec import CalibrateError, CalibrateSpec, Unknown, load_spec, overrides, spec_from_dict
+from .slices import crossings as crossings  # re-exported, as before
+from .slices import run_slices
+from .spec import CalibrateError, CalibrateSpec, load_spec, overrides, spec_from_dict
+from .spread import MIN_NEAR, finite, near_best, spread
 from .trial import Task, evaluate, objective
 
 MAX_INVALID = 200  # samples in a row that no case accepts before giving up
-BOUND_SHARE = 0.02  # a spread this close to an end of the range (share of it) reaches it
-UNIDENTIFIED_SHARE = 0.5  # a spread this wide (share of the range) is not identified
-MIN_NEAR = 3  # fewer near-best trials than this leave the spread unresolved
 
 __all__ = [
     "CalibrateError",
@@ -129,17 +128,6 @@ __all__ = [
     "run_calibrate",
     "spread",
 ]
-
-
-@dataclass
-class UnknownResult:
-    unknown: Unknown
-    best: float
-    low: float  # the spread: range over the near-best trials
-    high: float
-    base: object  # the base model's value (None: the case has none)
-    status: str  # identified | bounded below | bounded above | not identified |
-    # unresolved (fewer than MIN_NEAR near-best trials)
 
 
 @dataclass
@@ -155,7 +143,7 @@ class CalibrateResult:
     trial_objective: float  # the best trial's
     threshold: float  # the near-best objective bound
     near: list  # numbers of the near-best trials
-    slices: list  # slice points, see _slices
+    slices: list  # slice points, see slices.run_slices
     unknowns: list  # [UnknownResult]
     counts: dict
     faithful: dict = field(default_factory=dict)  # "before" / "after" -> {case: {method: metrics}}
@@ -172,7 +160,7 @@ class CalibrateResult:
     def near_points(self) -> int:
         """How many points (trials and slice points) are within the near-best bound."""
         return len(self.near) + sum(
-            _finite(p["objective"]) and p["objective"] <= self.threshold for p in self.slices
+            finite(p["objective"]) and p["objective"] <= self.threshold for p in self.slices
         )
 
     def objective(self, label: str, cells) -> float | None:
@@ -248,42 +236,14 @@ def run_calibrate(
 
 
 def _calibrate(spec: CalibrateSpec, pool, storage: str, target: int, progress):
-    try:
-        sampler = make_sampler(spec.sampler, spec.seed, multivariate=True)
-    except ImportError as err:
-        raise CalibrateError(f"sampler = {spec.sampler!r}: {err} (pip install cmaes)") from None
-    name = f"calibrate-{spec.name}"
-    state = _CalibrationState(
-        spec,
-        open_study(
-            storage,
-            name,
-            sampler,
-            1,
-            spec.fingerprint(),
-            spec.start or None,
-            {"start": True},
-            CalibrateError,
-        ),
-    )
+    state = _CalibrationState(spec, _open(spec, storage))
     report = progress or (lambda event: None)
     report(
         {"kind": "start", "total": target, "done": min(state.counted, target), "storage": storage}
     )
 
     def trial_done(_, trial, result, done):
-        report(
-            {
-                "kind": "trial",
-                "number": trial.number,
-                "status": result["status"],
-                "values": result.get("values"),
-                "error": result.get("error", ""),
-                "wall": result["wall"],
-                "done": done,
-                "total": target,
-            }
-        )
+        report(trial_event(trial, result, done, target))
 
     ran = run_trials(pool, [state], target, evaluate, trial_done)
     trials, done = _completed(state.study)
@@ -293,7 +253,7 @@ def _calibrate(spec: CalibrateSpec, pool, storage: str, target: int, progress):
             "message": f"slices through the best trial ({spec.slice_points} points per unknown)",
         }
     )
-    slices = _slices(state, done, pool, report)
+    slices = run_slices(state, done, pool, report)
     result = _result(spec, state.study, storage, trials, done, slices)
     report(
         {"kind": "phase", "message": "faithful runs of the base model and the identified values"}
@@ -301,6 +261,24 @@ def _calibrate(spec: CalibrateSpec, pool, storage: str, target: int, progress):
     _faithful(spec, result, pool)
     result.ran = ran
     return result
+
+
+def _open(spec: CalibrateSpec, storage: str):
+    """The study "calibrate-<name>", its first trial at the spec's [start] values."""
+    try:
+        sampler = make_sampler(spec.sampler, spec.seed, multivariate=True)
+    except ImportError as err:
+        raise CalibrateError(f"sampler = {spec.sampler!r}: {err} (pip install cmaes)") from None
+    return open_study(
+        storage,
+        f"calibrate-{spec.name}",
+        sampler,
+        1,
+        spec.fingerprint(),
+        spec.start or None,
+        {"start": True},
+        CalibrateError,
+    )
 
 
 def _completed(study):
@@ -320,115 +298,6 @@ def _completed(study):
     return trials, done
 
 
-def slice_grid(unknown: Unknown, points: int) -> list[float]:
-    """`points` values evenly spread over the range on the unknown's scale, ends included."""
-    if points < 2:
-        return []
-    if unknown.log:
-        return [float(x) for x in np.geomspace(unknown.low, unknown.high, points)]
-    return [float(x) for x in np.linspace(unknown.low, unknown.high, points)]
-
-
-def _slices(state, done, pool, report=lambda event: None) -> list:
-    """The objective along each unknown through the best point (the others at its values),
-    on the trials' integration: the grid, then `slice_refine` bisections of each side's
-    crossing of the near-best bound; again through a slice point that beat it, up to
-    `slice_passes` passes. Each point is {"pass", "unknown", "value", "objective" (None:
-    failed), "params"}. Kept in the study, so a resume with the same best trial does not
-    run them again."""
-    spec, study = state.spec, state.study
-    number, value, center = min(done, key=lambda row: row[1])
-    key = {
-        "trial": number,
-        "points": spec.slice_points,
-        "refine": spec.slice_refine,
-        "passes": spec.slice_passes,
-    }
-    stored = study.user_attrs.get("slices")
-    if stored and all(stored.get(k) == v for k, v in key.items()):
-        return stored["values"]
-    out = []
-    for k in range(1, spec.slice_passes + 1 if spec.slice_points else 1):
-        out += _slice_pass(state, pool, k, center, value, report)
-        top = min(
-            (p for p in out if _finite(p["objective"])), key=lambda p: p["objective"], default=None
-        )
-        if top is None or top["objective"] >= value:
-            break
-        center, value = top["params"], top["objective"]
-    study.set_user_attr("slices", {**key, "values": out})
-    return out
-
-
-def _finite(v) -> bool:
-    return v is not None and math.isfinite(v)
-
-
-def _slice_pass(state, pool, k: int, center: dict, value: float, report) -> list:
-    spec = state.spec
-
-    def each(key, r):
-        shown = f"objective {r['values'][0]:.4g}" if r["status"] == "complete" else r["error"][:60]
-        report({"kind": "point", "message": f"pass {k}: {key[0]} = {key[1]:.4g}: {shown}"})
-
-    def run(points):
-        tasks = {
-            (u.path, x): Task(
-                {**spec.fixed, **center, u.path: x},
-                state.scenarios,
-                state.methods,
-                spec.fit,
-                f"slice {u.path} = {x:g}",
-            )
-            for u, x in points
-        }
-        return [
-            {
-                "pass": k,
-                "unknown": path,
-                "value": x,
-                "params": {**center, path: x},
-                "objective": r["values"][0] if r["status"] == "complete" else None,
-                "wall": round(r["wall"], 4),
-            }
-            for (path, x), r in run_all(pool, evaluate, tasks, each).items()
-        ]
-
-    out = run([(u, x) for u in spec.unknowns for x in slice_grid(u, spec.slice_points)])
-    for _ in range(spec.slice_refine):
-        low = min([value, *(p["objective"] for p in out if _finite(p["objective"]))])
-        bound, _ = near_best([(None, low, None)], spec.near_best)
-        cut = [(p["unknown"], p["value"], p["objective"]) for p in out]
-        middles = [
-            (u, mid)
-            for u in spec.unknowns
-            for mid in crossings(u, center[u.path], value, cut, bound)
-        ]
-        if not middles:
-            break
-        out += run(middles)
-    return out
-
-
-def crossings(unknown: Unknown, best: float, best_value: float, points, bound: float):
-    """The middles (on the unknown's scale) of the brackets where its slice leaves the
-    near-best bound, one per side: between the outermost point within it that is joined
-    to the best, and the next one beyond."""
-    f = math.log if unknown.log else (lambda x: x)
-    g = math.exp if unknown.log else (lambda x: x)
-    cut = sorted([(x, v) for path, x, v in points if path == unknown.path] + [(best, best_value)])
-    inside = [v is not None and math.isfinite(v) and v <= bound for _, v in cut]
-    at = cut.index((best, best_value))
-    out = []
-    for step in (-1, 1):
-        i = at
-        while 0 <= i + step < len(cut) and inside[i + step]:
-            i += step
-        if 0 <= i + step < len(cut):
-            out.append(g(0.5 * (f(cut[i][0]) + f(cut[i + step][0]))))
-    return out
-
-
 def _result(spec, study, storage, trials, done, slices) -> CalibrateResult:
     rows = [
         (t.number, trial_kind(t), t.values[0] if t.values else None, dict(t.params))
@@ -437,7 +306,7 @@ def _result(spec, study, storage, trials, done, slices) -> CalibrateResult:
     best_number, best_value, _ = min(done, key=lambda row: row[1])
     # Every point evaluated: the trials, and the slices.
     points = [(n, v, p) for n, v, p in done]
-    points += [(None, p["objective"], p["params"]) for p in slices if _finite(p["objective"])]
+    points += [(None, p["objective"], p["params"]) for p in slices if finite(p["objective"])]
     threshold, _ = near_best(points, spec.near_best)
     close = [p for _, v, p in points if v <= threshold]
     near = sorted(n for n, v, _ in points if n is not None and v <= threshold)
@@ -447,13 +316,6 @@ def _result(spec, study, storage, trials, done, slices) -> CalibrateResult:
     if points[top][0] is None:
         k = next(p["pass"] for p in slices if p["params"] is best)
         best_from = f"the slices through trial {best_number} (pass {k})"
-    unknowns = [
-        spread(u, best[u.path], [p[u.path] for p in close], base_value(spec, u.path))
-        for u in spec.unknowns
-    ]
-    if len(close) < MIN_NEAR:
-        for u in unknowns:
-            u.status = "unresolved"
     return CalibrateResult(
         spec,
         storage,
@@ -467,33 +329,22 @@ def _result(spec, study, storage, trials, done, slices) -> CalibrateResult:
         threshold,
         near,
         list(slices),
-        unknowns,
+        _spreads(spec, best, close),
         trial_counts(trials),
     )
 
 
-def near_best(done, tolerance: float):
-    """(objective bound, keys of the points within it) over `done` = [(key, objective,
-    params)]: sqrt(objective) <= sqrt(best) + tolerance (module docstring, "Spread")."""
-    best = min(v for _, v, _ in done)
-    bound = (math.sqrt(best) + tolerance) ** 2
-    return bound, [n for n, v, _ in done if v <= bound]
-
-
-def spread(unknown: Unknown, best: float, values, base) -> UnknownResult:
-    """An unknown's spread over the near-best trials' `values`, and what it says."""
-    low, high = min(values), max(values)
-    lower = unknown.width(unknown.low, low) <= BOUND_SHARE
-    upper = unknown.width(high, unknown.high) <= BOUND_SHARE
-    if unknown.width(low, high) >= UNIDENTIFIED_SHARE or (lower and upper):
-        status = "not identified"
-    elif lower:
-        status = "bounded above"  # the low end of the range is as good: only an upper bound
-    elif upper:
-        status = "bounded below"
-    else:
-        status = "identified"
-    return UnknownResult(unknown, float(best), float(low), float(high), base, status)
+def _spreads(spec: CalibrateSpec, best: dict, close: list) -> list:
+    """Each unknown's spread over the near-best points `close`; all unresolved with fewer
+    than MIN_NEAR of them."""
+    unknowns = [
+        spread(u, best[u.path], [p[u.path] for p in close], base_value(spec, u.path))
+        for u in spec.unknowns
+    ]
+    if len(close) < MIN_NEAR:
+        for u in unknowns:
+            u.status = "unresolved"
+    return unknowns
 
 
 def base_value(spec: CalibrateSpec, path: str):

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from ...output.markdown import table
 from .constraint import describe, is_feasible
 
 PAPER_ORDER = ("A5", "A4", "A3", "A2", "A1")  # best to worst by IAE, Tables 3 and 5
@@ -103,23 +104,22 @@ def _why(r, kind, label) -> str:
 
 
 def _trials_table(result) -> list[str]:
-    lines = [
-        "Trials (at the trials' integration setting): how many met the constraint.",
-        "",
-        "| method | counted | feasible | infeasible | failed runs | median command / "
-        "limit | best feasible " + result.spec.objectives[0] + " |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    rows = []
     for m, r in result.methods.items():
         done = [(n, v) for n, kind, v, _ in r.trials if kind == "complete"]
         ok = [v[0] for n, v in done if r.feasible(n)]
         ratios = [max(r.constraints[n]["values"]) + 1 for n, _ in done if n in r.constraints]
         median = f"{np.median(ratios):.3g}" if ratios else "n/a"
-        lines.append(
-            f"| {m} | {r.counts['counted']} | {len(ok)} | {len(done) - len(ok)} | "
-            f"{r.counts['failed']} | {median} | {_fmt(min(ok)) if ok else 'none'} |"
-        )
-    return lines + [""]
+        best = _fmt(min(ok)) if ok else "none"
+        counts = [r.counts["counted"], len(ok), len(done) - len(ok), r.counts["failed"]]
+        rows.append([m, *map(str, counts), median, best])
+    head = ["method", "counted", "feasible", "infeasible", "failed runs"]
+    head += ["median command / limit", "best feasible " + result.spec.objectives[0]]
+    return (
+        ["Trials (at the trials' integration setting): how many met the constraint.", ""]
+        + table(head, rows)
+        + [""]
+    )
 
 
 def _verdict(result) -> list[str]:

@@ -126,6 +126,7 @@ from ..trials import (
     run_trials,
     study_session,
     trial_counts,
+    trial_event,
     trial_kind,
 )
 from .constraint import (
@@ -470,19 +471,7 @@ def _tune(spec: TuneSpec, pool, storage: str, target: int, progress, start) -> T
     )
 
     def trial_done(state, trial, result, done):
-        report(
-            {
-                "kind": "trial",
-                "method": state.method,
-                "number": trial.number,
-                "status": result["status"],
-                "values": result.get("values"),
-                "error": result.get("error", ""),
-                "wall": result["wall"],
-                "done": done,
-                "total": total,
-            }
-        )
+        report(trial_event(trial, result, done, total, method=state.method))
 
     ran = run_trials(pool, list(states.values()), target, evaluate, trial_done)
     report({"kind": "phase", "message": "faithful re-runs of Table 1's and the best gains"})

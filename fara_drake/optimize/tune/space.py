@@ -85,26 +85,8 @@ def build_space(method: str, scenario: Scenario, table: dict, where: str) -> Spa
     }
     values = {s: getattr(defaults, f.name) for s, f in fields.items()}
     table = dict(table or {})
+    _check_table(table, fields, values, method, where)
     fixed, dims = {}, []
-    for key in table:
-        symbol, index = _split_index(key)
-        if symbol not in fields:
-            raise TuneError(
-                f"{where}.{key}: {method} has no tunable parameter {symbol!r} "
-                f"(tunable: {', '.join(fields)})"
-            )
-        if index is not None and not (
-            isinstance(values[symbol], tuple) and index < len(values[symbol])
-        ):
-            raise TuneError(
-                f"{where}.{key}: {symbol} is not a per-joint parameter with a joint {index}"
-            )
-    for key, entry in table.items():
-        symbol, index = _split_index(key)
-        fix = entry.get("fix") if isinstance(entry, dict) else None
-        n = 1 if index is not None else len(np.atleast_1d(values[symbol]))
-        if isinstance(fix, list) and len(fix) != n:
-            raise TuneError(f"{where}.{key} = {entry!r}: expected {n} value(s) to fix")
     for symbol, f in fields.items():
         default = values[symbol]
         elements = list(enumerate(default)) if isinstance(default, tuple) else [(None, default)]
@@ -126,6 +108,30 @@ def build_space(method: str, scenario: Scenario, table: dict, where: str) -> Spa
             elif dim is not None:
                 fixed[name if index is not None and name in table else symbol] = dim
     return Space(method, tuple(dims), values, fixed)
+
+
+def _check_table(table: dict, fields: dict, values: dict, method: str, where: str) -> None:
+    """Every key of [space.X] names a tunable parameter (or one joint of a per-joint one),
+    and a list to fix has one value per element."""
+    for key in table:
+        symbol, index = _split_index(key)
+        if symbol not in fields:
+            raise TuneError(
+                f"{where}.{key}: {method} has no tunable parameter {symbol!r} "
+                f"(tunable: {', '.join(fields)})"
+            )
+        if index is not None and not (
+            isinstance(values[symbol], tuple) and index < len(values[symbol])
+        ):
+            raise TuneError(
+                f"{where}.{key}: {symbol} is not a per-joint parameter with a joint {index}"
+            )
+    for key, entry in table.items():
+        symbol, index = _split_index(key)
+        fix = entry.get("fix") if isinstance(entry, dict) else None
+        n = 1 if index is not None else len(np.atleast_1d(values[symbol]))
+        if isinstance(fix, list) and len(fix) != n:
+            raise TuneError(f"{where}.{key} = {entry!r}: expected {n} value(s) to fix")
 
 
 def _dimension(name, symbol, index, d, rule, entry, where, cls):

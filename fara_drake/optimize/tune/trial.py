@@ -94,6 +94,11 @@ def _evaluate(task: Task, intermediate: dict) -> dict:
     finally:
         for run in runs:
             run.close()
+    return _completed(task, parts)
+
+
+def _completed(task: Task, parts) -> dict:
+    """The objectives and metrics of the whole runs `parts` (failed where not finite)."""
     measured = _measure(parts)
     values = objective_values(measured, task.objectives)
     if not all(math.isfinite(v) for v in values):
