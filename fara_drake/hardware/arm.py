@@ -114,25 +114,7 @@ def build_arm(
     builder = DiagramBuilder()
     plant, _ = add_scenario_plant(builder, scenario)
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
-    builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
-    torque, command_time = add_command_receiver(
-        builder, link.message_set, n, lcm, link.command_channel, true_q.get_output_port(0)
-    )
-    latch = builder.AddNamedSystem(
-        "driver",
-        DriverLatch(
-            n,
-            period,
-            effort_limits(plant),
-            plant.GetPositionLowerLimits(),
-            plant.GetPositionUpperLimits(),
-            watchdog,
-        ),
-    )
-    builder.Connect(torque, latch.GetInputPort("torque"))
-    builder.Connect(command_time, latch.GetInputPort("command_time"))
-    builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
+    latch = _add_driver(builder, plant, link, lcm, n, period, watchdog)
     p = scenario.perturbations
     applied = add_actuators(
         builder, latch.GetOutputPort("torque"), scenario.actuators, p.torque_limit, n, period
@@ -154,6 +136,24 @@ def build_arm(
     arrivals = CommandArrivals(n, link.command_channel, period, steps, link.message_set)
     lcm.Subscribe(link.command_channel, arrivals)
     return ArmParts(diagram, plant, latch, publisher, loggers, arrivals, clock, lcm)
+
+
+def _add_driver(builder, plant, link, lcm, n, period, watchdog):
+    """The command receiver (reading the arm's true q) -> the DriverLatch (module
+    docstring), which also watches the arm's state for its range stop."""
+    true_q = builder.AddNamedSystem("true_state", Demultiplexer([n, n]))
+    builder.Connect(plant.get_state_output_port(), true_q.get_input_port())
+    torque, command_time = add_command_receiver(
+        builder, link.message_set, n, lcm, link.command_channel, true_q.get_output_port(0)
+    )
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    latch = builder.AddNamedSystem(
+        "driver", DriverLatch(n, period, effort_limits(plant), lower, upper, watchdog)
+    )
+    builder.Connect(torque, latch.GetInputPort("torque"))
+    builder.Connect(command_time, latch.GetInputPort("command_time"))
+    builder.Connect(plant.get_state_output_port(), latch.GetInputPort("state"))
+    return latch
 
 
 def _add_status(builder, measured, latch, applied, n, period, link, lcm):

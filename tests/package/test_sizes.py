@@ -20,10 +20,7 @@ REASON = "# Long:"
 # Modules still being split by other work (their functions are listed below).
 PENDING_MODULES = {
     "cli/main.py",
-    "config/scenario.py",
     "optimize/calibrate/spec.py",
-    "optimize/tune/run.py",
-    "studies/sweep.py",
 }
 # Functions still being rewritten by other work (the spec parsers, the CLI, the arm TOML).
 PENDING_FUNCTIONS = {
@@ -32,11 +29,8 @@ PENDING_FUNCTIONS = {
     "cli/main.py:build_parser",
     "cli/main.py:format_table",
     "config/arm_scenario.py:_toml_lines",
-    "optimize/calibrate/spec.py:spec_from_dict",
     "optimize/tune/run.py:_faithful",
-    "optimize/tune/run.py:spec_from_dict",
     "studies/sweep.py:run_point",
-    "studies/sweep.py:spec_from_dict",
 }
 
 
