@@ -86,16 +86,9 @@ def draft(arm, joints, sizes=None):
     q0 = tuple(c - INITIAL_ERROR for c in offset)
     reference = ReferenceSpec("sinusoidal", tuple(offset), tuple(amplitude))
     if sizes is None:
-        return Scenario(
-            "arm",
-            reference,
-            q0,
-            duration=DURATION,
-            arm=arm,
-            disturbance=DisturbanceSpec(enabled=False),
-            friction=FrictionSpec(enabled=False),
-        )
-    disturbance, friction = sized_forces(sizes)
+        disturbance, friction = DisturbanceSpec(enabled=False), FrictionSpec(enabled=False)
+    else:
+        disturbance, friction = sized_forces(sizes)
     return Scenario(
         "arm",
         reference,
