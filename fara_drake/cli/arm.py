@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ScenarioError
+from .options import package_arg
 
 TDE_METHODS = ("A5", "A5R")
 SIGN_METHODS = {"A1": "eqs 45-46", "A2": "eqs 47-48", "A3": "eqs 49-51"}  # M0 sign(s)
@@ -55,7 +56,7 @@ def cmd_arm(args) -> int:
     from ..plant.arm_inspect import inspect_arm
     from ..plant.model import ArmSpec
 
-    packages = tuple(_package_arg(p) for p in args.package_path)
+    packages = tuple(package_arg(p) for p in args.package_path)
     model = args.model if "://" in args.model else str(Path(args.model).resolve())
     arm = ArmSpec(urdf=model, base_link=args.base_link, packages=packages, hold=tuple(args.hold))
     if args.write_scenario:
@@ -77,13 +78,6 @@ def cmd_arm(args) -> int:
         atomic_write_text(args.write_scenario, text)
         print(f"wrote {args.write_scenario}")
     return 0
-
-
-def _package_arg(text: str) -> str:
-    name, sep, folder = text.partition("=")
-    if not sep or not name.strip() or not folder.strip():
-        raise ScenarioError(f"--package-path {text!r}: expected NAME=DIR")
-    return f"{name.strip()}={Path(folder.strip()).resolve()}"
 
 
 def report_lines(report) -> list[str]:

@@ -13,21 +13,21 @@ from ..hardware.messages import MESSAGES
 
 def add_hardware_commands(sub) -> None:
     """The two commands' parsers, on the `fara-drake` subparsers `sub`."""
-    from ..config.scenario import PAPER_CASES
-    from ..controllers import available
     from ..hardware.serve_loop import LOST_POLICIES
-    from .main import _positive_int, add_perturbation_options
+    from .options import CASE, CONTROLLER, SCENARIO, out_option, positive_int
 
+    out = out_option("results/hardware/...")
     serve = sub.add_parser(
         "serve",
+        parents=[CASE, CONTROLLER, out, SCENARIO],
         help="run a controller against an arm over LCM, paced by the arm's status (real time)",
     )
     plant = sub.add_parser(
         "plant",
+        parents=[CASE, out, SCENARIO],
         help="a simulated arm behind an LCM driver, at real-time rate 1 (a stand-in for hardware)",
     )
     for parser in (serve, plant):
-        parser.add_argument("--case", required=True, help=f"{' | '.join(PAPER_CASES)} | PATH")
         parser.add_argument(
             "--lcm",
             default=DEFAULT_URL,
@@ -42,22 +42,15 @@ def add_hardware_commands(sub) -> None:
         parser.add_argument("--status-channel", help="default IIWA_STATUS or PANDA_STATUS")
         parser.add_argument("--command-channel", help="default IIWA_COMMAND or PANDA_COMMAND")
         parser.add_argument("--duration", type=float, help="seconds (default: the case's)")
-        parser.add_argument("--out", help="output folder (default results/hardware/...)")
         parser.add_argument(
             "--wait",
             type=float,
             default=30.0,
             help="seconds to wait for the other side's first message",
         )
-        parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
-        add_perturbation_options(parser)
-    serve.add_argument(
-        "--controller", required=True, help=f"{' | '.join(available())} | module.path:factory"
-    )
-    serve.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
     serve.add_argument(
         "--stale-periods",
-        type=_positive_int,
+        type=positive_int,
         default=100,
         help="periods without a new status that make it stale (default 100)",
     )
@@ -90,17 +83,13 @@ def _check_seconds(flag: str, value: float) -> None:
 def _resolve(args, controller: str | None):
     """(scenario, params, out) with every input checked before any message is sent."""
     from ..config.scenario import apply_overrides, load_scenario
+    from ..errors import UsageError
     from ..hardware.files import SESSION_FILES
     from ..output.results import check_output_dir, output_path
     from ..sim.metrics import RMSE_START
     from ..sim.preflight import check_buildable, check_inputs
-    from .main import (
-        UsageError,
-        check_options_apply,
-        drake_warnings_held,
-        option_overrides,
-        resolve_run,
-    )
+    from .inputs import check_options_apply, drake_warnings_held, resolve_run
+    from .options import option_overrides
 
     _check_seconds("--wait", args.wait)
     with drake_warnings_held():
@@ -169,7 +158,8 @@ def cmd_plant(args) -> int:
 def serve_report(session, scenario, controller: str, params, out) -> int:
     """Writes the controller side's folder, prints its table and timing; 1 if it stopped."""
     from ..hardware.files import timing_figure, write_session
-    from .main import effort_check, format_table, settling_bounds
+    from ..output.run_table import format_table
+    from ..sim.run_record import effort_check, settling_bounds
 
     trajectory, timing = session.trajectory, session.timing
     metrics = _metrics(trajectory)
@@ -223,7 +213,7 @@ def serve_report(session, scenario, controller: str, params, out) -> int:
 def plant_report(session, out, wall: float) -> int:
     """Writes the arm side's folder, prints its table and timing; 1 if the driver stopped."""
     from ..hardware.files import timing_figure, write_session
-    from .main import format_table
+    from ..output.run_table import format_table
 
     trajectory, timing = session.trajectory, session.timing
     metrics = _metrics(trajectory)

@@ -1,4 +1,7 @@
-"""`fara-drake run`'s visual options and its joint-limit columns.
+"""`fara-drake run`: one case under one controller, simulated in a process of its own
+(sim/isolation.py), its table printed and its folder written (output/results.py).
+
+Its visual options:
 
 - `--record`: DIR/recording.html, the run replayed in Meshcat (output/recording.py: the
   arm, the reference as a ghost, the desired tip path), one self-contained file.
@@ -21,7 +24,127 @@ import logging
 import sys
 import time
 
-import numpy as np
+from ..controllers import METHODS
+from ..errors import UsageError
+from ..output.results import RUN_FILES, check_output_dir, output_path, write_run
+from ..output.run_table import format_table
+from ..runtime.deadline import MIN_SECONDS, deadline, default_timeout
+from ..sim import metrics as metrics_lib
+from ..sim.isolation import ProcessDied, call_isolated, died_error
+from ..sim.preflight import check_buildable, check_cost, describe, run_cost
+from ..sim.run_record import effort_check, joint_limits, settling_bounds
+from ..sim.simulation import simulate
+from .inputs import (
+    check_options_apply,
+    controller_label,
+    drake_warnings_held,
+    out_arg,
+    resolve_run,
+)
+from .options import BUDGET, CASE, CONTROLLER, SCENARIO, out_option
+
+
+def add_parser(sub) -> None:
+    run = sub.add_parser(
+        "run",
+        parents=[CASE, CONTROLLER, out_option("results/runs/CASE-CONTROLLER"), SCENARIO, BUDGET],
+        help="simulate one case under one controller",
+    )
+    run.add_argument("--duration", type=float, help="seconds (default: the case's, 15)")
+    add_visual_options(run)
+
+
+def cmd_run(args) -> int:
+    with (
+        drake_warnings_held(),
+        deadline(args.timeout or MIN_SECONDS, "checking the input", announce=True),
+    ):
+        scenario, params, out = check_run(args)
+    meshcat = start_meshcat(args)
+    start = time.perf_counter()
+    limit = args.timeout or default_timeout(run_cost(scenario))
+    with deadline(limit, f"run {scenario.name} with {args.controller}", announce=True):
+        trajectory = run_closed_loop(scenario, args.controller, params, meshcat)
+    wall = time.perf_counter() - start
+    metrics = metrics_lib.compute(trajectory)
+    extra = {"wall_time": wall, "params": params.as_dict() if params is not None else {}}
+    bounds, why_not, limits = run_bounds(scenario, args.controller, params, metrics)
+    if why_not:
+        extra["settling_time_bound_withheld"] = why_not
+    if bounds is not None:
+        extra["settling_time_bound"] = bounds
+    extra.update(limits)
+    extra["joint_limits"] = joint_limits(trajectory)
+    files = visual_files(args, trajectory, limits["effort_limit"], meshcat)
+    write_run(out, trajectory, metrics, extra, files)
+    print(format_table(metrics, bounds, limits, extra["joint_limits"]))
+    if why_not:
+        print(f"T_max (eq 44) not shown: its assumptions do not hold here ({why_not})")
+    written = ", ".join(f"{out}/{name}" for name in ("metrics.json", "timeseries.csv", *files))
+    print(f"wall time {wall:.2f} s; wrote {written}")
+    return serve(meshcat) if meshcat is not None else 0
+
+
+def run_bounds(scenario, controller: str, params, metrics):
+    """(A5's settling bounds or None, why they are withheld or "", the effort check): the
+    bounds are shown only where the assumptions of eq 44 hold (arm.bound_applies)."""
+    from .arm import bound_applies
+
+    bounds = settling_bounds(controller, params, scenario.num_joints)
+    limits = effort_check(scenario, metrics)
+    if bounds is None:
+        return None, "", limits
+    why_not = bound_applies(scenario, controller, params, metrics, limits)
+    return (None if why_not else bounds), why_not, limits
+
+
+def check_run(args):
+    """(scenario, params, output folder) of `run`, every input checked before it starts."""
+    scenario, params = resolve_run(args.case, args.controller, args.duration, args.param, args)
+    if scenario.duration <= metrics_lib.RMSE_START:
+        raise UsageError(
+            f"duration = {scenario.duration:g}: the RMSE window starts at "
+            f"{metrics_lib.RMSE_START:g} s, so a run must be longer"
+        )
+    out = (
+        out_arg(args.out)
+        if args.out
+        else output_path("results/runs", f"{scenario.name}-{controller_label(args.controller)}")
+    )
+    check_output_dir(out, "--out", own_files=RUN_FILES)
+    check_options_apply(args, scenario, params)
+    check_cost(run_cost(scenario), describe(scenario), args.yes)
+    return scenario, params, out
+
+
+def run_closed_loop(scenario, controller: str, params, meshcat=None):
+    """`run`'s closed loop in a process of its own (sim.isolation), so a controller that
+    kills it is reported; with a live Meshcat view (its server lives in this process), here."""
+    if meshcat is not None:
+        return checked_simulation(scenario, controller, params, meshcat)
+    try:
+        return call_isolated(
+            checked_simulation, scenario, controller, params, controller=controller
+        )
+    except ProcessDied as died:
+        raise died_error(died, controller, controller not in METHODS) from None
+
+
+def checked_simulation(scenario, controller: str, params, meshcat=None):
+    """The first sample's check (preflight.check_buildable), A5's and A5R's TDE condition
+    (arm.tde_gate, on a scenario known to build), then the run, announced once it starts
+    (in a child, stdout is the caller's)."""
+    from .arm import tde_gate
+
+    with drake_warnings_held():
+        check_buildable(scenario, controller, params)
+        tde_lines = tde_gate(scenario, controller, params)  # needs a buildable scenario
+    for line in tde_lines:
+        print(line, flush=True)
+    print(
+        f"simulating {scenario.name} with {controller} for {scenario.duration:g} s ...", flush=True
+    )
+    return simulate(scenario, controller, params, meshcat=meshcat)
 
 
 def add_visual_options(parser) -> None:
@@ -100,36 +223,3 @@ def serve(meshcat) -> int:
     except KeyboardInterrupt:
         print("stopped serving Meshcat", file=sys.stderr)
     return 0
-
-
-# ---- joint limits in the table ------------------------------------------------------
-
-
-def limit_header() -> str:
-    return f" {'q out rad':>10} {'v out r/s':>10}"
-
-
-def limit_cells(record: dict, i: int) -> str:
-    q, v = record["position_excursion"][i], record["velocity_excursion"][i]
-    return f" {_amount(q):>10} {_amount(v):>10}"
-
-
-def _amount(x) -> str:
-    return "0" if x == 0 else f"{x:.3g}"
-
-
-def limit_warning(record: dict) -> list[str]:
-    """A line per kind of limit that some joint went beyond, naming the joints."""
-    lines = []
-    for key, what, unit in (
-        ("position_excursion", "position range", "rad"),
-        ("velocity_excursion", "velocity limit", "rad/s"),
-    ):
-        values = np.asarray(record[key], float)
-        joints = [str(i + 1) for i in np.flatnonzero(values > 0)]
-        if joints:
-            lines.append(
-                f"warning: joint(s) {', '.join(joints)} went beyond the arm's {what} "
-                f"(column 'q out' / 'v out', largest {values.max():.3g} {unit})"
-            )
-    return lines

@@ -106,3 +106,16 @@ def study_specs(name: str, case: str | None = None) -> list:
             except InputError as err:  # the preset's values, say, do not fit the arm
                 raise SweepError(f"study 'realworld' on {c}, part {part!r}: {err}") from None
     return specs
+
+
+def study_cost(specs) -> tuple[int, object]:
+    """(points, preflight.Cost) of a study's sweeps: their points and CPU time added up,
+    the memory of the biggest single run."""
+    from ..sim.preflight import Cost
+    from .sweep import count_points, estimated_cost
+
+    costs = [estimated_cost(spec) for spec in specs]
+    cost = Cost(
+        sum(c.steps for c in costs), sum(c.seconds for c in costs), max(c.bytes for c in costs)
+    )
+    return sum(count_points(spec) for spec in specs), cost

@@ -72,17 +72,24 @@ def run_realworld_study(
     cases=CASES,
     parts=PARTS,
     timeout=None,
+    specs=None,
 ) -> Path:
-    """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md."""
+    """Runs each part on each case into DIR/<part>/<case>/ and writes DIR/SUMMARY.md.
+    `specs`: the part_spec of each part on each case, in this loop's order (parts, then
+    cases), as on_case.study_specs loaded them; None loads them here."""
     from ..output.ownership import claim
     from .on_case import case_label, case_source
 
     out = claim(out or "results/studies/realworld", "study")
     results = {}
+    loaded = iter(specs) if specs else None
     for part in parts:
         for case in cases:  # a paper case, or a scenario file (study --case)
             label = case_label(case)
-            spec = part_spec(part, case_source(case), duration, values_per_axis)
+            if loaded is not None:
+                spec = next(loaded)
+            else:
+                spec = part_spec(part, case_source(case), duration, values_per_axis)
             if progress:
                 progress(f"realworld {part}, {label}:")
             results[part, label] = (

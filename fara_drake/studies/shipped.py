@@ -40,19 +40,24 @@ def run_study(
     progress=None,
     case=None,
     timeout=None,
+    specs=None,
 ) -> Path:
     """Runs a study's sweep and writes DIR/SUMMARY.md; returns its path. The
     initial-conditions studies (any arm) get the convergence-time summary. With `case`
-    (a paper case or a scenario file) the study runs on it (studies/on_case.py)."""
+    (a paper case or a scenario file) the study runs on it (studies/on_case.py). `specs`:
+    the sweeps as on_case.study_specs loaded them (the command line loads them once)."""
     if name not in STUDIES:
         raise InputError(f"study = {name!r}: must be one of {', '.join(STUDIES)}")
     if name == "realworld":  # four sweeps on both cases: fara_drake/studies/realworld.py
         from .realworld import CASES, run_realworld_study
 
+        cases = (case,) if case else CASES
         return run_realworld_study(
-            out, jobs, scheduler, progress, cases=(case,) if case else CASES, timeout=timeout
+            out, jobs, scheduler, progress, cases=cases, timeout=timeout, specs=specs
         )
-    spec = study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")
+    if not specs:
+        specs = [study_spec(name, case) if case else load_spec(STUDIES_DIR / f"{name}.toml")]
+    (spec,) = specs
     if samples:
         spec = dataclasses.replace(spec, samples=samples)
     out = claim(out or f"results/studies/{name}", "study")

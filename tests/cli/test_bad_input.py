@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fara_drake.cli.main import build_parser, main, reproduce_out
+from fara_drake.cli.main import build_parser, main
+from fara_drake.cli.reproduce import reproduce_out
 from fara_drake.errors import ParameterError
 from fara_drake.output.results import (
     check_output_dir,

@@ -19,15 +19,12 @@ REASON = "# Long:"
 
 # Modules still being split by other work (their functions are listed below).
 PENDING_MODULES = {
-    "cli/main.py",
     "optimize/calibrate/spec.py",
 }
 # Functions still being rewritten by other work (the spec parsers, the CLI, the arm TOML).
 PENDING_FUNCTIONS = {
     "cli/hardware.py:add_hardware_commands",
     "cli/hardware.py:serve_report",
-    "cli/main.py:build_parser",
-    "cli/main.py:format_table",
     "config/arm_scenario.py:_toml_lines",
     "optimize/tune/run.py:_faithful",
     "studies/sweep.py:run_point",

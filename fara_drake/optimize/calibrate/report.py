@@ -46,12 +46,10 @@ def calibrate_command(
     timeout=None,
 ) -> Path:
     """Runs a calibration with progress on `stream` and writes its files into `out` (the
-    command line checks it and the cost first); returns SUMMARY.md."""
-    import optuna
-
+    command line checks it and the cost first); returns SUMMARY.md. Optuna's verbosity is
+    the caller's to set (the command line quiets it)."""
     from ...runtime.progress import StudyProgress
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     fit = len(spec.fit)
 
     def header(event):

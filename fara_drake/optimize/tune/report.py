@@ -14,12 +14,12 @@ from ...output.results import atomic_write_text, json_safe, safe_name
 from ...runtime.progress import hide_password
 from .constraint_report import trial_records
 from .figures import history_figure, pareto_figure, save_figure
-from .run import TuneResult, TuneSpec, load_spec, run_tune
+from .run import TuneResult, TuneSpec, run_tune
 from .summary import summary
 
 
 def tune_command(
-    spec_path,
+    spec: TuneSpec,
     out=None,
     trials=None,
     jobs=1,
@@ -28,13 +28,10 @@ def tune_command(
     stream=None,
     timeout=None,
 ) -> Path:
-    """Runs a tuning with progress on `stream` and writes its files; returns SUMMARY.md."""
-    import optuna
-
+    """Runs a tuning (a loaded spec) with progress on `stream` and writes its files; returns
+    SUMMARY.md. Optuna's verbosity is the caller's to set (the command line quiets it)."""
     from ...runtime.progress import StudyProgress
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    spec = load_spec(spec_path)
     out = Path(out or f"results/tune/{spec.name}")
 
     def header(event):

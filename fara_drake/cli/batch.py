@@ -1,0 +1,64 @@
+"""The one shape of the batch commands (sweep, study, tune, calibrate): the spec loaded and
+checked once with Drake's warnings held, the output folder checked (new, or made by this
+command: output/ownership.py), the cost checked against --yes, then the work, timed, and
+its last line."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from ..output.ownership import check_owned
+from ..output.results import check_output_dir, output_path
+from ..sim.preflight import Cost, check_cost
+from .inputs import drake_warnings_held, out_arg
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a batch command is about to start: `name` (its default folder's name), the
+    loaded `spec`, its `cost` and `what` (the work and the fields that set its size, for
+    the cost check's message)."""
+
+    name: str
+    spec: Any
+    cost: Cost
+    what: str
+
+
+def run_batch(args, command: str, folder: str, plan, work, last_line=None) -> int:
+    """`plan()` (a Plan) loads and checks the input; the output folder is --out, else
+    FOLDER/NAME; `work(spec, out, jobs)` runs it, and `last_line(result, seconds)` (default
+    "finished in S s; summary: RESULT") is printed. Every check runs before any work."""
+    with drake_warnings_held():
+        planned = plan()
+        out = out_arg(args.out) if args.out else output_path(folder, planned.name)
+        check_output_dir(out, "--out")
+        check_owned(out, command)
+        check_cost(planned.cost, planned.what, args.yes)
+    start = time.perf_counter()
+    result = work(planned.spec, out, args.jobs or os.cpu_count())
+    seconds = time.perf_counter() - start
+    print(
+        last_line(result, seconds)
+        if last_line
+        else f"finished in {seconds:.1f} s; summary: {result}"
+    )
+    return 0
+
+
+def optuna_work(command, args):
+    """The work of tune and calibrate: Optuna's per-trial INFO lines off (they show their
+    own progress), then `command` (optimize's tune_command or calibrate_command)."""
+
+    def work(spec, out, jobs):
+        import optuna
+
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        return command(
+            spec, out, args.trials, jobs, args.scheduler, args.storage, timeout=args.timeout
+        )
+
+    return work
