@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import sys
 import time
 
@@ -106,6 +107,7 @@ def check_run(args):
             f"duration = {scenario.duration:g}: the RMSE window starts at "
             f"{metrics_lib.RMSE_START:g} s, so a run must be longer"
         )
+    check_window(scenario)
     out = (
         out_arg(args.out)
         if args.out
@@ -115,6 +117,21 @@ def check_run(args):
     check_options_apply(args, scenario, params)
     check_cost(run_cost(scenario), describe(scenario), args.yes)
     return scenario, params, out
+
+
+def check_window(scenario) -> None:
+    """The metrics' window t >= RMSE_START must hold two control samples (the chattering
+    index is a mean of sample-to-sample differences, sim/metrics.py): refused before the
+    run, naming duration and control_period, rather than after it."""
+    period, start = scenario.control_period, metrics_lib.RMSE_START
+    first = math.ceil((start - 1e-12) / period - 1e-9)  # the samples are t = k period
+    count = math.floor(scenario.duration / period + 1e-9) - first + 1
+    if count < 2:
+        raise UsageError(
+            f"duration = {scenario.duration:g} with control_period = {period:g}: the "
+            f"metrics' window t >= {start:g} s holds {max(count, 0)} control sample(s) and "
+            f"the chattering index needs 2; run at least {(first + 1) * period:g} s"
+        )
 
 
 def run_closed_loop(scenario, controller: str, params, meshcat=None):

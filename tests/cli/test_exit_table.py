@@ -1,14 +1,10 @@
 """Issue 17, item 4: what counts as bad input is `InputError`, never `ValueError`.
 
 A `ValueError` is a bug: in a controller someone brought (exit 3) or inside fara-drake
-(exit 4); only an `InputError` exits 2. Each case runs a real `fara-drake` subprocess on
-a real path, no function replaced."""
+(exit 4, test_library_bugs_exit_4.py); only an `InputError` exits 2. The cases here run a
+real `fara-drake` subprocess on a real path, no function replaced."""
 
 from __future__ import annotations
-
-import os
-import subprocess
-import sys
 
 from test_hostile_exit_codes import EXAMPLE, fara_drake, one_line, plugin
 
@@ -42,12 +38,12 @@ def test_a_value_error_in_a_plugin_factory_is_the_controllers_bug(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_a_value_error_inside_the_library_exits_4_not_2(tmp_path):
-    """A real path to a ValueError raised by fara-drake itself: a 1.6 s run sampled every
-    0.2 s leaves a single sample in the chattering window t >= 1.5 s, and
-    sim.metrics.chattering raises ValueError on it. `run` checks the window's start but not
-    its sample count before the run (a gap in its input checks, and so a bug of
-    fara-drake's: exit 4). If that check is added, this test needs another real path."""
+def test_a_metrics_window_without_two_samples_is_refused_before_the_run(tmp_path):
+    """A 1.6 s run sampled every 0.2 s leaves one sample (t = 1.6 s) in the metrics'
+    window t >= 1.5 s, and the chattering index is a mean of differences: sim.metrics
+    refused it after the whole run (exit 2, without naming a field); `run` now refuses it
+    before, naming duration and control_period and the shortest run that has two samples
+    (t = 1.6 and 1.8 s). That run is accepted."""
     (tmp_path / "pd_gravity.py").write_text(EXAMPLE)
     argv = [
         "run",
@@ -55,23 +51,16 @@ def test_a_value_error_inside_the_library_exits_4_not_2(tmp_path):
         "exponential",
         "--controller",
         "pd_gravity.py:make_controller",
-        *("--param", "kp=5", "--param", "kd=1"),
-        *("--duration", "1.6", "--set", "control_period=0.2", "--no-figure", "--out", "o"),
+        *("--param", "kp=5", "--param", "kd=1", "--set", "control_period=0.2", "--no-figure"),
     ]
-    done = fara_drake(*argv, cwd=tmp_path)
-    assert done.returncode == 4, done.stderr
-    assert one_line(done.stderr).startswith(
-        "fara-drake: internal error, a bug in fara-drake (ValueError: chattering window"
+    refused = fara_drake(*argv, "--duration", "1.6", "--out", "short", cwd=tmp_path)
+    assert refused.returncode == 2, refused.stderr
+    assert one_line(refused.stderr) == (
+        "fara-drake: error: duration = 1.6 with control_period = 0.2: the metrics' window "
+        "t >= 1.5 s holds 1 control sample(s) and the chattering index needs 2; run at least "
+        "1.8 s\n"
     )
-    assert not (tmp_path / "o").exists()  # nothing half-written
-    shown = subprocess.run(
-        [sys.executable, "-m", "fara_drake.cli", *argv],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        env={**os.environ, "FARA_DRAKE_DEBUG": "1"},
-    )
-    assert shown.returncode != 0 and "Traceback" in shown.stderr
-    frames = [line for line in shown.stderr.splitlines() if line.startswith('  File "')]
-    raised_in = frames[-1]  # the frame that raised it
-    assert f"fara_drake{os.sep}sim{os.sep}metrics.py" in raised_in, shown.stderr
+    assert "simulating" not in refused.stdout and not (tmp_path / "short").exists()
+    done = fara_drake(*argv, "--duration", "1.8", "--out", "long", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "long" / "metrics.json").is_file()
