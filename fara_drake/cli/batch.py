@@ -49,16 +49,30 @@ def run_batch(args, command: str, folder: str, plan, work, last_line=None) -> in
     return 0
 
 
-def optuna_work(command, args):
-    """The work of tune and calibrate: Optuna's per-trial INFO lines off (they show their
-    own progress), then `command` (optimize's tune_command or calibrate_command)."""
+def optuna_work(args, title: str, header, describe, run, write):
+    """The work of tune and calibrate: Optuna's per-trial INFO lines off (the progress line
+    shows each trial), `run(spec, out, trials, jobs, scheduler, storage, progress,
+    timeout)` with a progress line whose `header(spec, event)` and `describe(spec, event)`
+    the command gives, then `write(result, out)` (the SUMMARY.md written)."""
 
     def work(spec, out, jobs):
         import optuna
 
+        from ..runtime.progress import StudyProgress
+
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-        return command(
-            spec, out, args.trials, jobs, args.scheduler, args.storage, timeout=args.timeout
+        progress = StudyProgress(
+            f"{title} {spec.name}",
+            lambda event: header(spec, event),
+            lambda event: describe(spec, event),
+            scheduler=args.scheduler,
         )
+        try:
+            result = run(
+                spec, out, args.trials, jobs, args.scheduler, args.storage, progress, args.timeout
+            )
+        finally:
+            progress.close()
+        return write(result, out)
 
     return work

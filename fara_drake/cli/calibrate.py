@@ -18,8 +18,8 @@ def add_parser(sub) -> None:
 
 
 def cmd_calibrate(args) -> int:
-    from ..optimize.calibrate.report import calibrate_command, estimated_cost
-    from ..optimize.calibrate.run import load_spec
+    from ..optimize.calibrate.report import estimated_cost, write_outputs
+    from ..optimize.calibrate.run import load_spec, run_calibrate
 
     def plan():
         spec = load_spec(args.spec)
@@ -28,6 +28,18 @@ def cmd_calibrate(args) -> int:
         what = f"calibrate {spec.name!r}: {trials} trials of {runs} runs each"
         return Plan(spec.name, spec, estimated_cost(spec, trials), what)
 
-    return run_batch(
-        args, "calibrate", "results/calibrate", plan, optuna_work(calibrate_command, args)
+    work = optuna_work(args, "calibrate", _header, _describe, run_calibrate, write_outputs)
+    return run_batch(args, "calibrate", "results/calibrate", plan, work)
+
+
+def _header(spec, event) -> str:
+    return (
+        f"{len(spec.unknowns)} unknowns, {len(spec.fit)} fitted cells, {len(spec.validate)} "
+        f"held out; {event['total']} trials, {event['done']} already done"
     )
+
+
+def _describe(spec, event) -> str:
+    if event["status"] != "complete":
+        return f"#{event['number']} {event['status']} {event['error'][:80]}"
+    return f"#{event['number']} objective {event['values'][0]:.4g}"

@@ -16,8 +16,8 @@ def add_parser(sub) -> None:
 
 def cmd_tune(args) -> int:
     from ..optimize.tune.cost import estimated_cost
-    from ..optimize.tune.report import tune_command
-    from ..optimize.tune.run import load_spec
+    from ..optimize.tune.report import write_outputs
+    from ..optimize.tune.run import load_spec, run_tune
 
     def plan():
         spec = load_spec(args.spec)
@@ -28,4 +28,18 @@ def cmd_tune(args) -> int:
         )
         return Plan(spec.name, spec, estimated_cost(spec, trials), what)
 
-    return run_batch(args, "tune", "results/tune", plan, optuna_work(tune_command, args))
+    work = optuna_work(args, "tune", _header, _describe, run_tune, write_outputs)
+    return run_batch(args, "tune", "results/tune", plan, work)
+
+
+def _header(spec, event) -> str:
+    return (
+        f"{len(spec.methods)} methods x {event['total'] // len(spec.methods)} "
+        f"trials, {event['done']} already done"
+    )
+
+
+def _describe(spec, event) -> str:
+    values = ", ".join(f"{k}={v:.4g}" for k, v in zip(spec.objectives, event["values"] or []))
+    why = event["error"][:80] if event["status"] != "complete" else values
+    return f"{event['method']} #{event['number']} {event['status']} {why}"

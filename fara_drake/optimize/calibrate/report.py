@@ -15,7 +15,7 @@ from ..tune.trial import fast
 from .cells import TARGETS, describe_cells, other_cells, ratio
 from .figures import history_figure, ratio_figure, unknowns_figure
 from .model import model_toml
-from .run import CalibrateResult, run_calibrate
+from .run import CalibrateResult
 from .spec import CalibrateSpec
 from .summary import summary
 
@@ -33,40 +33,6 @@ def estimated_cost(spec: CalibrateSpec, trials=None) -> Cost:
     seconds += 2 * runs(spec.fit + spec.validate, lambda s: s)
     biggest = max((run_cost(s) for s in spec.scenarios.values()), key=lambda c: c.bytes)
     return Cost(seconds / 6e-5, seconds, biggest.bytes)
-
-
-def calibrate_command(
-    spec: CalibrateSpec,
-    out,
-    trials=None,
-    jobs=1,
-    scheduler=None,
-    storage=None,
-    stream=None,
-    timeout=None,
-) -> Path:
-    """Runs a calibration with progress on `stream` and writes its files into `out` (the
-    command line checks it and the cost first); returns SUMMARY.md. Optuna's verbosity is
-    the caller's to set (the command line quiets it)."""
-    from ...runtime.progress import StudyProgress
-
-    fit = len(spec.fit)
-
-    def header(event):
-        return (
-            f"{len(spec.unknowns)} unknowns, {fit} fitted cells, {len(spec.validate)} held "
-            f"out; {event['total']} trials, {event['done']} already done"
-        )
-
-    def describe(event):
-        if event["status"] != "complete":
-            return f"#{event['number']} {event['status']} {event['error'][:80]}"
-        return f"#{event['number']} objective {event['values'][0]:.4g}"
-
-    progress = StudyProgress(f"calibrate {spec.name}", header, describe, stream, scheduler)
-    result = run_calibrate(spec, out, trials, jobs, scheduler, storage, progress, timeout)
-    progress.close()
-    return write_outputs(result, out)
 
 
 def write_outputs(result: CalibrateResult, out) -> Path:

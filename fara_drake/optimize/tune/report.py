@@ -14,41 +14,8 @@ from ...output.results import atomic_write_text, json_safe, safe_name
 from ...runtime.progress import hide_password
 from .constraint_report import trial_records
 from .figures import history_figure, pareto_figure, save_figure
-from .run import TuneResult, TuneSpec, run_tune
+from .run import TuneResult, TuneSpec
 from .summary import summary
-
-
-def tune_command(
-    spec: TuneSpec,
-    out=None,
-    trials=None,
-    jobs=1,
-    scheduler=None,
-    storage=None,
-    stream=None,
-    timeout=None,
-) -> Path:
-    """Runs a tuning (a loaded spec) with progress on `stream` and writes its files; returns
-    SUMMARY.md. Optuna's verbosity is the caller's to set (the command line quiets it)."""
-    from ...runtime.progress import StudyProgress
-
-    out = Path(out or f"results/tune/{spec.name}")
-
-    def header(event):
-        return (
-            f"{len(spec.methods)} methods x {event['total'] // len(spec.methods)} "
-            f"trials, {event['done']} already done"
-        )
-
-    def describe(event):
-        values = ", ".join(f"{k}={v:.4g}" for k, v in zip(spec.objectives, event["values"] or []))
-        why = event["error"][:80] if event["status"] != "complete" else values
-        return f"{event['method']} #{event['number']} {event['status']} {why}"
-
-    progress = StudyProgress(f"tune {spec.name}", header, describe, stream, scheduler)
-    result = run_tune(spec, out, trials, jobs, scheduler, storage, progress, timeout)
-    progress.close()
-    return write_outputs(result, out)
 
 
 def write_outputs(result: TuneResult, out) -> Path:
