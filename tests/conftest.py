@@ -19,3 +19,25 @@ def paper_run(case: str, controller: str):
 @pytest.fixture(scope="session")
 def run_paper():
     return paper_run
+
+
+# The modules whose tests run longest (tens of seconds each) go first, so that on two
+# xdist workers neither ends the run alone on one of them (docs/testing.md, "Suite time").
+LONGEST_FIRST = (
+    "tests/sim/test_golden.py",  # with the other paper-run tests: one xdist group, ~100 s
+    "tests/sim/test_paper_runs.py",
+    "tests/optimize/",
+    "tests/studies/",
+    "tests/reproduce/",
+    "tests/plant/test_a1_on_published_arms.py",
+    "tests/plant/test_any_arm.py",
+    "tests/sim/test_initial_conditions.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item) -> int:
+        path = item.nodeid.split("::")[0]
+        return 0 if path.startswith(LONGEST_FIRST) else 1
+
+    items.sort(key=rank)  # stable: the order within each module is kept

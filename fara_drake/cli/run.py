@@ -88,8 +88,8 @@ def cmd_run(args) -> int:
 
 def run_bounds(scenario, controller: str, params, metrics):
     """(A5's settling bounds or None, why they are withheld or "", the effort check): the
-    bounds are shown only where the assumptions of eq 44 hold (arm.bound_applies)."""
-    from .arm import bound_applies
+    bounds are shown only where the assumptions of eq 44 hold (sim/run_checks.py)."""
+    from ..sim.run_checks import bound_applies
 
     bounds = settling_bounds(controller, params, scenario.num_joints)
     limits = effort_check(scenario, metrics)
@@ -149,9 +149,9 @@ def run_closed_loop(scenario, controller: str, params, meshcat=None):
 
 def checked_simulation(scenario, controller: str, params, meshcat=None):
     """The first sample's check (preflight.check_buildable), A5's and A5R's TDE condition
-    (arm.tde_gate, on a scenario known to build), then the run, announced once it starts
+    (sim/run_checks.tde_gate, on a scenario known to build), then the run, announced once it starts
     (in a child, stdout is the caller's)."""
-    from .arm import tde_gate
+    from ..sim.run_checks import tde_gate
 
     with drake_warnings_held():
         check_buildable(scenario, controller, params)

@@ -105,8 +105,8 @@ def test_run_warns_where_the_reaching_condition_of_a1_to_a3_misses():
     M0 and, on the reference, L): on the shipped six-joint FARA AT2 with Table 1 (c M0 = 9
     against rho = 11.9, 10.4, 24.2 on joints 4-6, where A1's 5 s RMSE is 2.1e-2, 8.9e-3 and
     0.12 rad), and nowhere on the paper's cases."""
-    from fara_drake.cli.arm import reaching, tde_gate
     from fara_drake.config.scenario import PAPER_CASES, load_scenario
+    from fara_drake.sim.run_checks import reaching, tde_gate
 
     for scenario in PAPER_CASES.values():
         for method in ("A1", "A2", "A3"):

@@ -50,6 +50,7 @@ def synthetic_spec(targets: dict, trials: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow  # 75-120 s on 2 cores: the suite stays under 5 min (docs/testing.md)
 def test_a_synthetic_calibration_recovers_its_known_values_within_its_spread(tmp_path, capsys):
     # The targets: this project's own metrics, on the faithful integrator, at known values.
     case = apply_overrides(PAPER_CASES["sinusoidal"], {"duration": HORIZON})

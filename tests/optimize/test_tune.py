@@ -129,6 +129,7 @@ def test_a_small_tuning_writes_a_study_runnable_gains_and_a_summary_then_resumes
     )
 
 
+@pytest.mark.slow  # 33 s; Dask stays in the suite through the sweep (docs/testing.md)
 def test_a_two_objective_tuning_on_a_dask_cluster(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     spec = write(

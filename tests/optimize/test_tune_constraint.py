@@ -71,6 +71,7 @@ def test_torque_constraint_by_hand():
     assert at["values"] == [0.0, 0.0, 0.0] and is_feasible(at)
 
 
+@pytest.mark.slow  # 32 s; the constraint by hand stays in the suite (docs/testing.md)
 def test_a_short_realistic_tuning_reports_every_trial_with_its_constraint(tmp_path):
     out = tmp_path / "out"
     assert main(["tune", str(write(tmp_path, SPEC)), "--out", str(out), "--jobs", "2"]) == 0

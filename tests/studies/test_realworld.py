@@ -363,6 +363,7 @@ def test_preset_applies_on_top_of_a_case_and_flags_override_it(tmp_path):
 # ---- the realworld study ---------------------------------------------------------------
 
 
+@pytest.mark.slow  # 38 s; each of its parts stays in the suite (docs/testing.md)
 def test_realworld_study_ci_sized(tmp_path):
     """Two torque limits and the preset on Case 2, 2 s: the summary is computed from the
     runs (the winner line names the run with the lowest worst-joint RMSE)."""

@@ -60,6 +60,7 @@ def test_t_max_comes_from_the_base_scenarios_a5_parameters_and_joints(tmp_path):
     assert t_max > a5_settling_bounds(A5Params(), 3).t_max + 0.1  # smaller gains, later
 
 
+@pytest.mark.slow  # 40 s; the three-joint study stays in the suite (docs/testing.md)
 def test_initial_conditions_study_on_the_six_joint_arm(tmp_path):
     out = tmp_path / "ic6"
     assert (
