@@ -11,6 +11,7 @@ from ..hardware.link import DEFAULT_URL, LinkSpec
 from ..hardware.messages import MESSAGES
 
 
+# Long: the two commands' flags, one declaration each, read best in one place.
 def add_hardware_commands(sub) -> None:
     """The two commands' parsers, on the `fara-drake` subparsers `sub`."""
     from ..hardware.serve_loop import LOST_POLICIES
@@ -157,7 +158,6 @@ def cmd_plant(args) -> int:
 
 def serve_report(session, scenario, controller: str, params, out) -> int:
     """Writes the controller side's folder, prints its table and timing; 1 if it stopped."""
-    from ..hardware.files import timing_figure, write_session
     from ..output.run_table import format_table
     from ..sim.run_record import effort_check, settling_bounds
 
@@ -175,25 +175,30 @@ def serve_report(session, scenario, controller: str, params, out) -> int:
     if bounds is not None:
         extra["settling_time_bound"] = bounds
     extra.update(limits or {})
+    _write_serve_session(session, controller, metrics, extra, out)
+    if metrics is not None:
+        print(format_table(metrics, bounds, limits))
+    _print_serve_timing(timing, out)
+    return report_stop(session.stop)
+
+
+def _write_serve_session(session, controller: str, metrics, extra: dict, out) -> None:
+    from ..hardware.files import timing_figure, write_session
+
     figure = timing_figure(
         f"serve {controller}: timing",
         {"status to command": session.latency, "compute per step": session.compute},
-        timing["budget_ms"],
+        session.timing["budget_ms"],
     )
-    write_session(
-        out,
-        trajectory,
-        metrics,
-        extra,
-        {
-            "wall": session.wall,
-            "latency_ms": 1e3 * session.latency,
-            "compute_ms": 1e3 * session.compute,
-        },
-        figure,
-    )
-    if metrics is not None:
-        print(format_table(metrics, bounds, limits))
+    columns = {
+        "wall": session.wall,
+        "latency_ms": 1e3 * session.latency,
+        "compute_ms": 1e3 * session.compute,
+    }
+    write_session(out, session.trajectory, metrics, extra, columns, figure)
+
+
+def _print_serve_timing(timing: dict, out) -> None:
     _print_timing(
         "controller",
         timing,
@@ -207,7 +212,6 @@ def serve_report(session, scenario, controller: str, params, out) -> int:
         f"{timing['repeated_statuses']}, skipped {timing['skipped_statuses']}; overruns "
         f"{timing['overruns']}; wrote {out}/metrics.json, timeseries.csv, timing.png"
     )
-    return report_stop(session.stop)
 
 
 def plant_report(session, out, wall: float) -> int:

@@ -192,6 +192,7 @@ def _fmt(values) -> str:
     return "[" + ", ".join(repr(float(f"{x:.6g}")) for x in values) + "]"
 
 
+# Long: the written file in order, each value beside its comment (a template, one piece).
 def _toml_lines(s: ArmScenario) -> list[str]:
     from ..plant.tde_design import TDE_MARGIN
 

@@ -61,6 +61,11 @@ __all__ = [
 METRIC_KEYS = ("rmse", "iae", "convergence_time", "chattering", "max_abs_torque")
 
 
+def _metric_columns(m) -> dict:
+    """rmse1, rmse2, ..., iae1, ...: one column per metric and joint."""
+    return {f"{key}{j + 1}": x for key in METRIC_KEYS for j, x in enumerate(getattr(m, key))}
+
+
 def run_point(base: Scenario, point: Point, timeout=None) -> dict:
     """Simulates one point; always returns a row (status "ok", "error" or "diverged").
     A point past `timeout` s of wall-clock time (default: deadline.default_timeout of its
@@ -85,15 +90,10 @@ def run_point(base: Scenario, point: Point, timeout=None) -> dict:
         limit = timeout or default_timeout(run_cost(scenario))
         with deadline(limit, f"point {point.id} ({point.method})"):
             m = metrics.compute(simulate(scenario, point.method, params))
-        row.update(status="ok", error="")
-        for key in METRIC_KEYS:
-            for j, x in enumerate(getattr(m, key)):
-                row[f"{key}{j + 1}"] = x
+        row.update(status="ok", error="", **_metric_columns(m))
     except SimulationDiverged as err:
         row.update(status="diverged", error=str(err))
-    except RunTimedOut as err:
-        row.update(status="error", error=str(err))
-    except (InputError, ArithmeticError) as err:
+    except (RunTimedOut, InputError, ArithmeticError) as err:
         row.update(status="error", error=str(err))
     except Exception as err:  # a sweep records every failure and goes on
         row.update(

@@ -17,18 +17,10 @@ MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 40
 REASON = "# Long:"
 
-# Modules still being split by other work (their functions are listed below).
-PENDING_MODULES = {
-    "optimize/calibrate/spec.py",
-}
-# Functions still being rewritten by other work (the spec parsers, the CLI, the arm TOML).
-PENDING_FUNCTIONS = {
-    "cli/hardware.py:add_hardware_commands",
-    "cli/hardware.py:serve_report",
-    "config/arm_scenario.py:_toml_lines",
-    "optimize/tune/run.py:_faithful",
-    "studies/sweep.py:run_point",
-}
+# Modules over the limit that are still to be split (none now; the set may only shrink).
+PENDING_MODULES: set[str] = set()
+# Functions over the limit still to be shortened (none now; the set may only shrink).
+PENDING_FUNCTIONS: set[str] = set()
 
 
 def has_reason(lines: list[str], node) -> bool:

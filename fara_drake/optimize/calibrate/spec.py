@@ -45,6 +45,7 @@ SAMPLERS = ("tpe", "cmaes")
 PAPER_TARGETS = {"iae": PAPER_IAE, "rmse": PAPER_RMSE}
 PAPER_DURATION = 15.0
 TARGETS_RULE = "expected positive numbers, one per joint"
+TARGET = {"doc": "per joint", "rule": TARGETS_RULE, "test": lambda v: bool(v) and min(v) > 0}
 # [fit] and [validate]: one table, or an array of tables whose cells are united.
 GROUPS = {"rule": "expected at least one table of cases", "test": bool, "single": True}
 
@@ -67,12 +68,8 @@ class Targets:
     """`[targets.CASE.METHOD]`: targets of one's own instead of the paper's tables (then
     every fitted and held-out cell needs one)."""
 
-    iae: tuple[float, ...] | None = entry(
-        None, doc="per joint", rule=TARGETS_RULE, test=lambda v: bool(v) and min(v) > 0
-    )
-    rmse: tuple[float, ...] | None = entry(
-        None, doc="per joint", rule=TARGETS_RULE, test=lambda v: bool(v) and min(v) > 0
-    )
+    iae: tuple[float, ...] | None = entry(None, **TARGET)
+    rmse: tuple[float, ...] | None = entry(None, **TARGET)
 
 
 def _slices(x) -> bool:

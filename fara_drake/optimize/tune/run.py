@@ -318,61 +318,72 @@ def choose(points: dict, table1, multi: bool):
 def _faithful(spec: TuneSpec, results: dict, pool, limits) -> None:
     """Re-runs the candidates on train with each scenario's own integrator, chooses, then
     runs Table 1's and the chosen gains on the validate scenarios."""
-    tasks = {}
-    for m, r in results.items():
-        for n in candidates(r, spec.multi):
-            tasks[(m, n)] = Task(
-                m,
-                r.overrides[n],
-                spec.train,
-                spec.objectives,
-                tuple(limits[s.name] for s in spec.train),
-                spec.prune_at,
-                label=f"{m} trial {n}",
-                constrain=spec.torque_constraint,
-            )
+    tasks = {
+        (m, n): _task(spec, m, r.overrides[n], spec.train, limits, f"{m} trial {n}", True)
+        for m, r in results.items()
+        for n in candidates(r, spec.multi)
+    }
     done = _run_all(pool, tasks)
     validate = {}
     for m, r in results.items():
-        faithful = {n: done[(m, n)].get("values") for (mm, n) in tasks if mm == m}
-        held = {n: done[(m, n)].get("constraint") for n in faithful}
-        r.candidates = sorted(faithful.items())
-        base = r.table1_trial if is_feasible(held.get(r.table1_trial)) else None
-        pick = choose(feasible_points(faithful, held), base, spec.multi)
-        r.chosen_trial = pick
-        for label, n in (("table1", r.table1_trial), ("tuned", pick)):
-            if n is None or done.get((m, n), {}).get("status") != "complete":
-                continue
-            r.train[label] = done[(m, n)]["metrics"]
-            r.train_objective[label] = done[(m, n)]["values"]
-            r.train_constraint[label] = done[(m, n)].get("constraint")
-            if spec.validate and not (label == "tuned" and n == r.table1_trial):
-                validate[(m, label)] = Task(
-                    m,
-                    tasks[(m, n)].overrides,
-                    spec.validate,
-                    spec.objectives,
-                    tuple(limits[s.name] for s in spec.validate),
-                    label=f"{m} {label} on validate",
-                    constrain=spec.torque_constraint,
-                )
-        overrides = tasks[(m, pick)].overrides if pick is not None else {}
-        params = with_gains(spec.train[0], m, overrides).as_dict()
-        r.chosen = _plain({k: params[k] for k in r.table1})
+        validate.update(_choose(spec, m, r, tasks, done, limits))
     for (m, label), out in _run_all(pool, validate).items():
-        r = results[m]
-        if out["status"] == "complete":
-            r.validate[label] = out["metrics"]
-            r.validate_objective[label] = out["values"]
-            r.validate_constraint[label] = out.get("constraint")
-        else:
-            r.validate[label] = {"failed": out["error"]}
+        _record_validate(results[m], label, out)
     for r in results.values():  # Table 1 kept: its held-out numbers are the tuned ones
         if r.chosen_trial is not None and not r.improved and "table1" in r.validate:
             r.validate["tuned"] = r.validate["table1"]
             if "table1" in r.validate_objective:
                 r.validate_objective["tuned"] = r.validate_objective["table1"]
                 r.validate_constraint["tuned"] = r.validate_constraint.get("table1")
+
+
+def _task(spec: TuneSpec, m, overrides, scenarios, limits, label, prune) -> Task:
+    """A re-run of `overrides` on `scenarios` (pruned at spec.prune_at on train only)."""
+    return Task(
+        m,
+        overrides,
+        scenarios,
+        spec.objectives,
+        tuple(limits[s.name] for s in scenarios),
+        horizons=spec.prune_at if prune else (),
+        label=label,
+        constrain=spec.torque_constraint,
+    )
+
+
+def _choose(spec: TuneSpec, m, r, tasks, done, limits) -> dict:
+    """Records method m's faithful candidates and chooses among them; returns the validate
+    tasks of Table 1's and the chosen gains."""
+    faithful = {n: done[(m, n)].get("values") for (mm, n) in tasks if mm == m}
+    held = {n: done[(m, n)].get("constraint") for n in faithful}
+    r.candidates = sorted(faithful.items())
+    base = r.table1_trial if is_feasible(held.get(r.table1_trial)) else None
+    pick = choose(feasible_points(faithful, held), base, spec.multi)
+    r.chosen_trial = pick
+    validate = {}
+    for label, n in (("table1", r.table1_trial), ("tuned", pick)):
+        if n is None or done.get((m, n), {}).get("status") != "complete":
+            continue
+        r.train[label] = done[(m, n)]["metrics"]
+        r.train_objective[label] = done[(m, n)]["values"]
+        r.train_constraint[label] = done[(m, n)].get("constraint")
+        if spec.validate and not (label == "tuned" and n == r.table1_trial):
+            overrides = tasks[(m, n)].overrides
+            where = f"{m} {label} on validate"
+            validate[(m, label)] = _task(spec, m, overrides, spec.validate, limits, where, False)
+    overrides = tasks[(m, pick)].overrides if pick is not None else {}
+    params = with_gains(spec.train[0], m, overrides).as_dict()
+    r.chosen = _plain({k: params[k] for k in r.table1})
+    return validate
+
+
+def _record_validate(r, label: str, out: dict) -> None:
+    if out["status"] == "complete":
+        r.validate[label] = out["metrics"]
+        r.validate_objective[label] = out["values"]
+        r.validate_constraint[label] = out.get("constraint")
+    else:
+        r.validate[label] = {"failed": out["error"]}
 
 
 def _as_overrides(stored: dict) -> dict:
