@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
+from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput
 
 from ..config.scenario import Scenario
@@ -39,7 +39,13 @@ from ..sim.diagram import add_scenario_plant
 from ..sim.guard import DivergenceGuard
 from ..sim.simulator import initial_simulator
 from .link import LinkError, LinkSpec, MessageHandler, open_lcm, sample_index
-from .messages import MESSAGES, MessageSet, add_command_receiver, add_status_sender
+from .messages import (
+    MESSAGES,
+    MessageSet,
+    add_command_receiver,
+    add_publisher,
+    add_status_sender,
+)
 from .safety import STOP_NONE, DriverLatch
 
 DEFAULT_WATCHDOG = 0.1  # s without a new command before the driver stops
@@ -170,18 +176,16 @@ def _add_status(builder, measured, latch, applied, n, period, link, lcm):
         latch.GetOutputPort("torque"),
         applied,
     )
-    publisher = builder.AddNamedSystem(
+    status_type = link.message_set.status_type()
+    return add_publisher(
+        builder,
         "status_publisher",
-        LcmPublisherSystem.Make(
-            link.status_channel,
-            link.message_set.status_type(),
-            lcm,
-            publish_period=period,
-            use_cpp_serializer=True,
-        ),
+        sender,
+        link.status_channel,
+        status_type,
+        lcm,
+        publish_period=period,
     )
-    builder.Connect(sender.get_output_port(), publisher.get_input_port())
-    return publisher
 
 
 class ArmMonitor:

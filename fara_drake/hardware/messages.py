@@ -97,6 +97,19 @@ MESSAGES = {
 }
 
 
+def add_publisher(builder, name: str, sender, channel: str, message_type, lcm, **when):
+    """`sender`'s message published on `channel` (`when`: Drake's publish_period and
+    publish_triggers)."""
+    from pydrake.systems.lcm import LcmPublisherSystem
+
+    publisher = builder.AddNamedSystem(
+        name,
+        LcmPublisherSystem.Make(channel, message_type, lcm, use_cpp_serializer=True, **when),
+    )
+    builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    return publisher
+
+
 def add_command_sender(builder, messages: MessageSet, n: int):
     """The controller side's sender: (system, its `time` input port or None)."""
     from pydrake.manipulation import (

@@ -30,13 +30,12 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from pydrake.systems.framework import DiagramBuilder, TriggerType
-from pydrake.systems.lcm import LcmPublisherSystem
 
 from ..config.scenario import Scenario
 from ..controllers import make_controller
 from ..plant.references import ReferenceSource
 from .link import LinkSpec, MessageHandler, open_lcm
-from .messages import MESSAGES, MessageSet, add_command_sender
+from .messages import MESSAGES, MessageSet, add_command_sender, add_publisher
 
 LOOP_DELAY = 1  # control periods between a status and the arm applying its answer
 DEFAULT_STALE_PERIODS = 100
@@ -103,18 +102,17 @@ def build_controller_side(
     if time_port is not None:  # the Panda's sender stamps with its context's time
         builder.ExportInput(time_port, "command_time")
     builder.ExportOutput(ctrl.GetOutputPort("torque"), "torque")
-    publisher = builder.AddNamedSystem(
+    command_type = link.message_set.command_type()
+    publisher = add_publisher(
+        builder,
         "command_publisher",
-        LcmPublisherSystem.Make(
-            link.command_channel,
-            link.message_set.command_type(),
-            lcm,
-            publish_triggers={TriggerType.kForced},
-            publish_period=0.0,
-            use_cpp_serializer=True,
-        ),
+        sender,
+        link.command_channel,
+        command_type,
+        lcm,
+        publish_triggers={TriggerType.kForced},
+        publish_period=0.0,
     )
-    builder.Connect(sender.get_output_port(), publisher.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}-{controller}-serve")
     return ControllerParts(diagram, ctrl, publisher, lcm, controller)
