@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..hardware.link import DEFAULT_URL, LinkSpec
 from ..hardware.messages import MESSAGES
+from ..sim.metrics import compute_if_measurable
 
 
 # Long: the two commands' flags, one declaration each, read best in one place.
@@ -162,7 +163,7 @@ def serve_report(session, scenario, controller: str, params, out) -> int:
     from ..sim.run_record import effort_check, settling_bounds
 
     trajectory, timing = session.trajectory, session.timing
-    metrics = _metrics(trajectory)
+    metrics = compute_if_measurable(trajectory)
     extra = {
         "params": params.as_dict() if params is not None else {},
         "wall_time": timing["wall_s"],
@@ -220,7 +221,7 @@ def plant_report(session, out, wall: float) -> int:
     from ..output.run_table import format_table
 
     trajectory, timing = session.trajectory, session.timing
-    metrics = _metrics(trajectory)
+    metrics = compute_if_measurable(trajectory)
     extra = {
         "wall_time": wall,
         "timing": timing,
@@ -245,14 +246,6 @@ def plant_report(session, out, wall: float) -> int:
         f"timeseries.csv, timing.png"
     )
     return report_stop(session.stop)
-
-
-def _metrics(trajectory):
-    from ..sim.metrics import RMSE_START, compute
-
-    if len(trajectory.t) < 2 or trajectory.t[-1] < RMSE_START + trajectory.scenario.control_period:
-        return None
-    return compute(trajectory)
 
 
 def _print_timing(side: str, timing: dict, *items) -> None:

@@ -78,3 +78,11 @@ def compute(
         max_abs_torque=np.abs(tau).max(axis=0).tolist(),
         max_torque_time=t[peak].tolist(),
     )
+
+
+def compute_if_measurable(trajectory):
+    """The metrics of a session that ran past RMSE_START by a control period, else None (a
+    session stopped early, by its watchdog or a stale status, has no window to measure)."""
+    if len(trajectory.t) < 2 or trajectory.t[-1] < RMSE_START + trajectory.scenario.control_period:
+        return None
+    return compute(trajectory)
