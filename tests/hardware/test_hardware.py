@@ -290,21 +290,11 @@ def test_the_replay_holds_the_command_of_the_age_given():
 OVERLOADED = 20  # periods: a command held this long means the machine stalled a process
 
 
-A5_CHAOTIC = pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "A5 with one period of loop delay chatters at the effort limits (in-process it commands "
-        "3428 N m against 1500 N m), so its trajectory hangs on every rounding and a session "
-        "matches no replay reliably: measured 0.82-3.65x (docs/hardware.md, Known limits)"
-    ),
-)
-
-
 @pytest.mark.parametrize(
     "method, messages",
     [
         ("A4", "iiwa"),
-        pytest.param("A5", "iiwa", marks=A5_CHAOTIC),
+        ("A5", "iiwa"),  # an expected failure before the stamp fix (docs/hardware.md)
         ("A5R", "iiwa"),
         ("A5R", "panda"),
     ],
