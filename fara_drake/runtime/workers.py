@@ -112,6 +112,19 @@ def stop_pool(pool) -> None:
             process.join(2.0)
         except (AssertionError, ValueError):
             pass
+    join_manager(pool)
+
+
+def join_manager(pool, seconds: float = 5.0) -> None:
+    """Waits for the pool's manager thread to end (it does once the pool is shut down or
+    broken). Left running, it races two things: the interpreter's exit hook, which writes
+    to the wake-up pipe the thread closes ("Exception ignored ... Bad file descriptor"
+    under a one-line error), and a caller reading a dead worker's exit status, which the
+    thread reads too (a fork-server worker's status can be read once; the second reader
+    gets 255)."""
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(seconds)
 
 
 @contextmanager

@@ -61,7 +61,7 @@ def call_isolated(fn, *args, controller: str | None = None):
     """fn(*args) in a process of its own (module docstring), with `controller` (a method
     name) loaded there first; raises ProcessDied."""
     from ..runtime.pool import process_pool
-    from ..runtime.workers import stop_pool
+    from ..runtime.workers import join_manager, stop_pool
 
     pool = process_pool(1, fork_if_alone=True)
     try:
@@ -70,6 +70,7 @@ def call_isolated(fn, *args, controller: str | None = None):
         try:
             return future.result()
         except BrokenProcessPool:
+            join_manager(pool, 10.0)  # it reaps the dead worker; its status is then kept
             raise ProcessDied(_exitcode(processes)) from None
     finally:
         stop_pool(pool)
