@@ -43,6 +43,7 @@ def arm_session(parts, context, scenario, epoch: float, watchdog: float) -> ArmS
             "kind": {STOP_WATCHDOG: "watchdog", STOP_RANGE: "range"}[int(watch[2])],
             "time": watch[3],
             "last_command_time": watch[0],
+            "last_command_latched": watch[1],
             "joint": int(watch[4]) or None,
             "wall": float(parts.clock.wall[int(round(watch[3] / period))] - epoch),
             "monotonic": float(parts.clock.wall[int(round(watch[3] / period))]),

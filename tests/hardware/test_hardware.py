@@ -393,7 +393,10 @@ def test_a_killed_controller_trips_the_watchdog_in_its_stated_time(tmp_path):
     )
     stop = _read(tmp_path / "arm" / "metrics.json")["timing"]["stop"]
     assert stop["kind"] == "watchdog"
-    assert stop["time"] - stop["last_command_time"] == pytest.approx(watchdog, abs=1.01e-3)
+    # Exact in the arm's clock from the latch of the last new command; that command may
+    # itself have come a period or more late (a loaded machine), which the stamp shows.
+    assert stop["time"] - stop["last_command_latched"] == pytest.approx(watchdog, abs=1e-9)
+    assert 0 <= stop["last_command_latched"] - stop["last_command_time"] < 0.05
     # The kill in the arm's clock: its timeseries maps each t_k to the wall time it was
     # reached (slower than the wall clock while the loaded machine descheduled it).
     rows = np.genfromtxt(tmp_path / "arm" / "timeseries.csv", delimiter=",", names=True)
