@@ -6,6 +6,7 @@ import functools
 
 import pytest
 
+from fara_drake.cli.main import preload_workers
 from fara_drake.config.scenario import PAPER_CASES
 from fara_drake.sim.simulation import simulate
 
@@ -41,3 +42,8 @@ def pytest_collection_modifyitems(config, items):
         return 0 if path.startswith(LONGEST_FIRST) else 1
 
     items.sort(key=rank)  # stable: the order within each module is kept
+
+
+# The suite starts its pools from xdist workers, which run threads: their workers come from
+# the fork server, preloaded as the command line preloads its own (cli/main.py).
+preload_workers()

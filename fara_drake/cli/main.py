@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 
@@ -22,6 +23,27 @@ COMMANDS = {  # name: the function that runs it; each module also adds its parse
 }
 
 
+# What a pool's worker imports before its first job: the fork server imports these once, so
+# each worker forked from it starts with Drake and fara-drake loaded (0.4-0.6 CPU-s saved
+# per worker; benchmarks/worker_start.py). The fork server is one per process, so setting
+# this is the program's to do, never the library's.
+WORKER_MODULES = (
+    "fara_drake.sim.simulation",
+    "fara_drake.sim.isolation",
+    "fara_drake.studies.sweep",
+    "fara_drake.optimize.trials",
+)
+
+
+def preload_workers() -> None:
+    """Has this process's fork server import WORKER_MODULES (with `__main__`, its default)
+    before it forks its first worker; a no-op where there is no fork server."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        multiprocessing.get_context("forkserver").set_forkserver_preload(
+            ["__main__", *WORKER_MODULES]
+        )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="fara-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -38,6 +60,7 @@ def main(argv=None) -> int:
     if os.getcwd() not in sys.path and "" not in sys.path:
         # As `python -m` does: `--controller mymodule:factory` finds modules here.
         sys.path.insert(0, os.getcwd())
+    preload_workers()
     return exit_status(_run_command, argv)
 
 

@@ -147,3 +147,31 @@ def test_console_script_is_installed(tmp_path):
         cwd=tmp_path,
     )
     assert done.returncode == 2 and "the RMSE window starts at 1.5 s" in done.stderr
+
+
+PRELOAD_PROBE = """
+import sys, threading, time
+from fara_drake.cli.main import preload_workers
+from fara_drake.runtime.pool import process_pool
+from fara_drake.runtime.workers import stop_pool
+if __name__ == "__main__":
+    if sys.argv[1] == "preload":
+        preload_workers()
+    threading.Thread(target=time.sleep, args=(30,), daemon=True).start()  # the fork server
+    pool = process_pool(1)
+    print(pool.submit(eval, "'fara_drake.optimize.trials' in __import__('sys').modules").result())
+    stop_pool(pool)
+"""
+
+
+@pytest.mark.parametrize("mode, loaded", [("preload", "True"), ("plain", "False")])
+def test_the_command_lines_pool_workers_start_with_fara_drake_loaded(tmp_path, mode, loaded):
+    """A worker that ran nothing of fara-drake's optimizer has it loaded only when its fork
+    server preloaded it (cli/main.preload_workers, called by main)."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(PRELOAD_PROBE)
+    done = subprocess.run(
+        [sys.executable, str(probe), mode], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == [loaded]

@@ -16,6 +16,7 @@ GLOBAL_SETTERS = {  # a call's attribute name: what it sets for the whole proces
     "simplefilter": "the warning filters",
     "filterwarnings": "the warning filters",
     "seterr": "numpy's error handling",
+    "set_forkserver_preload": "what every process pool's fork server imports",
 }
 
 
