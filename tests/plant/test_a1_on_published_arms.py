@@ -9,21 +9,15 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
+from command_line import run_command as fara  # in this process
 from published_arms import SKIP_REASON, published_arms
 
 ARMS = published_arms()
-FARA = [str(Path(sys.executable).parent / "fara-drake")]
 needs_shared = pytest.mark.skipif(ARMS["z1"] is None, reason=SKIP_REASON)
-
-
-def fara(*args, cwd) -> subprocess.CompletedProcess:
-    return subprocess.run(FARA + list(args), cwd=cwd, capture_output=True, text=True, timeout=900)
 
 
 def _a1(tmp_path, out: str, *extra) -> subprocess.CompletedProcess:

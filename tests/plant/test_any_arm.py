@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import json
 import logging
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from command_line import run_command as fara  # in this process
+from command_line import run_process
 from published_arms import SKIP_REASON, published_arms
 
 from fara_drake.config.scenario import from_dict, load_scenario
@@ -31,12 +31,7 @@ from fara_drake.plant.tde_design import (
 )
 
 ARMS = published_arms()
-FARA = [str(Path(sys.executable).parent / "fara-drake")]
 needs_shared = pytest.mark.skipif(ARMS["z1"] is None, reason=SKIP_REASON)
-
-
-def fara(*args, cwd) -> subprocess.CompletedProcess:
-    return subprocess.run(FARA + list(args), cwd=cwd, capture_output=True, text=True, timeout=900)
 
 
 def _urdf(tmp_path, joints: str, links: str = "", name="a.urdf") -> str:
@@ -294,7 +289,7 @@ def test_run_refuses_a5_short_of_the_margin_and_warns_when_asked(tmp_path):
     assert "misses its margin" in refused.stderr and "> 0.9 at q = (" in refused.stderr
     assert "reflected_inertia" in refused.stderr and not (tmp_path / "out").exists()
     # Warned, it runs, and leaves the arm's range: the limits stop it (exit 1) ...
-    warned = fara(*args, "--set", 'tde_check="warn"', cwd=tmp_path)
+    warned = run_process(*args, "--set", 'tde_check="warn"', cwd=tmp_path)  # child's stdout
     assert warned.returncode == 1, warned.stderr
     assert "warning: A5: the TDE condition" in warned.stdout
     assert "left its range" in warned.stderr and not (tmp_path / "out").exists()
@@ -308,7 +303,7 @@ def test_run_refuses_a5_short_of_the_margin_and_warns_when_asked(tmp_path):
 
 
 def test_run_prints_the_tde_condition_and_t_max_where_they_hold(tmp_path):
-    done = fara(
+    done = run_process(  # the TDE line is printed by the run's child
         "run",
         "--case",
         "sinusoidal",

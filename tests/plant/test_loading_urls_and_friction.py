@@ -6,11 +6,11 @@ ROS_PACKAGE_PATH), tested with a package folder written here; and a URDF's joint
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from command_line import run_command as fara  # in this process
+from command_line import run_process
 from published_arms import SKIP_REASON, published_arms
 
 from fara_drake.config.scenario import load_scenario
@@ -18,14 +18,7 @@ from fara_drake.errors import ScenarioError
 from fara_drake.plant import loading
 from fara_drake.plant.model import ArmSpec, make_plant
 
-FARA = [str(Path(sys.executable).parent / "fara-drake")]
 ARMS = published_arms()
-
-
-def fara(*args, cwd, env=None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        FARA + list(args), cwd=cwd, capture_output=True, text=True, timeout=600, env=env
-    )
 
 
 def _arm_text(dynamics: str = "") -> str:
@@ -120,7 +113,8 @@ def test_joint_friction_is_said_in_one_line_and_the_damping_kept(tmp_path):
 
 @pytest.mark.skipif(ARMS["z1"] is None, reason=SKIP_REASON)
 def test_the_z1s_joint_friction_is_one_line(tmp_path):
-    done = fara("arm", ARMS["z1"], "--write-scenario", "arm.toml", cwd=tmp_path)
+    # Said once per process: a process of its own.
+    done = run_process("arm", ARMS["z1"], "--write-scenario", "arm.toml", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "'friction' attribute" not in done.stderr, done.stderr  # Drake's own, 6 per parse
     lines = [x for x in done.stderr.splitlines() if "joint friction" in x]
