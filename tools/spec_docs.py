@@ -1,7 +1,7 @@
 """Writes docs/specs.md, the documentation of every spec file fara-drake reads besides the
-scenario, from the fields of their schemas (fara_drake.config.spec.markdown): each field's
-type, default and meaning as the loader applies them. tests/config/test_spec.py checks that
-the file is what this writes, so the two cannot drift.
+scenario, from the fields of their schemas (fara_drake.config.spec_markdown.markdown): each
+field's type, default and meaning as the loader applies them. tests/config/test_spec.py checks
+that the file is what this writes, so the two cannot drift.
 
     .venv/bin/python tools/spec_docs.py            # rewrite docs/specs.md
     .venv/bin/python tools/spec_docs.py --check    # exit 1 if it is out of date
@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from fara_drake.config.presets import PresetFile
-from fara_drake.config.spec import markdown
+from fara_drake.config.spec_markdown import markdown
 from fara_drake.optimize.calibrate.model import ModelFile
 from fara_drake.optimize.calibrate.spec import CalibrateFile
 from fara_drake.optimize.tune.spec import TuneFile

@@ -120,18 +120,15 @@ def design_lines(built) -> list[str]:
 
 def a1_lines(built) -> list[str]:
     from ..config.arm_scenario import a1_band
+    from ..sim.run_checks import as_3g
 
     sc, gains = built.scenario, built.gains["A1"]
     band = a1_band(gains["M0"], gains["C0"], sc.model_uncertainty, sc.control_period)
     return [
-        f"A1 (eqs 45-46) sized to the uncertainty rho = ({_g(built.rho)}) rad/s^2: "
-        f"M0 = ({_g(gains['M0'])}), C0 = ({_g(gains['C0'])})",
-        f"  the sampled sign term's band c M0 T / (2 C0) = ({_g(band)}) rad",
+        f"A1 (eqs 45-46) sized to the uncertainty rho = ({as_3g(built.rho)}) rad/s^2: "
+        f"M0 = ({as_3g(gains['M0'])}), C0 = ({as_3g(gains['C0'])})",
+        f"  the sampled sign term's band c M0 T / (2 C0) = ({as_3g(band)}) rad",
     ]
-
-
-def _g(values) -> str:
-    return ", ".join(f"{x:.3g}" for x in values)
 
 
 def _n(x: float) -> str:

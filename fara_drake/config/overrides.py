@@ -4,7 +4,6 @@ calibration use; each change is checked like a loaded file."""
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import typing
 from collections.abc import Mapping
@@ -13,8 +12,9 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from ..controllers.params import ControllerParams
 from ..errors import ScenarioError
-from .convert import convert, set_config_fields
-from .schema import Scenario, typed_params
+from .schema import SCENARIO, Scenario, typed_params
+from .spec import convert
+from .writing import config_fields
 
 
 def parse_path(text: str) -> list[str | int]:
@@ -83,7 +83,7 @@ def _with_initial_errors(scenario: Scenario, errors: dict) -> Scenario:
     for i, e in errors.items():
         if i >= len(q0):
             raise ScenarioError(f"initial_error[{i}]: the scenario has {len(q0)} joints")
-        q0[i] = float(q_d0[i] - convert(e, float, f"initial_error[{i}]"))
+        q0[i] = float(q_d0[i] - _read(e, float, f"initial_error[{i}]"))
     return scenario.replace(q0=tuple(q0))
 
 
@@ -103,17 +103,18 @@ def _update(current, hint, items, where: str, n: int):
             raise ScenarioError(
                 f"override {path!r} replaces {where or 'the scenario'} that other overrides change"
             )
-        return convert(value, hint, where)
+        return _read(value, hint, where)
     if isinstance(current, ControllerParams):
         return _update_params(current, items, where, n)
     if dataclasses.is_dataclass(current):
         return _update_dataclass(current, items, where, n)
     if isinstance(current, SimulatorConfig):
-        config = copy.deepcopy(current)
+        config = current
         for key, rest in _groups(items).items():
             if rest[0][0]:
                 raise ScenarioError(f"override {rest[0][2]!r}: {where}.{key} has no fields")
-            set_config_fields(config, {key: rest[-1][1]}, where)
+            kept = {k: v for k, v in config_fields(config).items() if k != key}
+            config = _read({**kept, key: rest[-1][1]}, SimulatorConfig, where)  # read last
         return config
     if isinstance(current, tuple):
         return _update_tuple(current, hint, items, where, n)
@@ -205,6 +206,12 @@ def _update_params(
                 )
         changes[key] = value
     return params.with_overrides(changes)
+
+
+def _read(value, hint, where: str):
+    """`value` as the scenario's field type `hint`, read like a file's (config.spec, in the
+    scenario's style), or a ScenarioError naming `where`."""
+    return convert(value, hint, where, ScenarioError, SCENARIO)
 
 
 def _plain_value(value):

@@ -8,10 +8,10 @@ One typed schema, one way in, one way to change it:
   the command line, sweep axes, tuning and calibration use;
 - `to_toml(scenario)` writes a file that loads back to an equal scenario.
 
-The modules: the dataclasses (`config.schema`), plain data as their typed fields
-(`config.convert`), overrides (`config.overrides`), writing (`config.writing`); this one
-loads, and re-exports their public names. Scenario data in, Diagram out:
-`fara_drake.sim.diagram.build_diagram` composes it.
+The modules: the dataclasses and the style they are read in (`config.schema`), read by the
+typed loader every document shares (`config.spec`), overrides (`config.overrides`), writing
+(`config.writing`); this one loads, and re-exports their public names. Scenario data in,
+Diagram out: `fara_drake.sim.diagram.build_diagram` composes it.
 """
 
 from __future__ import annotations
@@ -25,20 +25,20 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from ..errors import InputError, ScenarioError
 from ..resources import scenarios_dir
-from .convert import build, check_magnitude
 from .documents import read_table_file
 from .overrides import apply_overrides, parse_path
 from .schema import (
     MAX_SAMPLES,
-    MAX_WHOLE,
     MIN_ACCURACY,
     PAPER_CASES,
+    SCENARIO,
     SEED_LIMIT,
     PerturbationSpec,
     Scenario,
     check_simulator_config,
     default_simulator_config,
 )
+from .spec import MAX_WHOLE, load
 from .writing import quote_key, to_dict, to_toml, toml_value
 
 __all__ = [
@@ -59,7 +59,6 @@ __all__ = [
     "toml_value",
     "apply_overrides",
     "parse_path",
-    "check_magnitude",
     "check_simulator_config",
     "default_simulator_config",
 ]
@@ -116,7 +115,7 @@ def from_dict(data: Mapping, source: str = "scenario") -> Scenario:
     base = data.pop("base", None)
     try:
         if base is None:
-            return build(Scenario, data, "")
+            return load(Scenario, data, "", ScenarioError, style=SCENARIO)
         if not isinstance(base, str) or base not in PAPER_CASES:
             raise ScenarioError(f"base = {base!r} must be one of {', '.join(PAPER_CASES)}")
         data.setdefault("v0", [])  # at rest, on the file's own joints
@@ -129,7 +128,7 @@ def _flatten(data: Mapping, cls, prefix: str = ""):
     """(path, value) pairs: a table of a spec field is entered, anything else is a value."""
     hints = typing.get_type_hints(cls)
     for key, value in data.items():
-        path = f"{prefix}{quote_key(key)}"
+        path = f"{prefix}{quote_key(str(key))}"
         hint = hints.get(key)
         if isinstance(value, Mapping) and hint is not None and dataclasses.is_dataclass(hint):
             yield from _flatten(value, hint, f"{path}.")
@@ -138,11 +137,11 @@ def _flatten(data: Mapping, cls, prefix: str = ""):
                 if not isinstance(table, Mapping):
                     raise ScenarioError(f"params.{method} = {table!r}: expected a table")
                 for name, x in table.items():
-                    yield f"params.{quote_key(method)}.{quote_key(name)}", x
+                    yield f"params.{quote_key(str(method))}.{quote_key(str(name))}", x
                 if not table:
-                    yield f"params.{quote_key(method)}", {}
+                    yield f"params.{quote_key(str(method))}", {}
         elif isinstance(value, Mapping) and hint is SimulatorConfig:
             for name, x in value.items():
-                yield f"{path}.{quote_key(name)}", x
+                yield f"{path}.{quote_key(str(name))}", x
         else:
             yield path, value

@@ -1,10 +1,12 @@
 """The scenario's schema: what one closed-loop experiment is (reference, initial state,
 forces, model error, timing, Drake's `SimulatorConfig`, controller parameters), each field
-checked in `__post_init__`, and the paper's two cases. Loaded by `config.scenario`, changed by
-`config.overrides`, written by `config.writing`."""
+checked in `__post_init__`, and the paper's two cases; SCENARIO, the style in which
+`config.spec` reads it. Loaded by `config.scenario`, changed by `config.overrides`, written by
+`config.writing`."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Mapping
@@ -21,14 +23,13 @@ from ..plant.limits import LimitSpec
 from ..plant.model import ArmSpec
 from ..plant.references import EXPONENTIAL_CASE, SINUSOIDAL_CASE, ReferenceSpec
 from ..plant.sensors import SensorSpec
+from .spec import Place, Refused, Style
 from .writing import config_fields, to_dict
 
 # Accuracy below this only makes error control take ever smaller steps (it would hang).
 MIN_ACCURACY = 1e-12
 # Drake's schemes without an error estimate: with them it ignores use_error_control.
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
-# Whole numbers in a scenario stay below this (Drake's integers are at most 64 bits).
-MAX_WHOLE = 2**63
 # The noise generator (Drake's RandomGenerator, an mt19937) keeps 32 bits of a seed: 0 and
 # 2^32 give the same noise, so a seed must be below this.
 SEED_LIMIT = 2**32
@@ -293,6 +294,43 @@ def typed_params(value, where: str) -> dict:
         else:
             raise ScenarioError(f"{where}.{name} = {table!r}: expected a table of parameters")
     return out
+
+
+def _read_simulator(raw, place: Place) -> SimulatorConfig:
+    """Drake's SimulatorConfig from a table: its fields (`SimulatorConfig.__fields__`, each
+    read as its type, in the table's order) over this project's defaults; a config is
+    copied."""
+    if isinstance(raw, SimulatorConfig):
+        return copy.deepcopy(raw)
+    if not isinstance(raw, Mapping):
+        raise Refused("expected a table")
+    known = {f.name: f.type for f in SimulatorConfig.__fields__}
+    config = default_simulator_config()
+    for key, value in raw.items():
+        if key not in known:
+            raise place.unknown(key, known)
+        setattr(config, key, place.child(key).convert(value, known[key]))
+    return config
+
+
+# How config.spec reads a scenario (its module docstring): the messages name the dotted path
+# (config.scenario adds the file), whole number fields take 2.0, missing fields are named
+# before any value is read, and Drake's SimulatorConfig and the table of ControllerParams
+# per method are read here.
+SCENARIO = Style(
+    unknown="unknown field {full!r} (known: {known})",
+    missing="missing field {where}",
+    checked=None,
+    a_list="expected a list",
+    root="scenario",
+    limit=None,
+    whole_floats=True,
+    data_order=True,
+    readers=(
+        (SimulatorConfig, _read_simulator),
+        (Mapping[str, ControllerParams], lambda raw, place: typed_params(raw, place.path)),
+    ),
+)
 
 
 PAPER_CASES = {

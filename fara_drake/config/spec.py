@@ -1,40 +1,42 @@
-"""Typed spec files: one loader for every table-shaped document besides the scenario (sweep,
-tune and calibrate specs, presets, calibrated models).
+"""Typed documents: one loader for every table-shaped file fara-drake reads (the scenario,
+sweep, tune and calibrate specs, presets, calibrated models) and every value an override sets.
 
-A spec's schema is a frozen dataclass whose fields are made with `entry`: each carries its
-default, its documentation (`doc`) and, where the type says too little, its rule (`rule`,
-the text shown when a value breaks it, and `test`, the check) or a conversion of its own
-(`parse`, for a field that takes several shapes). `load(cls, data, source, error)` builds
-the dataclass from plain data (a TOML or YAML table, `config.documents`), by its type hints:
+A schema is a frozen dataclass; a spec's fields are made with `entry` (default, `doc`, and
+where the type says too little a `rule` with its `test`, or a `parse` of its own).
+`load(cls, data, source, error)` builds it from plain data (a TOML or YAML table,
+`config.documents`) by its type hints, and `convert(raw, hint, where, error)` reads one
+value the same way (config.overrides):
 
-- `bool`, `int`, `float`, `str`: the value must be exactly that (a whole number field
-  refuses 2.0 and true; a number field refuses true, NaN and inf);
-- `tuple[X, ...]`: a list of X; `X | None`: X, or absent or null (None is the default);
-- a dataclass: a table, loaded the same way; `tuple[D, ...]` of a dataclass D: an array of
-  tables (`[[axis]]`), or one table where the field says `single=True` (`[fit]` or
-  `[[fit]]`);
-- `dict[str, X]`: a table of names to X (`dict` alone: to anything).
+- `bool`, `int`, `float`, `str`: exactly that (a number field refuses true, NaN and inf; a
+  whole number field refuses 2.0 unless the style takes it); a whole number beyond its
+  field (a C++ integer, a double) is refused by its digit count;
+- `tuple[X, ...]`: a list of X; `X | None`: X, or absent or null (the default None); a
+  union of several types (`float | tuple`): as it is, for `__post_init__` to check;
+- a dataclass: a table; `tuple[D, ...]`: an array of tables (`[[axis]]`), or one table
+  where the field says `single=True`; `dict[str, X]`: a table of names to X;
+- a type the style reads itself (`Style.readers`): the scenario's Drake SimulatorConfig and
+  its ControllerParams table per method (config.schema).
 
-Every refusal is one line naming the field's path from `source` (`spec.toml: fit[1].cases`),
-the value and the rule: an unknown key (with the keys the table knows), a missing required
-field, a value of the wrong type or outside its rule. Relations between fields are checked
-in the dataclass's `__post_init__` (raising InputError), and reported at the table's path.
-`markdown(cls)` writes a schema's documentation from the same fields (docs/specs.md).
-
-The scenario keeps its own converter (config.convert), built on the same idea: its fields
-include Drake's SimulatorConfig and one ControllerParams table per method, its whole
-number fields take 2.0, and its messages name the full dotted path ("unknown field
-'arm.foo'"), as tests/config/test_scenario.py and the bad-input table assert.
+Every refusal is one line naming the field's path, the value and the rule: an unknown key
+(with the keys the table knows), a missing required field, a value of the wrong type or
+outside its rule; relations between fields are checked in `__post_init__` (InputError).
+A `Style` holds the words of those lines and the few rules where families of documents
+differ. `SPEC`, the default, is the spec files': `spec.toml: fit[1].cases = 3: ...`, values
+cut at 200 characters, fields read in the schema's order. The scenario's
+(`config.schema.SCENARIO`) names the dotted path alone (`unknown field 'arm.foo' (known:
+...)`, `missing field arm.x`, as the bad-input table asserts; config.scenario adds the
+file), takes 2.0 in a whole number field, and checks for missing fields before it reads the
+data's in their order. `config.spec_markdown` writes docs/specs.md from a spec's fields.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 import types
 import typing
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
@@ -42,15 +44,20 @@ from ..errors import InputError
 __all__ = [
     "entry",
     "load",
+    "convert",
+    "Style",
+    "SPEC",
+    "Place",
     "Refused",
     "names",
     "is_number",
     "whole_at_least",
     "positive",
     "one_of",
-    "markdown",
     "resolved",
     "shown",
+    "plural",
+    "MAX_WHOLE",
 ]
 
 MISSING = dataclasses.MISSING
@@ -61,11 +68,99 @@ TYPE_RULES = {
     float: "expected a number",
     str: "expected a string",
 }
+# Whole numbers stay below this (Drake's integers are at most 64 bits).
+MAX_WHOLE = 2**63
 
 
 class Refused(InputError):
-    """Raised by a field's `parse` with the rule the value breaks (the loader adds the
-    field's path and the value)."""
+    """Raised by a field's `parse` or a style's reader with the rule the value breaks (the
+    loader adds the field's path and the value, or `shown` in its place)."""
+
+    def __init__(self, rule: str, shown: str | None = None):
+        super().__init__(rule)
+        self.shown = shown
+
+
+class _WrongType(Refused):
+    """A value of another type than its field's (a field's own `rule` replaces the text)."""
+
+
+@dataclass(frozen=True)
+class Style:
+    """How one family of documents words its refusals, and the rules where families differ
+    (module docstring). The templates' fields: `at` (the place: the source, then the
+    path), `key`, `full` (the path of an unknown key), `known`, `table` (" of [path]"),
+    `where` (a missing field's path), `hint`, `err`, `items`."""
+
+    unknown: str = "{at}: unknown field {key!r} (known{table}: {known})"
+    missing: str = "{at}: missing{hint}"
+    checked: str | None = "{at}: {err}"  # a __post_init__ refusal; None: raised as it is
+    a_list: str = "expected a list of {items}"
+    root: str = "the document"  # the place of the whole document when there is no source
+    limit: int | None = 200  # a value is shown cut at this many characters (None: whole)
+    whole_floats: bool = False  # a whole number field takes 2.0 (as 2)
+    data_order: bool = False  # missing fields first, then the data's in its order
+    readers: tuple = ()  # (type hint, read(raw, place) -> value) pairs
+
+    def reader(self, hint):
+        """The style's own reader of `hint`, or None."""
+        return next((read for kind, read in self.readers if kind == hint), None)
+
+
+SPEC = Style()
+
+
+@dataclass(frozen=True)
+class Place:
+    """Where a value is read: the document (`source`, possibly empty), the field's `path`
+    in it, the error raised and the style of its line."""
+
+    source: str
+    path: str
+    error: type
+    style: Style = SPEC
+
+    def at(self) -> str:
+        """The place as the lines name it."""
+        if self.source and self.path:
+            return f"{self.source}: {self.path}"
+        return self.source or self.path or self.style.root
+
+    def child(self, key) -> Place:
+        return dataclasses.replace(self, path=f"{self.path}.{key}" if self.path else str(key))
+
+    def item(self, index: int) -> Place:
+        return dataclasses.replace(self, path=f"{self.path}[{index}]")
+
+    def refused(self, raw, rule: str, value: str | None = None) -> InputError:
+        """The error of `raw` (shown as `value`, if given) breaking `rule` here."""
+        return self.error(f"{self.at()} = {value or shown(raw, self.style.limit)}: {rule}")
+
+    def unknown(self, key, known) -> InputError:
+        """The error of an unknown key of the table here."""
+        return self.error(
+            self.style.unknown.format(
+                at=self.at(),
+                key=str(key),
+                full=self.child(key).path,
+                known=", ".join(sorted(known)),
+                table=f" of [{self.path}]" if self.path else "",
+            )
+        )
+
+    def missing(self, hint: str | None) -> InputError:
+        """The error of a required field (here) left out."""
+        text = self.style.missing.format(
+            at=self.at(), where=self.path, hint=f"; {hint}" if hint else ""
+        )
+        return self.error(text)
+
+    def convert(self, raw, hint):
+        """`raw` as type `hint`, or the error naming this place."""
+        try:
+            return _convert(raw, hint, self)
+        except Refused as err:
+            raise self.refused(raw, str(err), err.shown) from None
 
 
 def entry(
@@ -90,118 +185,151 @@ def entry(
     return dataclasses.field(default=default, metadata=metadata)
 
 
-def shown(value, limit: int = 200) -> str:
-    """`value` as the messages show it: its repr, cut at `limit` characters."""
+def shown(value, limit: int | None = 200) -> str:
+    """`value` as the messages show it: its repr, cut at `limit` characters (None: whole)."""
     text = repr(value)
-    return text if len(text) <= limit else f"{text[:limit]}..."
+    return text if limit is None or len(text) <= limit else f"{text[:limit]}..."
 
 
-def load(cls, data, source: str, error, path: str = ""):
+def load(cls, data, source: str, error, path: str = "", style: Style = SPEC):
     """The dataclass `cls` built from the table `data` (module docstring); a refusal raises
-    `error` with one line naming `source`, the field's path, its value and the rule."""
-    at = f"{source}: {path}" if path else source
+    `error` with one line naming `source`, the field's path, its value and the rule, in
+    the words of `style`."""
+    return _table(cls, data, Place(source, path, error, style))
+
+
+def convert(raw, hint, where: str, error, style: Style = SPEC, source: str = ""):
+    """One value `raw` as type `hint`, by `load`'s rules; a refusal raises `error` naming
+    `where` (a field's path) in the words of `style`."""
+    return Place(source, where, error, style).convert(raw, hint)
+
+
+def _table(cls, data, place: Place):
+    """The dataclass `cls` from the table `data`, read at `place`."""
     if not isinstance(data, Mapping):
-        raise error(f"{at} = {shown(data)}: expected a table")
+        raise place.refused(data, "expected a table")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
-        table = f" of [{path}]" if path else ""
-        raise error(
-            f"{at}: unknown field {unknown[0]!r} (known{table}: {', '.join(sorted(fields))})"
-        )
+        raise place.unknown(unknown[0], fields)
     hints = typing.get_type_hints(cls)
+    order = list(fields)
+    if place.style.data_order:  # every missing field first (schema order), then the data's
+        order = [k for k in fields if k not in data] + list(data)
     values = {}
-    for name, f in fields.items():
-        where = f"{path}.{name}" if path else name
+    for name in order:
+        f = fields[name]
         if name in data:
-            values[name] = _field(f, hints[name], data[name], source, where, error)
+            values[name] = _field(f, hints[name], data[name], place.child(name))
         elif f.default is MISSING and f.default_factory is MISSING:
-            hint = f.metadata.get("hint")
-            raise error(f"{source}: {where}: missing" + (f"; {hint}" if hint else ""))
+            raise place.child(name).missing(f.metadata.get("hint"))
+    if place.style.checked is None:
+        return cls(**values)  # its __post_init__ raises InputError for a bad value
     try:
         return cls(**values)
     except InputError as err:
-        raise error(f"{at}: {err}") from None
+        raise place.error(place.style.checked.format(at=place.at(), err=err)) from None
 
 
-def _field(f, hint, raw, source: str, where: str, error):
-    """One field's value: parsed, converted to its type, and checked against its rule."""
+def _field(f, hint, raw, place: Place):
+    """One field's value: parsed, converted to its type, and checked against its rule (a
+    null left for a field whose default is None is the field left out)."""
     rule, test, parse = (f.metadata.get(k) for k in ("rule", "test", "parse"))
     try:
         if parse is not None:
             value = parse(raw)
         else:
-            value = _convert(raw, hint, source, where, error, f.metadata.get("single"))
-        if test is not None and not test(value):
+            value = _convert(raw, hint, place, f.metadata.get("single"))
+        if test is not None and not (value is None and f.default is None) and not test(value):
             raise Refused(rule or "breaks its rule")
-    except Refused as err:
-        raise error(f"{source}: {where} = {shown(raw)}: {err}") from None
     except _WrongType as err:
-        raise error(f"{source}: {where} = {shown(raw)}: {rule or err}") from None
+        raise place.refused(raw, rule or str(err), None if rule else err.shown) from None
+    except Refused as err:
+        raise place.refused(raw, str(err), err.shown) from None
     return value
 
 
-class _WrongType(Exception):
-    """A value of another type than its field's (the text says what was expected)."""
-
-
-def _convert(raw, hint, source, where, error, single=False):
+def _convert(raw, hint, place: Place, single=False):
     """`raw` as type `hint` (module docstring); nested tables name their own paths."""
+    read = place.style.reader(hint)
+    if read is not None:
+        return read(raw, place)
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
-        if raw is None and type(None) in args:  # YAML's null: the field left out
-            return None
         inner = [a for a in args if a is not type(None)]
-        return _convert(raw, inner[0], source, where, error, single)
+        if raw is None and len(inner) < len(args):  # YAML's null: the field left out
+            return None
+        if len(inner) > 1:  # several types: the dataclass's __post_init__ checks
+            return raw
+        return _convert(raw, inner[0], place, single)
     if dataclasses.is_dataclass(hint):
-        return load(hint, raw, source, error, where)
+        return raw if isinstance(raw, hint) else _table(hint, raw, place)
     if origin is tuple:
         inner = args[0]
         if single and isinstance(raw, Mapping):
-            return (load(inner, raw, source, error, where),)
-        if not isinstance(raw, list):
-            raise _WrongType(f"expected a list of {_plural(inner)}")
-        return tuple(_element(x, inner, source, f"{where}[{i}]", error) for i, x in enumerate(raw))
+            return (_table(inner, raw, place),)
+        if not isinstance(raw, (list, tuple)):
+            raise _WrongType(place.style.a_list.format(items=plural(inner)))
+        return tuple(place.item(i).convert(x, inner) for i, x in enumerate(raw))
     if origin is dict or hint is dict:
         if not isinstance(raw, Mapping):
             raise _WrongType("expected a table")
         inner = args[1] if args else None
         if inner is None or inner is typing.Any:
             return dict(raw)
-        return {k: _element(v, inner, source, f"{where}.{k}", error) for k, v in raw.items()}
-    return _scalar(raw, hint, where)
+        return {k: place.child(k).convert(v, inner) for k, v in raw.items()}
+    return _scalar(raw, hint, place)
 
 
-def _element(raw, hint, source, where, error):
-    """One element of a list or table, refused at its own path."""
-    try:
-        return _convert(raw, hint, source, where, error)
-    except _WrongType as err:
-        raise error(f"{source}: {where} = {shown(raw)}: {err}") from None
-
-
-def _scalar(raw, hint, where):
-    """A plain value of type `hint` (bool, int, float, str or Any), exactly."""
+def _scalar(raw, hint, place: Place):
+    """A plain value of type `hint` (bool, int, float, str or Any)."""
     if hint is typing.Any:
         return raw
-    if hint is float and _is_number(raw):
-        return float(raw)
-    if hint is int and isinstance(raw, int) and not isinstance(raw, bool):
-        return raw
+    if hint is int or hint is float:
+        return _number(raw, hint, place.style.whole_floats)
     if hint in (bool, str) and isinstance(raw, hint):
         return raw
-    if hint is float and isinstance(raw, (int, float)) and not isinstance(raw, bool):
-        raise _WrongType("must be finite")  # the scenario loader's words for nan and inf
     if hint in TYPE_RULES:
         raise _WrongType(TYPE_RULES[hint])
-    raise TypeError(f"{where}: a spec field of type {hint} is not supported")
+    raise TypeError(f"{place.path}: a field of type {hint} is not supported")
+
+
+def _number(raw, hint, whole_floats: bool):
+    """A number as `hint` (float, or int: exactly, or also as 2.0 if `whole_floats`)."""
+    loose = hint is float or whole_floats
+    if isinstance(raw, bool) or not isinstance(raw, (int, float) if loose else int):
+        raise _WrongType(TYPE_RULES[float if loose else int])
+    _check_magnitude(raw, hint)
+    if not math.isfinite(raw):
+        raise _WrongType("must be finite")
+    if hint is int and raw != int(raw):
+        raise _WrongType("expected a whole number")
+    value = hint(raw)
+    _check_magnitude(value, hint)  # 1e300 in a whole number field
+    return value
+
+
+def _check_magnitude(value, hint) -> None:
+    """A whole number beyond what its field holds (a float field: about 1.8e308; a whole
+    number field: a C++ integer, below MAX_WHOLE) is refused by its digit count, before
+    any conversion overflows."""
+    if not isinstance(value, int) or abs(value) < MAX_WHOLE:
+        return
+    digits = f"a {len(str(abs(value)))}-digit number"
+    if hint is int:
+        raise Refused(f"too large for a whole number field (at most {MAX_WHOLE - 1})", digits)
+    try:
+        float(value)
+    except OverflowError:
+        raise Refused("too large for a float (at most about 1.8e308)", digits) from None
 
 
 def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def _plural(hint) -> str:
+def plural(hint) -> str:
+    """What a list of `hint` holds, in the messages' words ("numbers", "tables")."""
     if dataclasses.is_dataclass(hint):
         return "tables"
     return {bool: "true or false", int: "whole numbers", float: "numbers", str: "strings"}.get(
@@ -262,99 +390,3 @@ def resolved(cls, table, source: str, **computed):
     if "name" in same and same["name"] is None:
         same["name"] = Path(source).stem
     return cls(**{**same, **computed})
-
-
-# ------------------------------------------------------------------------ documentation
-
-
-def markdown(cls, title: str) -> list[str]:
-    """The documentation of schema `cls`: its docstring, then one row per field (type,
-    default, rule, meaning); the tables nested in it follow as sections of their own."""
-    out = [f"## {title}", "", inspect.cleandoc(cls.__doc__ or ""), ""]
-    out += _rows(cls)
-    nested: dict = {}
-    _nested(cls, nested, "")
-    for table, paths in nested.items():
-        where = ", ".join(f"`{p}`" for p in paths)
-        out += [f"### {title}: {where}", "", inspect.cleandoc(table.__doc__ or ""), ""]
-        out += _rows(table)
-    return out
-
-
-def _rows(cls) -> list[str]:
-    out = ["| field | type | default | rule | meaning |", "|---|---|---|---|---|"]
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        kind = _type_text(hints[f.name], f.metadata.get("single"))
-        rule = f.metadata.get("rule") or ""
-        out.append(
-            f"| `{f.name}` | {kind} | {_default_text(f)} | {rule} | {f.metadata.get('doc', '')} |"
-        )
-    return out + [""]
-
-
-def _nested(cls, found: dict, prefix: str) -> None:
-    """Every table nested in `cls` -> the paths it appears at (in field order)."""
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        table = _table_of(hints[f.name])
-        if table is not None:
-            path = _nested_path(prefix + f.name, hints[f.name])
-            found.setdefault(table, []).append(path)
-            _nested(table, found, path + ".")
-
-
-def _nested_path(name: str, hint) -> str:
-    """A nested table's path as written: `axis` for [[axis]], `targets.CASE.METHOD`."""
-    depth = 0
-    while True:
-        origin, args = typing.get_origin(hint), typing.get_args(hint)
-        if origin in (typing.Union, types.UnionType):
-            hint = next(a for a in args if a is not type(None))
-        elif origin is dict:
-            depth, hint = depth + 1, args[1]
-        elif origin is tuple:
-            hint = args[0]
-        else:
-            break
-    return name + "".join(f".{k}" for k in ("CASE", "METHOD", "KEY")[:depth])
-
-
-def _table_of(hint):
-    """The dataclass a field's values are tables of, at any depth, or None."""
-    if dataclasses.is_dataclass(hint):
-        return hint
-    for arg in typing.get_args(hint):
-        found = _table_of(arg)
-        if found is not None:
-            return found
-    return None
-
-
-def _type_text(hint, single: bool = False) -> str:
-    """The field's type in TOML's words."""
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if origin in (typing.Union, types.UnionType):
-        return _type_text(next(a for a in args if a is not type(None)), single)
-    if origin is tuple and dataclasses.is_dataclass(args[0]):
-        return "table or array of tables" if single else "array of tables"
-    if origin is tuple:
-        return f"list of {_plural(args[0])}"
-    if origin is dict or hint is dict:
-        return "table"
-    return {bool: "true or false", int: "whole number", float: "number", str: "string"}.get(
-        hint, "any"
-    )
-
-
-def _default_text(f) -> str:
-    from .writing import toml_value
-
-    if f.default is MISSING and f.default_factory is MISSING:
-        return "required"
-    value = f.default if f.default is not MISSING else f.default_factory()
-    if value is None:
-        return "none"
-    if isinstance(value, dict):
-        return "`{}`" if not value else f"`{value!r}`"
-    return f"`{toml_value(list(value) if isinstance(value, tuple) else value)}`"

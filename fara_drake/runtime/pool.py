@@ -12,7 +12,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import InputError
-from .workers import WorkerCrash, _exitcode, init_worker, stop_pool
+from .workers import WorkerCrash, init_worker, stop_pool, worker_exit_status
 
 
 def process_pool(jobs: int, fork_if_alone: bool = False) -> ProcessPoolExecutor:
@@ -145,7 +145,7 @@ class Executor:
             try:
                 job.future = _finished(alone.submit(job.fn, job.arg))
             except BrokenProcessPool:
-                job.crash = WorkerCrash(_exitcode(alone))
+                job.crash = WorkerCrash(worker_exit_status(alone))
             stop_pool(alone)
             job.settled = True
             self._inflight.discard(job)

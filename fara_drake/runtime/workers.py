@@ -141,16 +141,24 @@ def pool_of(make_pool, jobs: int):
     pool.shutdown(wait=True)
 
 
-def _exitcode(pool) -> int | None:
-    """The exit status of the worker of a broken one-worker pool."""
-    for process in _processes(pool):
+def exit_status(processes, timeout: float, skip_zero: bool = False) -> int | None:
+    """The exit status of the first of `processes` that has one, each joined for up to
+    `timeout` s first (a dead one: only until it is reaped; one that cannot be joined is
+    passed over); a status of 0 is passed over too if `skip_zero`. None if none has one."""
+    for process in processes:
         try:
-            process.join(1.0)
+            process.join(timeout)
         except (AssertionError, ValueError):
             continue
-        if process.exitcode not in (None, 0):
+        if process.exitcode is not None and not (skip_zero and process.exitcode == 0):
             return process.exitcode
     return None
+
+
+def worker_exit_status(pool) -> int | None:
+    """The exit status of the worker of a broken one-worker pool (a worker that ended
+    cleanly, status 0, is not the one that broke it)."""
+    return exit_status(_processes(pool), 1.0, skip_zero=True)
 
 
 def _until_broken(pool, fn, queue: list, jobs: int, running: dict, suspects: list):
@@ -204,7 +212,7 @@ def isolated_map(fn, items, jobs: int, make_pool):
                 try:
                     result = pool.submit(fn, item).result()
                 except BrokenProcessPool:
-                    result = WorkerCrash(_exitcode(pool))
+                    result = WorkerCrash(worker_exit_status(pool))
                     stop_pool(pool)
                     pool = make_pool(1)
                 yield item, result

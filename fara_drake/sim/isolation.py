@@ -61,7 +61,7 @@ def call_isolated(fn, *args, controller: str | None = None):
     """fn(*args) in a process of its own (module docstring), with `controller` (a method
     name) loaded there first; raises ProcessDied."""
     from ..runtime.pool import process_pool
-    from ..runtime.workers import join_manager, stop_pool
+    from ..runtime.workers import exit_status, join_manager, stop_pool
 
     pool = process_pool(1, fork_if_alone=True)
     try:
@@ -71,20 +71,10 @@ def call_isolated(fn, *args, controller: str | None = None):
             return future.result()
         except BrokenProcessPool:
             join_manager(pool, 10.0)  # it reaps the dead worker; its status is then kept
-            raise ProcessDied(_exitcode(processes)) from None
+            # It has died: the join only waits for it to be reaped (a status of 0 counts).
+            raise ProcessDied(exit_status(processes, 10.0)) from None
     finally:
         stop_pool(pool)
-
-
-def _exitcode(processes) -> int | None:
-    for process in processes:
-        try:
-            process.join(10.0)  # it has died: this only waits for it to be reaped
-        except (AssertionError, ValueError):
-            continue
-        if process.exitcode is not None:
-            return process.exitcode
-    return None
 
 
 def died_error(died: ProcessDied, controller: str, user_controller: bool) -> Exception:

@@ -13,7 +13,8 @@ TDE_METHODS = ("A5", "A5R")
 SIGN_METHODS = {"A1": "eqs 45-46", "A2": "eqs 47-48", "A3": "eqs 49-51"}  # M0 sign(s)
 
 
-def _g(values) -> str:
+def as_3g(values) -> str:
+    """Numbers as the checks' lines show them: "1.5, 0.0123, 88" (3 significant digits)."""
     return ", ".join(f"{x:.3g}" for x in values)
 
 
@@ -64,8 +65,8 @@ def reaching(scenario, controller: str, params) -> list[str]:
     return [
         f"warning: {controller}'s reaching condition c M0 > rho ({SIGN_METHODS[controller]}) "
         f"misses on joint(s) "
-        f"{', '.join(str(i + 1) for i in short)}: c M0 = ({_g(held[short])}) against rho = "
-        f"({_g(rho[short])}) rad/s^2 along the reference, so {controller} is not expected to "
+        f"{', '.join(str(i + 1) for i in short)}: c M0 = ({as_3g(held[short])}) against rho = "
+        f"({as_3g(rho[short])}) rad/s^2 along the reference, so {controller} is not expected to "
         f"track (rho and A1's M0 and C0 sized to the arm: `fara-drake arm {scenario.arm.urdf} "
         f"--write-scenario FILE`)"
     ]
