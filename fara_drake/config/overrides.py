@@ -12,6 +12,8 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from ..controllers.params import ControllerParams
 from ..errors import ScenarioError
+from ..plant.forces import FrictionSpec
+from ..plant.model import ArmSpec
 from .schema import SCENARIO, Scenario, typed_params
 from .spec import convert
 from .writing import config_fields
@@ -113,8 +115,9 @@ def _update(current, hint, items, where: str, n: int):
         for key, rest in _groups(items).items():
             if rest[0][0]:
                 raise ScenarioError(f"override {rest[0][2]!r}: {where}.{key} has no fields")
+            # Read as a file's [simulator] table, the changed field after the others.
             kept = {k: v for k, v in config_fields(config).items() if k != key}
-            config = _read({**kept, key: rest[-1][1]}, SimulatorConfig, where)  # read last
+            config = _read({**kept, key: rest[-1][1]}, SimulatorConfig, where)
         return config
     if isinstance(current, tuple):
         return _update_tuple(current, hint, items, where, n)
@@ -144,12 +147,21 @@ def _update_dataclass(current, items, where: str, n: int):
                 f"{_join(where, key)!r} (known: {', '.join(sorted(names))})"
             )
         value = getattr(current, key)
-        if hasattr(current, "per_joint") and any(
-            keys and isinstance(keys[0], int) for keys, _, _ in rest
-        ):
-            value = current.per_joint(key)  # an element of a field that may be empty or one value
+        if any(keys and isinstance(keys[0], int) for keys, _, _ in rest):
+            value = _per_joint(current, key, value, n)
         changes[key] = _update(value, hints[key], rest, _join(where, key), n)
     return dataclasses.replace(current, **changes)  # __post_init__: InputError
+
+
+def _per_joint(spec, key: str, value, n: int):
+    """A field that may be left empty or be one value for every joint, as one value per
+    joint, so that one element can be overridden: ArmSpec's inertial fields (the URDF's
+    values where empty) and friction's viscous and coulomb terms; any other as it is."""
+    if isinstance(spec, ArmSpec):
+        return spec.per_joint(key)
+    if isinstance(spec, FrictionSpec) and key in ("viscous", "coulomb"):
+        return tuple(spec.per_joint(key, n).tolist())
+    return value
 
 
 def _update_tuple(current, hint, items, where: str, n: int):

@@ -149,3 +149,22 @@ def test_null_for_a_field_whose_default_is_none_is_the_field_left_out():
     assert refused(load, SweepFile, {"name": ""}, "s.yaml", InputError) == (
         "s.yaml: name = '': expected a non-empty string"
     )
+
+
+def test_one_joints_friction_is_overridden_by_its_element():
+    """friction.viscous[1] on the paper's 2 qdot (one value for all joints): the other joints
+    keep 2.0 (a TypeError, exit 4, before); a list of another length is named."""
+    base = PAPER_CASES["sinusoidal"]
+    assert apply_overrides(base, {"friction.viscous[1]": 3.0}).friction.viscous == (2.0, 3.0, 2.0)
+    assert apply_overrides(base, {"friction.coulomb[0]": 0.0}).friction.coulomb == (
+        0.0,
+        0.01,
+        0.01,
+    )
+    two = apply_overrides(base, {"friction.viscous": [1.0, 2.0]})
+    assert refused(apply_overrides, two, {"friction.viscous[0]": 3.0}) == (
+        "friction.viscous has 2 values; the arm has 3 joints (give 1 or 3)"
+    )
+    assert refused(apply_overrides, base, {"friction.coulomb_width[0]": 3.0}) == (
+        "override 'friction.coulomb_width[0]': friction.coulomb_width has no fields or elements"
+    )
