@@ -334,17 +334,17 @@ def test_a_hang_outside_python_is_stopped(tmp_path):
 
 
 def test_a_hanging_point_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
-    ctl = plugin(tmp_path, law=SPIN)
+    ctl = plugin(tmp_path, law=HANG)  # asleep, so that its wait costs no CPU
     spec = tmp_path / "s.toml"
     spec.write_text(
         f'base = "exponential"\nmethods = ["A1", {json.dumps(ctl)}]\n'
         f'duration = 1.6\n[[axis]]\nname = "disturbance.scale"\nvalues = [1.0]\n'
     )
     out = tmp_path / "out"
-    # A1's point takes 2 s alone, 10-15 s on a loaded machine; one job, so that the hanging
-    # point never shares its time.
+    # Two jobs: A1's point takes 2 s beside the hanging one, and 3-4 s when the suite runs on
+    # both cores, well inside the limit; the hanging point waits out the limit meanwhile.
     status, _, err, wall = cli(
-        "sweep", spec, "--out", out, "--jobs", "1", "--timeout", "20", timeout=180
+        "sweep", spec, "--out", out, "--jobs", "2", "--timeout", "10", timeout=180
     )
     assert status == 0, err
     rows = {
@@ -352,7 +352,7 @@ def test_a_hanging_point_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
         for r in (json.loads(p.read_text()) for p in (out / "points").glob("*.json"))
     }
     assert rows["A1"]["status"] == "ok", rows["A1"]["error"]
-    assert rows[ctl]["status"] == "error" and "timed out after 20 s" in rows[ctl]["error"]
+    assert rows[ctl]["status"] == "error" and "timed out after 10 s" in rows[ctl]["error"]
 
 
 def test_a_hanging_trial_is_a_failed_trial(tmp_path):

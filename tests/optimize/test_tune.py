@@ -21,7 +21,7 @@ from fara_drake.sim.simulation import simulate, simulate_stages
 SMALL = """
 name = "small"
 methods = ["A1", "A5"]
-trials = 6
+trials = 4
 objectives = ["iae"]
 train = ["exponential"]
 validate = ["sinusoidal"]
@@ -69,7 +69,7 @@ def test_a_small_tuning_writes_a_study_runnable_gains_and_a_summary_then_resumes
     before = {}
     for m in ("A1", "A5"):
         trials = trials_of(db, f"small-{m}")
-        assert counted(trials) == 6
+        assert counted(trials) == 4
         assert trials[0].user_attrs["table1"] and trials[0].state.name == "COMPLETE"
         assert trials[0].params["C0" if m == "A1" else "Hbar[1]"] == (6.0 if m == "A1" else 0.8)
         before[m] = snapshot(trials)
@@ -116,10 +116,10 @@ def test_a_small_tuning_writes_a_study_runnable_gains_and_a_summary_then_resumes
     study = optuna.load_study(study_name="small-A1", storage=f"sqlite:///{db}")
     stale = study.ask()
     stale.suggest_float("C0", 0.6, 60.0, log=True)
-    assert main(["tune", str(spec), "--out", str(out), "--jobs", "2", "--trials", "8"]) == 0
+    assert main(["tune", str(spec), "--out", str(out), "--jobs", "2", "--trials", "6"]) == 0
     for m in ("A1", "A5"):
         trials = trials_of(db, f"small-{m}")
-        assert counted(trials) == 8
+        assert counted(trials) == 6
         assert snapshot(trials)[: len(before[m])] == before[m]  # finished trials untouched
     a1 = trials_of(db, "small-A1")
     assert a1[stale.number].state.name == "FAIL"

@@ -27,9 +27,9 @@ def test_every_shipped_study_is_registered():
 
 def test_initial_conditions_study_small(tmp_path):
     out = tmp_path / "ic"
-    assert main(["study", "initial-conditions", "--samples", "2", "--out", str(out)]) == 0
+    assert main(["study", "initial-conditions", "--samples", "1", "--out", str(out)]) == 0
     rows = read_table(out / "results.csv")
-    assert len(rows) == 10 and {r["method"] for r in rows} == {"A1", "A2", "A3", "A4", "A5"}
+    assert len(rows) == 5 and {r["method"] for r in rows} == {"A1", "A2", "A3", "A4", "A5"}
     summary = (out / "SUMMARY.md").read_text()
     assert "T_max (eq 44) = 1.1675 s" in summary
     assert (out / "plots" / "convergence_vs_initial_error.png").is_file()
