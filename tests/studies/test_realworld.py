@@ -278,7 +278,11 @@ def test_saturated_a5_still_winds_up():
 
 
 def test_a5r_under_encoder_class_noise_chatters_less_than_a4_and_tracks_better():
-    scenario = case2(perturbations={"noise_q": 6e-6, "noise_v": 1e-3, "seed": 1})
+    # 6 s: the ratios A5R / A4 are those of the 15 s run (chattering 0.49-0.67 at 15 s,
+    # 0.50-0.67 at 6 s; RMSE 0.47-0.63 and 0.55-0.60); the full run is the realworld study's.
+    scenario = case2(perturbations={"noise_q": 6e-6, "noise_v": 1e-3, "seed": 1}).replace(
+        duration=6.0
+    )
     a4, a5r = (metrics.compute(simulate(scenario, m)) for m in ("A4", "A5R"))
     assert np.all(np.array(a5r.chattering) <= np.array(a4.chattering)), (
         a5r.chattering,
