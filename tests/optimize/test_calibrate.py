@@ -225,6 +225,30 @@ targets = "a test"
 """
 
 
+def test_a_calibrated_models_values_reach_reproduces_runs_folder_and_report(tmp_path):
+    """The pieces of `reproduce --model` on one run (the whole report: the slow test below,
+    21 s): the run is simulated on the model's values, the folder is named after the
+    model, and the report's model section names each value with its spread and status."""
+    from fara_drake.cli.main import build_parser
+    from fara_drake.cli.reproduce import reproduce_out
+    from fara_drake.reproduce import load_reproduce_model
+    from fara_drake.reproduce.report import model_section
+    from fara_drake.reproduce.runs import RunSpec, execute
+
+    (tmp_path / "mine.toml").write_text(MODEL)
+    model = load_reproduce_model(str(tmp_path / "mine.toml"))
+    run = execute(RunSpec("sinusoidal", "A5", "A5", duration=2.0, model=model), tmp_path)
+    applied = read_timeseries(tmp_path / "runs" / "sinusoidal-A5" / "timeseries.csv")
+    assert np.abs(applied["tau_applied3"]).max() == pytest.approx(100.0)  # the model ran
+    assert run.record["params"]["tde_torque"] == "applied"
+    args = build_parser().parse_args(["reproduce", "--model", str(tmp_path / "mine.toml")])
+    assert reproduce_out(args) == str(Path("results") / "paper-mine")
+    section = "\n".join(model_section(model))
+    assert "| `perturbations.torque_limit[2]` | 100 | [90, 110] | identified |" in section
+    assert "| `params.A5.tde_torque` | applied | fixed setting |" in section
+
+
+@pytest.mark.slow  # 21 s on 2 cores; the test above checks its pieces on one run
 def test_reproduce_on_a_calibrated_model_writes_its_own_report_naming_the_values(
     tmp_path, monkeypatch
 ):
