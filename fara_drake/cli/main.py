@@ -25,14 +25,18 @@ COMMANDS = {  # name: the function that runs it; each module also adds its parse
 
 # What a pool's worker imports before its first job: the fork server imports these once, so
 # each worker forked from it starts with Drake and fara-drake loaded (0.4-0.6 CPU-s saved
-# per worker; benchmarks/worker_start.py). The fork server is one per process, so setting
-# this is the program's to do, never the library's.
+# per worker; benchmarks/worker_start.py). Only for the commands that start pools of many
+# workers: `run`'s one isolated call gains nothing, and a preloading fork server is slower
+# to fork its first worker (a run timed out before then left the late worker's traceback
+# under its one-line message: 2 runs in 25 on a loaded machine, none without the preload).
+# The fork server is one per process, so setting this is the program's, never the library's.
 WORKER_MODULES = (
     "fara_drake.sim.simulation",
     "fara_drake.sim.isolation",
     "fara_drake.studies.sweep",
     "fara_drake.optimize.trials",
 )
+POOL_COMMANDS = ("reproduce", "sweep", "study", "tune", "calibrate")
 
 
 def preload_workers() -> None:
@@ -60,10 +64,11 @@ def main(argv=None) -> int:
     if os.getcwd() not in sys.path and "" not in sys.path:
         # As `python -m` does: `--controller mymodule:factory` finds modules here.
         sys.path.insert(0, os.getcwd())
-    preload_workers()
     return exit_status(_run_command, argv)
 
 
 def _run_command(argv) -> int:
     args = build_parser().parse_args(argv)
+    if args.command in POOL_COMMANDS:
+        preload_workers()
     return COMMANDS[args.command](args)

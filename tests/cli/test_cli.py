@@ -151,12 +151,12 @@ def test_console_script_is_installed(tmp_path):
 
 PRELOAD_PROBE = """
 import sys, threading, time
-from fara_drake.cli.main import preload_workers
+from fara_drake.cli.main import main
 from fara_drake.runtime.pool import process_pool
 from fara_drake.runtime.workers import stop_pool
 if __name__ == "__main__":
-    if sys.argv[1] == "preload":
-        preload_workers()
+    if sys.argv[1:]:  # a command refused once parsed: what it set up before stays
+        assert main(sys.argv[1:]) == 2
     threading.Thread(target=time.sleep, args=(30,), daemon=True).start()  # the fork server
     pool = process_pool(1)
     print(pool.submit(eval, "'fara_drake.optimize.trials' in __import__('sys').modules").result())
@@ -164,14 +164,28 @@ if __name__ == "__main__":
 """
 
 
-@pytest.mark.parametrize("mode, loaded", [("preload", "True"), ("plain", "False")])
-def test_the_command_lines_pool_workers_start_with_fara_drake_loaded(tmp_path, mode, loaded):
+@pytest.mark.parametrize(
+    "command, loaded",
+    [
+        (["sweep", "missing.toml"], "True"),
+        (["tune", "missing.toml"], "True"),
+        (["run", "--case", "missing.toml", "--controller", "A5"], "False"),  # one call
+        ([], "False"),
+    ],
+    ids=["sweep", "tune", "run", "no-command"],
+)
+def test_the_pool_commands_workers_start_with_fara_drake_loaded(tmp_path, command, loaded):
     """A worker that ran nothing of fara-drake's optimizer has it loaded only when its fork
-    server preloaded it (cli/main.preload_workers, called by main)."""
+    server preloaded it, which main does for the commands that start pools
+    (cli/main.preload_workers, POOL_COMMANDS)."""
     probe = tmp_path / "probe.py"
     probe.write_text(PRELOAD_PROBE)
     done = subprocess.run(
-        [sys.executable, str(probe), mode], capture_output=True, text=True, timeout=120
+        [sys.executable, str(probe), *command],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == [loaded]
