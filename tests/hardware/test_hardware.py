@@ -293,9 +293,12 @@ OVERLOADED = 20  # periods: a command held this long means the machine stalled a
 @pytest.mark.parametrize(
     "method, messages",
     [
-        ("A4", "iiwa"),
+        # Two in the suite, the proposed method and the robust one with the other message
+        # set; A4 and A5R on the iiwa's are marked slow (8 s each on 2 cores, both processes
+        # busy), and test_lockstep.py holds all four to the in-process run bit for bit.
+        pytest.param("A4", "iiwa", marks=pytest.mark.slow),
         ("A5", "iiwa"),  # an expected failure before the stamp fix (docs/hardware.md)
-        ("A5R", "iiwa"),
+        pytest.param("A5R", "iiwa", marks=pytest.mark.slow),
         ("A5R", "panda"),
     ],
 )

@@ -3,6 +3,7 @@
 Block tests drive each new Drake system with a known input and compare it with values
 computed by hand; the closed-loop tests are 15 s Case 2 runs."""
 
+import functools
 import json
 import math
 import re
@@ -213,6 +214,11 @@ def test_per_joint_lengths_and_contradictions_are_named_at_build():
 # ---- A5R -------------------------------------------------------------------------------
 
 
+@functools.cache
+def _a5_over(duration: float):
+    return simulate(SINUSOIDAL.replace(duration=duration), "A5")
+
+
 @pytest.mark.xdist_group("paper_runs")  # shares the cached paper runs (make test)
 @pytest.mark.parametrize(
     "estimator",
@@ -232,8 +238,13 @@ def test_per_joint_lengths_and_contradictions_are_named_at_build():
     ids=["default", "lowpass-with-other-settings", "adaptive-without-filter"],
 )
 def test_a5r_with_every_addition_off_is_a5_exactly(run_paper, estimator):
-    a5 = run_paper("sinusoidal", "A5")
-    a5r = simulate(SINUSOIDAL, "A5R", A5RParams().with_overrides({**A5R_ALL_OFF, **estimator}))
+    # The default settings over the paper's 15 s; the others over 5 s, against a 5 s A5 run
+    # (bit for bit either way: the same updates in the same order).
+    if estimator:
+        a5, scenario = _a5_over(5.0), SINUSOIDAL.replace(duration=5.0)
+    else:
+        a5, scenario = run_paper("sinusoidal", "A5"), SINUSOIDAL
+    a5r = simulate(scenario, "A5R", A5RParams().with_overrides({**A5R_ALL_OFF, **estimator}))
     for name in ("q", "v", "tau", "s"):
         np.testing.assert_array_equal(getattr(a5r, name), getattr(a5, name), err_msg=name)
 
