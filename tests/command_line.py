@@ -26,6 +26,7 @@ import logging
 import os
 import subprocess
 import sys
+from unittest import mock
 
 import fara_drake
 from fara_drake.cli.main import main
@@ -38,7 +39,7 @@ def run_command(*args, cwd=None, env=None) -> subprocess.CompletedProcess:
         if cwd is not None:
             stack.enter_context(contextlib.chdir(cwd))
         if env is not None:
-            stack.enter_context(_environment(env))
+            stack.enter_context(mock.patch.dict(os.environ, env, clear=True))
         stack.enter_context(_forgetting_imports())
         stack.enter_context(_warnings_to(err))
         stack.enter_context(contextlib.redirect_stdout(out))
@@ -53,18 +54,6 @@ def run_process(*args, cwd=None, env=None, timeout=900) -> subprocess.CompletedP
     return subprocess.run(
         command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
     )
-
-
-@contextlib.contextmanager
-def _environment(env: dict):
-    saved = dict(os.environ)
-    os.environ.clear()
-    os.environ.update(env)
-    try:
-        yield
-    finally:
-        os.environ.clear()
-        os.environ.update(saved)
 
 
 # Where installed modules live: they stay imported (importing numpy or Drake twice breaks).
@@ -94,7 +83,7 @@ def _forgetting_imports():
 @contextlib.contextmanager
 def _warnings_to(stream):
     root = logging.getLogger()
-    handlers, level = list(root.handlers), root.level
+    handlers = list(root.handlers)
     last_resort = logging.StreamHandler(stream)
     last_resort.setLevel(logging.WARNING)
     root.handlers[:] = [last_resort]
@@ -102,4 +91,3 @@ def _warnings_to(stream):
         yield
     finally:
         root.handlers[:] = handlers
-        root.setLevel(level)

@@ -324,10 +324,6 @@ def _check_magnitude(value, hint) -> None:
         raise Refused("too large for a float (at most about 1.8e308)", digits) from None
 
 
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
 def plural(hint) -> str:
     """What a list of `hint` holds, in the messages' words ("numbers", "tables")."""
     if dataclasses.is_dataclass(hint):
@@ -357,7 +353,7 @@ def names(distinct: bool = True) -> dict:
 
 def is_number(x) -> bool:
     """A finite int or float, not a bool."""
-    return _is_number(x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def whole_at_least(low: int) -> dict:
