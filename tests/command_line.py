@@ -10,7 +10,7 @@ once per process, and the lines `run` prints from its child (the TDE condition, 
 ..."), which in a process that runs threads (pytest's) go to the fork server's stdout.
 
 As a process of its own would:
-- it runs in `cwd`, with `env` as its environment;
+- it runs in `cwd` (the environment is the test's: monkeypatch.setenv);
 - Drake's warnings reach stderr as "message" lines (Python's last-resort handler, which a
   process of its own uses: pytest's handlers are set aside for the call);
 - a module it imports (a user's plugin) is forgotten after it, so a second command that
@@ -26,20 +26,17 @@ import logging
 import os
 import subprocess
 import sys
-from unittest import mock
 
 import fara_drake
 from fara_drake.cli.main import main
 
 
-def run_command(*args, cwd=None, env=None) -> subprocess.CompletedProcess:
+def run_command(*args, cwd=None) -> subprocess.CompletedProcess:
     """`fara-drake *args` as a CompletedProcess (module docstring)."""
     out, err = io.StringIO(), io.StringIO()
     with contextlib.ExitStack() as stack:
         if cwd is not None:
             stack.enter_context(contextlib.chdir(cwd))
-        if env is not None:
-            stack.enter_context(mock.patch.dict(os.environ, env, clear=True))
         stack.enter_context(_forgetting_imports())
         stack.enter_context(_warnings_to(err))
         stack.enter_context(contextlib.redirect_stdout(out))
@@ -48,12 +45,10 @@ def run_command(*args, cwd=None, env=None) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(["fara-drake", *args], code, out.getvalue(), err.getvalue())
 
 
-def run_process(*args, cwd=None, env=None, timeout=900) -> subprocess.CompletedProcess:
+def run_process(*args, cwd=None, timeout=900) -> subprocess.CompletedProcess:
     """`fara-drake *args` as the installed command, in a process of its own."""
     command = [os.path.join(os.path.dirname(sys.executable), "fara-drake"), *map(str, args)]
-    return subprocess.run(
-        command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
-    )
+    return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=timeout)
 
 
 # Where installed modules live: they stay imported (importing numpy or Drake twice breaks).
