@@ -31,6 +31,9 @@ from fara_drake.output.recording import (
 )
 from fara_drake.sim.simulation import simulate
 
+# The short run and the recording are made once per worker: keep their users on one.
+pytestmark = pytest.mark.xdist_group("recording")
+
 ROOT = Path(__file__).resolve().parents[2]
 SIX_JOINT_CASE = ROOT / "scenarios" / "fara_at2_6dof.toml"
 SIX_JOINT_URDF = ROOT / "models" / "fara_at2_6dof.urdf"

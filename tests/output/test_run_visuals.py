@@ -31,6 +31,9 @@ from fara_drake.sim.simulation import simulate
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_recording import CHANGED, find_chromium, screenshot  # noqa: E402
 
+# The bare arm and its recorded run are made once per worker: keep their users on one.
+pytestmark = pytest.mark.xdist_group("run_visuals")
+
 JOINTS = (
     ("j1", "base_link", "l1", "0 0 0.2", "0 0 1"),
     ("j2", "l1", "l2", "0 0 0.25", "0 1 0"),

@@ -27,6 +27,9 @@ from fara_drake.paper.fixed_time import (
     theorem1_rate,
 )
 
+# The settling runs are simulated once per worker: keep their users on one.
+pytestmark = pytest.mark.xdist_group("fixed_time")
+
 L1 = dict(q1=1.0, q2=1.0, w1=1.6, w2=0.6)
 T1 = dict(q=1.0, w=1.6, sigma=0.1, gamma=10.0)
 R0S = (0.5, 1.0, 5.0, 20.0, 100.0, -0.5, -5.0, -100.0)

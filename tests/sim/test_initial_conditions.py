@@ -13,6 +13,9 @@ from fara_drake.paper.fixed_time import a5_settling_bounds
 from fara_drake.sim import metrics
 from fara_drake.sim.simulation import simulate
 
+# Its 20 runs are simulated once per worker: keep their users on one.
+pytestmark = pytest.mark.xdist_group("initial_conditions")
+
 CASE = PAPER_CASES["sinusoidal"]
 T_MAX = a5_settling_bounds(A5Params(), 3).t_max  # 1.1675 s
 CORNERS = [np.array(c) for c in itertools.product((-1.5, 1.5), repeat=3)]
