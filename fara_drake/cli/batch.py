@@ -1,7 +1,7 @@
 """The one shape of the batch commands (sweep, study, tune, calibrate): the spec loaded and
 checked once with Drake's warnings held, the output folder checked (new, or made by this
-command: output/ownership.py), the cost checked against --yes, then the work, timed, and
-its last line."""
+command: output/ownership.py), the cost checked against --yes, a --scheduler reached,
+then the work, timed, and its last line."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from typing import Any
 
 from ..output.ownership import check_owned
 from ..output.results import check_output_dir, output_path
+from ..runtime.pool import check_scheduler
 from ..sim.preflight import Cost, check_cost
 from .inputs import drake_warnings_held, out_arg
 
@@ -38,6 +39,8 @@ def run_batch(args, command: str, folder: str, plan, work, last_line=None) -> in
         check_output_dir(out, "--out")
         check_owned(out, command)
         check_cost(planned.cost, planned.what, args.yes)
+        if getattr(args, "scheduler", None):
+            check_scheduler(args.scheduler)
     start = time.perf_counter()
     result = work(planned.spec, out, args.jobs or os.cpu_count())
     seconds = time.perf_counter() - start

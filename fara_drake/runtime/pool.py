@@ -12,6 +12,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import InputError
+from .scheduler_probe import not_a_scheduler
 from .workers import WorkerCrash, init_worker, stop_pool, worker_exit_status
 
 
@@ -41,11 +42,13 @@ CONNECT_TIMEOUT = 5.0  # s: how long to wait for a Dask scheduler to answer
 
 def connect(scheduler: str, error=InputError):
     """The one way to a Dask cluster: a client of `scheduler`, or `error` (InputError) in
-    one line within CONNECT_TIMEOUT seconds."""
+    one line: at once where nothing listens, within CONNECT_TIMEOUT seconds where no
+    scheduler answers (runtime.scheduler_probe), and Dask's own refusal after that."""
     try:
         from dask.distributed import Client
     except ImportError:
         raise error("--scheduler needs dask.distributed: pip install 'fara-drake[dask]'") from None
+    check_scheduler(scheduler, error)
     try:
         return Client(scheduler, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError, TypeError) as err:
@@ -54,6 +57,14 @@ def connect(scheduler: str, error=InputError):
             f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
             f"{CONNECT_TIMEOUT:g} s ({reason})"
         ) from None
+
+
+def check_scheduler(scheduler: str, error=InputError) -> None:
+    """`error` in one line unless a Dask scheduler may be at `scheduler`: nothing listens
+    there, or no handshake came within CONNECT_TIMEOUT (runtime.scheduler_probe)."""
+    absent = not_a_scheduler(scheduler, CONNECT_TIMEOUT)
+    if absent:
+        raise error(f"--scheduler {scheduler!r}: no Dask scheduler reached there ({absent})")
 
 
 class WorkerCrashed(RuntimeError):

@@ -900,29 +900,31 @@ def test_work_above_the_threshold_runs_with_yes(tmp_path, monkeypatch, capsys):
 # ----------------------------------------------------------------------------- faults
 
 
-def test_an_unreachable_scheduler_fails_within_seconds(tmp_path, capsys):
+@pytest.mark.parametrize("listening", [False, True], ids=["nothing-listens", "never-speaks"])
+def test_an_unreachable_scheduler_fails_within_seconds(tmp_path, capsys, monkeypatch, listening):
+    """A port where nothing listens, or one that takes the connection and never answers
+    (Dask alone would wait for its handshake forever), is refused in one line."""
     pytest.importorskip("dask.distributed")
+    from fara_drake.runtime import pool
+
+    monkeypatch.setattr(pool, "CONNECT_TIMEOUT", 1.0)
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    spec = tmp_path / "s.toml"
-    spec.write_text(SWEEP)
-    start = time.perf_counter()
-    assert (
-        main(
-            [
-                "sweep",
-                str(spec),
-                "--out",
-                str(tmp_path / "o"),
-                "--scheduler",
-                f"tcp://127.0.0.1:{port}",
-            ]
-        )
-        == 2
-    )
+        if listening:
+            s.listen()
+        else:
+            s.close()
+        spec = tmp_path / "s.toml"
+        spec.write_text(SWEEP)
+        start = time.perf_counter()
+        address = f"tcp://127.0.0.1:{port}"
+        args = ["sweep", str(spec), "--out", str(tmp_path / "o"), "--scheduler", address]
+        assert main(args) == 2
     err = capsys.readouterr().err
-    assert time.perf_counter() - start < 15 and err.count("\n") == 1 and "--scheduler" in err
+    why = "sent no Dask handshake within 1 s" if listening else "connection refused"
+    assert why in err and err.count("\n") == 1 and f"--scheduler {address!r}" in err
+    assert time.perf_counter() - start < 15 and not (tmp_path / "o").exists()
 
 
 CRASHY = textwrap.dedent(f"""

@@ -232,7 +232,10 @@ def test_an_unreachable_scheduler_is_refused_in_seconds_and_writes_nothing(tmp_p
     spec, out = tune_spec(tmp_path, ["A1"]), tmp_path / "out"
     status, _, err, wall = cli("tune", spec, "--out", out, "--scheduler", "tcp://127.0.0.1:1")
     assert status == 2 and one_line(err), err
-    assert "--scheduler 'tcp://127.0.0.1:1': no Dask scheduler reached there within 5 s" in err
+    assert (
+        "--scheduler 'tcp://127.0.0.1:1': no Dask scheduler reached there "
+        "(connection refused: nothing listens on 127.0.0.1:1)"
+    ) in err
     assert wall < 60 and not (out / "study.db").exists()  # before: exit 4 after 32 s
 
 
