@@ -344,10 +344,10 @@ def test_a_hanging_point_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
         f'duration = 1.6\n[[axis]]\nname = "disturbance.scale"\nvalues = [1.0]\n'
     )
     out = tmp_path / "out"
-    # Two jobs: A1's point takes 2 s beside the hanging one, and 3-4 s when the suite runs on
-    # both cores, well inside the limit; the hanging point waits out the limit meanwhile.
+    # Two jobs: A1's point takes about 1 s beside the hanging one, and 2 s when the suite
+    # runs on both cores, well inside the limit; the hanging point waits out the limit.
     status, _, err, wall = cli(
-        "sweep", spec, "--out", out, "--jobs", "2", "--timeout", "10", timeout=180
+        "sweep", spec, "--out", out, "--jobs", "2", "--timeout", "6", timeout=180
     )
     assert status == 0, err
     rows = {
@@ -355,7 +355,7 @@ def test_a_hanging_point_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
         for r in (json.loads(p.read_text()) for p in (out / "points").glob("*.json"))
     }
     assert rows["A1"]["status"] == "ok", rows["A1"]["error"]
-    assert rows[ctl]["status"] == "error" and "timed out after 10 s" in rows[ctl]["error"]
+    assert rows[ctl]["status"] == "error" and "timed out after 6 s" in rows[ctl]["error"]
 
 
 def test_a_hanging_trial_is_a_failed_trial(tmp_path):
