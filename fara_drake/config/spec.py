@@ -126,11 +126,13 @@ class Place:
             return f"{self.source}: {self.path}"
         return self.source or self.path or self.style.root
 
+    # Built directly: dataclasses.replace costs microseconds, once per list item read.
     def child(self, key) -> Place:
-        return dataclasses.replace(self, path=f"{self.path}.{key}" if self.path else str(key))
+        path = f"{self.path}.{key}" if self.path else str(key)
+        return Place(self.source, path, self.error, self.style)
 
     def item(self, index: int) -> Place:
-        return dataclasses.replace(self, path=f"{self.path}[{index}]")
+        return Place(self.source, f"{self.path}[{index}]", self.error, self.style)
 
     def refused(self, raw, rule: str, value: str | None = None) -> InputError:
         """The error of `raw` (shown as `value`, if given) breaking `rule` here."""
