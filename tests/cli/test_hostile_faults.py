@@ -145,7 +145,7 @@ def test_a_segfaulting_trial_is_a_failed_penalised_trial(tmp_path):
 
 
 def test_two_tunings_on_one_storage_the_second_is_refused_in_one_line(tmp_path, capsys):
-    ctl = plugin(tmp_path, factory="import time; time.sleep(4)")
+    ctl = plugin(tmp_path, factory="import time; time.sleep(1.5)")  # per build: trial, validation
     spec, out = tune_spec(tmp_path, [ctl], trials=1), tmp_path / "out"
     first = subprocess.Popen(
         [
