@@ -16,6 +16,7 @@ returns a Drake System with input ports `state` ([q; qdot]) and `reference`
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import sys
@@ -42,13 +43,15 @@ ENTRY_POINT_GROUP = "fara_drake.controllers"
 @dataclass(frozen=True)
 class Method:
     """A named controller. `build(*, params, num_joints, period, nominal, scenario)` returns
-    the System; `nominal` is None for a method that is not `model_based`."""
+    the System; `nominal` is None for a method that is not `model_based`. `code_digest`:
+    a user's controller's code identity (`code_digest`); empty for the built-ins."""
 
     name: str
     title: str
     params: type | None
     build: Callable
     model_based: bool = True
+    code_digest: str = ""
 
 
 def _model_based(cls):
@@ -103,9 +106,28 @@ def get_method(name: str) -> Method:
     return _plugin(name)
 
 
+def code_digest(name: str) -> str:
+    """The identity of method `name`'s code, so a sweep point or a tuning study made with
+    one version of a user's controller is never resumed with another: a digest of the
+    bytes of the file its factory was loaded from (`file.py:factory`; for
+    `package.module:factory` and an entry point, that module's source file, if it has
+    one). Empty for the built-in methods, which are this package's code. Only that one
+    file is hashed: a module it imports is not."""
+    return get_method(name).code_digest
+
+
+def _source_digest(module) -> str:
+    """The digest of `module`'s source file; empty for a module without one (a compiled
+    or namespace module)."""
+    file = getattr(module, "__file__", None)
+    if not (isinstance(file, str) and file.endswith(".py") and Path(file).is_file()):
+        return ""
+    return hashlib.sha256(Path(file).read_bytes()).hexdigest()[:16]
+
+
 @cache
 def _plugin(name: str) -> Method:
-    factory = _entry_point(name) if ":" not in name else _import_factory(name)
+    factory, module = _entry_point(name) if ":" not in name else _import_factory(name)
     if not callable(factory):
         raise InputError(f"controller = {name!r}: {factory!r} is not callable")
     params = getattr(factory, "params", None)
@@ -117,7 +139,8 @@ def _plugin(name: str) -> Method:
             f"ControllerParams subclass, not {params!r}"
         )
     title = (factory.__doc__ or name).strip().splitlines()[0]
-    return Method(name, title, params, _plugin_build(name, factory, params is not None))
+    build = _plugin_build(name, factory, params is not None)
+    return Method(name, title, params, build, code_digest=_source_digest(module))
 
 
 def _entry_point(name: str):
@@ -128,7 +151,8 @@ def _entry_point(name: str):
             f"or module.path:factory"
         )
     try:
-        return found[0].load()
+        factory = found[0].load()
+        return factory, sys.modules.get(found[0].module)
     except SystemExit as err:
         raise ControllerExit(name, exit_call(err), "its module was imported") from None
     except Exception as err:  # a broken plugin package: say which
@@ -160,7 +184,7 @@ def _import_factory(name: str):
             factory = getattr(factory, part)
     except AttributeError:
         raise InputError(f"controller = {name!r}: {module_name!r} has no {attribute!r}") from None
-    return factory
+    return factory, module
 
 
 def _load_file(path: str):
@@ -268,6 +292,7 @@ __all__ = [
     "ParameterError",
     "Method",
     "available",
+    "code_digest",
     "get_method",
     "make_controller",
     "check_ports",

@@ -34,6 +34,16 @@ def scenario_digest(scenario) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def code_fingerprint(methods) -> dict:
+    """`{"code": {method: digest}}` for the user's controllers among `methods`
+    (controllers.code_digest), so a study resumed after a controller file was edited is
+    refused; empty when all are built-in (a built-in study's fingerprint is unchanged)."""
+    from ..controllers import code_digest
+
+    code = {m: d for m in methods if (d := code_digest(m))}
+    return {"code": code} if code else {}
+
+
 def scenarios(value, folder: Path, duration, where, sources: dict, error, required=False):
     """Paper cases or scenario TOMLs (relative to `folder`), with `duration` applied;
     `sources` gets scenario name -> case name or absolute path."""

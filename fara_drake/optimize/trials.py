@@ -124,11 +124,19 @@ def _check_fingerprint(study, shown: str, fingerprint: dict, error) -> None:
         changed = sorted(
             k for k in set(fingerprint) | set(stored) if stored.get(k) != fingerprint.get(k)
         )
+        said = [_changed_code(stored, fingerprint) if k == "code" else k for k in changed]
         raise error(
             f"study {study.study_name!r} in {shown} was made from a different spec "
-            f"({', '.join(changed)} changed); only trials may change on resume: "
+            f"({', '.join(said)} changed); only trials may change on resume: "
             f"use another --out, --storage or name"
         )
+
+
+def _changed_code(stored: dict, fingerprint: dict) -> str:
+    """`the file of METHOD`, for each user's controller whose code digest differs."""
+    old, new = stored.get("code") or {}, fingerprint.get("code") or {}
+    methods = sorted(m for m in set(old) | set(new) if old.get(m) != new.get(m))
+    return ", ".join(f"the file of {m}" for m in methods)
 
 
 def _requeue_interrupted(study, trials, attrs: dict) -> None:

@@ -124,14 +124,16 @@ def run_sweep(
         )
     claim(out_dir, "sweep")
     remove_leftovers(out_dir / "points")
+    finished = len(todo_all) - len(todo)  # this spec's points only, not a changed spec's
     for row in _execute(spec.base, todo, jobs, scheduler, timeout):
         atomic_write_text(
             out_dir / "points" / f"{row['id']}.json", json.dumps(row) + "\n", clean=False
         )
         done[row["id"]] = row
+        finished += 1
         if progress:
             progress(
-                f"  [{len(done)}/{len(todo_all)}] {row['method']} "
+                f"  [{finished}/{len(todo_all)}] {row['method']} "
                 + ", ".join(f"{k}={_short(v)}" for k, v in by_id[row["id"]].values)
                 + f": {row['status']} ({row['wall']:.2f} s)"
             )

@@ -18,7 +18,7 @@ from ..config.documents import read_table_file
 from ..config.presets import with_preset
 from ..config.scenario import PAPER_CASES, Scenario, apply_overrides, load_scenario, to_dict
 from ..config.spec import Refused, entry, is_number, load, resolved, whole_at_least
-from ..controllers import PAPER_METHODS, get_method
+from ..controllers import PAPER_METHODS, code_digest, get_method
 from ..errors import InputError, ParameterError, SweepError
 from .axes import check_distinct
 
@@ -116,18 +116,23 @@ class SweepSpec:
 
 @dataclass(frozen=True)
 class Point:
-    """One run of a sweep: a method and a value per axis, on a base scenario (whose
-    digest is part of the id, so a changed base is never resumed from old results)."""
+    """One run of a sweep: a method and a value per axis, on a base scenario. The base's
+    digest and that of a user's controller file (controllers.code_digest; none for a
+    built-in method) are part of the id, so a changed base or an edited controller is
+    never resumed from old results."""
 
     index: int
     method: str
     values: tuple = field(default_factory=tuple)  # ((axis name, value), ...)
     base_digest: str = ""
+    code_digest: str = ""
 
     @property
     def id(self) -> str:
-        text = json.dumps([self.base_digest, self.method, [[k, v] for k, v in self.values]])
-        return hashlib.sha1(text.encode()).hexdigest()[:12]
+        key = [self.base_digest, self.method, [[k, v] for k, v in self.values]]
+        if self.code_digest:  # a built-in's id is as it was before plugins were hashed
+            key.append(self.code_digest)
+        return hashlib.sha1(json.dumps(key).encode()).hexdigest()[:12]
 
 
 def _digest(base: Scenario) -> str:
@@ -315,12 +320,13 @@ def points(spec: SweepSpec) -> list[Point]:
     ]
     out, digest = [], _digest(spec.base)
     for method in spec.methods:
+        code = code_digest(method)
         for combo in combos:
             for draw in draws:
                 values = tuple(zip([a.name for a in grid], combo)) + tuple(
                     zip([a.name for a in rand], draw)
                 )
-                out.append(Point(len(out), method, values, digest))
+                out.append(Point(len(out), method, values, digest, code))
     ids = [p.id for p in out]
     if len(set(ids)) != len(ids):
         raise SweepError(

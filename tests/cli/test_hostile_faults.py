@@ -126,6 +126,23 @@ def test_a_resume_with_another_seed_or_train_content_is_refused_naming_it(tmp_pa
         _MethodState.open(load_spec(spec), "A1", storage)
 
 
+def test_a_resume_after_the_controller_file_was_edited_is_refused_naming_it(tmp_path):
+    """Issue 18: a tune resumed after its plugin's file was edited mixed two laws in one
+    study; the file's digest is in the study's fingerprint (spec_checks.code_fingerprint)."""
+    from fara_drake.optimize.tune.run import _MethodState, default_storage, load_spec
+
+    ctl = plugin(tmp_path)
+    spec = tune_spec(tmp_path, [ctl], extra='train = ["exponential"]\n')
+    storage = default_storage(tmp_path / "out")
+    (tmp_path / "out").mkdir()
+    _MethodState.open(load_spec(spec), ctl, storage)  # the study, with the file's digest
+    path = Path(ctl.rpartition(":")[0])
+    path.write_text(path.read_text().replace("-10.0 * x[n:]", "-20.0 * x[n:]"))
+    status, _, err, _ = cli("tune", spec, "--out", tmp_path / "out", "--jobs", "1", timeout=60)
+    assert status == 2 and one_line(err), (status, err)
+    assert f"(the file of {ctl} changed)" in err, err
+
+
 # --- faults --------------------------------------------------------------------------------
 
 

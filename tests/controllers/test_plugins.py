@@ -192,3 +192,16 @@ def test_a_bug_in_a_control_law_is_neither_divergence_nor_bad_input(tmp_path, ca
     assert "failed at t = 0.0000 s with ValueError" in err and "not a divergence" in err
     assert err.count("\n") == 1
     sys.modules.pop("fara_drake_user_buggy", None)
+
+
+def test_code_digest_is_the_plugin_files_content_and_empty_for_the_built_ins(monkeypatch):
+    import hashlib
+
+    from fara_drake.controllers import METHODS, code_digest
+
+    monkeypatch.syspath_prepend(str(EXAMPLE.parent.parent))
+    expected = hashlib.sha256(EXAMPLE.read_bytes()).hexdigest()[:16]
+    assert code_digest(FILE_NAME) == expected
+    assert code_digest("examples.pd_gravity:make_controller") == expected
+    assert {code_digest(m) for m in METHODS} == {""}
+    assert code_digest("json:dumps") != expected and len(code_digest("json:dumps")) == 16

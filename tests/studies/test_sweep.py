@@ -165,4 +165,48 @@ def test_a_changed_base_scenario_is_not_resumed_from_old_points(tmp_path, capsys
     assert main(["sweep", str(write_spec(tmp_path, one_point)), "--out", out]) == 0
     longer = one_point.replace("duration = 1.6", "duration = 1.8")
     assert main(["sweep", str(write_spec(tmp_path, longer)), "--out", out]) == 0
-    assert "1 points, 0 already done, 1 to run" in capsys.readouterr().out
+    said = capsys.readouterr()
+    said = said.out + said.err
+    assert "1 points, 0 already done, 1 to run" in said
+    # the counter counts this spec's points, not the old spec's left in points/
+    assert "[1/1] A5" in said and "[2/1]" not in said and "ETA -" not in said, said
+
+
+PD_GAIN = """
+import sys
+sys.path.insert(0, {repo!r})
+from examples.pd_gravity import PDGravity, PDGravityParams
+KP = {kp}
+def make(*, num_joints, period, nominal):
+    return PDGravity(PDGravityParams(kp=KP, kd=40.0), nominal, period)
+"""
+
+
+def test_an_edited_controller_file_is_not_resumed_from_old_points(tmp_path):
+    """Issue 18: a sweep resumed after its plugin's file was edited kept the old code's
+    `ok` row; the file's digest is part of each point's id, so the point runs again (kp
+    400 is stable, kp 4000 diverges at t = 0.0110 s) and results.csv holds only the new.
+    The first sweep runs here, the second in a new process (this one keeps the module it
+    loaded, as any process does)."""
+    repo, ctl, out = str(Path(__file__).resolve().parents[2]), tmp_path / "pd.py", tmp_path / "o"
+    spec = write_spec(
+        tmp_path,
+        f'methods = ["{ctl}:make"]\nduration = 1.6\n'
+        '[[axis]]\nname = "perturbations.noise_q"\nvalues = [0.0]\n',
+    )
+    ctl.write_text(PD_GAIN.format(repo=repo, kp=400.0))
+    assert main(["sweep", str(spec), "--out", str(out), "--jobs", "1"]) == 0
+    assert [r["status"] for r in read_table(out / "results.csv")] == ["ok"]
+    ctl.write_text(PD_GAIN.format(repo=repo, kp=4000.0))
+    done = subprocess.run(
+        [sys.executable, "-m", "fara_drake.cli", "sweep", str(spec), "--out", str(out)]
+        + ["--jobs", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "1 points, 0 already done, 1 to run" in done.stdout + done.stderr
+    rows = read_table(out / "results.csv")
+    assert [r["status"] for r in rows] == ["diverged"], rows
+    assert "t = 0.0110 s" in rows[0]["error"], rows[0]["error"]

@@ -237,10 +237,12 @@ class CalibrateSpec:
 
     def fingerprint(self) -> dict:
         """What a resumed study must share with the spec (the budget may change); the
-        cases also by content, and the sampler's seed (tune.TuneSpec.fingerprint)."""
-        from ..spec_checks import scenario_digest
+        cases also by content, a user's controller by its file's, and the sampler's seed
+        (tune.TuneSpec.fingerprint)."""
+        from ..spec_checks import code_fingerprint, scenario_digest
 
         return {
+            **code_fingerprint(self.methods(self.fit)),
             "seed": self.seed,
             "cases_content": {k: scenario_digest(self.scenarios[k]) for k in self.cases(self.fit)},
             "unknowns": [[u.path, u.low, u.high, u.log] for u in self.unknowns],

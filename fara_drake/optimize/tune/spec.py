@@ -24,7 +24,7 @@ from ...config.spec import (
 from ...controllers import PAPER_METHODS, get_method
 from ...errors import InputError
 from ...sim import metrics as metrics_lib
-from ..spec_checks import CASES_RULE, read_spec, scenario_digest, scenarios
+from ..spec_checks import CASES_RULE, code_fingerprint, read_spec, scenario_digest, scenarios
 from .space import TuneError, build_space
 
 OBJECTIVES = ("rmse", "iae", "chattering", "convergence_time", "max_abs_torque")
@@ -207,12 +207,14 @@ class TuneSpec:
     def fingerprint(self) -> dict:
         """What a resumed study must share with the spec (the budget may change): every
         field that changes what a trial is, with the train scenarios by content (a file
-        edited between two runs is another scenario) and the sampler's seed."""
+        edited between two runs is another scenario), a user's controller by its file's
+        content (spec_checks.code_fingerprint) and the sampler's seed."""
         extra = {
             k: v
             for k, v in (("preset", self.preset), ("torque_constraint", self.torque_constraint))
             if v
         }
+        extra.update(code_fingerprint(self.methods))
         return json.loads(
             json.dumps(
                 {
