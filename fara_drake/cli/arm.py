@@ -4,6 +4,7 @@ library computes."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 
@@ -55,6 +56,7 @@ def cmd_arm(args) -> int:
     arm = ArmSpec(urdf=model, base_link=args.base_link, packages=packages, hold=tuple(args.hold))
     if args.write_scenario:
         check_output_dir(Path(args.write_scenario).resolve().parent, "--write-scenario")
+        check_scenario_target(args.write_scenario)
     report = inspect_arm(arm)
     for line in report_lines(report):
         print(line)
@@ -72,6 +74,29 @@ def cmd_arm(args) -> int:
         atomic_write_text(args.write_scenario, text)
         print(f"wrote {args.write_scenario}")
     return 0
+
+
+def check_scenario_target(path: str) -> None:
+    """`--write-scenario FILE` replaces only a file that `arm` wrote (its first line starts
+    with `WRITTEN_BY`); a folder, any other file or one it cannot read is refused (UsageError)
+    before any work. No flag forces it: the user removes the file or chooses another path."""
+    from ..config.arm_scenario import WRITTEN_BY
+    from ..errors import UsageError
+
+    file, show = Path(path), f"--write-scenario {path!r}"
+    if file.is_dir():
+        raise UsageError(f"{show}: is a folder; give the path of a .toml file to write")
+    if not file.exists():
+        return
+    first = b""
+    if file.is_file():  # never opens a FIFO or a device
+        with contextlib.suppress(OSError), file.open("rb") as stream:
+            first = stream.read(len(WRITTEN_BY.encode()))
+    if not first.startswith(WRITTEN_BY.encode()):
+        raise UsageError(
+            f"{show}: an existing file that `fara-drake arm` did not write (its first line "
+            f"does not start with {WRITTEN_BY.strip()!r}); remove it or choose another path"
+        )
 
 
 def report_lines(report) -> list[str]:
@@ -132,4 +157,4 @@ def a1_lines(built) -> list[str]:
 
 
 def _n(x: float) -> str:
-    return f"{x:.3g}" if math.isfinite(x) else "inf"
+    return f"{x:.3g}" if math.isfinite(x) else ("-inf" if x < 0 else "inf")

@@ -45,6 +45,8 @@ LIMIT_MARGIN = 0.1
 MIN_AMPLITUDE = 0.01
 DURATION = 5.0
 DISTURBANCE_SHAPE = (2.0, 1.0)
+# The written file's first line starts so; `arm` replaces only a file that does.
+WRITTEN_BY = "# Written by `fara-drake arm "
 VISCOUS_RATE, COULOMB_RATE = 2.0, 0.01
 
 
@@ -199,7 +201,7 @@ def _toml_lines(s: ArmScenario) -> list[str]:
     sc, joints, d = s.scenario, s.report.joints, s.design
     effort = [j.effort for j in joints]
     lines = [
-        f"# Written by `fara-drake arm {s.report.source}`",
+        f"{WRITTEN_BY}{s.report.source}`",
         "# (fara_drake/config/arm_scenario.py).",
         f'name = "{_name(s.report.source)}"',
         f"duration = {DURATION}",

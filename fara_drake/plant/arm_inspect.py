@@ -54,17 +54,18 @@ class ArmReport:
 
 
 def build_plant(arm):
-    """The arm's plant (finalized), refusing joints it cannot drive, but not requiring
-    full actuation (the report says whether it is)."""
+    """The arm's plant (finalized), refusing joints it cannot drive and a model with no
+    moving joint, but not requiring full actuation (the report says whether it is)."""
     from pydrake.multibody.plant import MultibodyPlant
 
     from .loading import check_joints
-    from .model import add_arm
+    from .model import add_arm, check_moving_joints
 
     plant = MultibodyPlant(0.0)
     add_arm(plant, arm)
     plant.Finalize()
     check_joints(plant, arm)
+    check_moving_joints(plant, arm)
     return plant
 
 

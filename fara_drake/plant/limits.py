@@ -77,7 +77,12 @@ class JointLimits:
         )
 
     def range_text(self, i: int) -> str:
-        return f"[{self.lower[i]:.2f}, {self.upper[i]:.2f}]"
+        return range_text(self.lower[i], self.upper[i])
+
+
+def range_text(lower: float, upper: float) -> str:
+    """A joint's range as the refusals name it: `[-2.90, 2.90]` (rad)."""
+    return f"[{lower:.2f}, {upper:.2f}]"
 
 
 def excursions(q: np.ndarray, v: np.ndarray, limits: JointLimits) -> dict:

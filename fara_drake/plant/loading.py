@@ -23,7 +23,7 @@
 - Held joints (`[arm] hold = ["NAME=ANGLE", ...]`, a URDF's revolute or continuous joints):
   each is made a fixed joint at that angle (rad, 0 if omitted) in a copy of the text, its
   transmission removed, so the methods control the rest: an ideal brake, the link's
-  inertia carried by the joint before it.
+  inertia carried by the joint before it (plant/holding.py).
 - Joints fara-drake cannot drive are refused in one line naming the joint and why
   (`check_joints`): floating, planar, ball and universal joints, prismatic joints (the
   methods, metrics and guards are in rad) and URDF `<mimic>` joints. Continuous joints are
@@ -40,6 +40,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 
 from ..errors import ScenarioError
 from ..resources import models_dir, package_map
+from .holding import hold_joints
 
 _WARNED: set = set()  # (file, packages) already reported in this process
 _ELEMENT = re.compile(r"<(visual|collision)\b[^>]*?(?<!/)>.*?</\1\s*>", re.DOTALL)
@@ -311,77 +312,3 @@ def check_joints(plant, arm) -> None:
         raise ScenarioError(
             f"arm.urdf = {arm.urdf!r}: joint {joint.name()!r} is a {kind} joint; {why}"
         )
-
-
-_JOINT_TAG = r"<joint\b(?=[^>]*\btype\s*=)[^>]*?\bname\s*=\s*[\"']{}[\"'][^>]*>.*?</joint\s*>"
-_TRANSMISSION = (
-    r"<transmission\b[^>]*>(?:(?!</transmission>).)*?<joint\b[^>]*?name\s*=\s*"
-    r"[\"']{}[\"'].*?</transmission\s*>"
-)
-
-
-def hold_entries(entries) -> list[tuple[str, float]]:
-    """[arm] hold as (joint, angle) pairs; a bad entry is a ScenarioError naming it."""
-    out = []
-    for i, entry in enumerate(entries):
-        name, sep, angle = str(entry).partition("=")
-        try:
-            value = float(angle) if sep else 0.0
-        except ValueError:
-            value = float("nan")
-        if not name.strip() or not value == value or abs(value) == float("inf"):
-            raise ScenarioError(
-                f"arm.hold[{i}] = {entry!r}: expected JOINT or JOINT=ANGLE (rad, finite)"
-            )
-        out.append((name.strip(), value))
-    return out
-
-
-def hold_joints(text: str, arm) -> str:
-    """The URDF text with each held joint fixed at its angle and its transmission gone."""
-    for name, angle in hold_entries(arm.hold):
-        match = re.search(_JOINT_TAG.format(re.escape(name)), text, re.DOTALL)
-        if match is None:
-            raise ScenarioError(f"arm.hold: {arm.urdf!r} has no joint {name!r}")
-        text = (
-            text[: match.start()] + _fixed(match.group(0), name, angle, arm) + text[match.end() :]
-        )
-        text = re.sub(_TRANSMISSION.format(re.escape(name)), "", text, flags=re.DOTALL)
-    return text
-
-
-def _fixed(block: str, name: str, angle: float, arm) -> str:
-    import numpy as np
-    from pydrake.common.eigen_geometry import AngleAxis
-    from pydrake.math import RollPitchYaw, RotationMatrix
-
-    kind = _attribute(block, "joint", "type")
-    if kind not in ("revolute", "continuous"):
-        raise ScenarioError(
-            f"arm.hold: joint {name!r} is {kind}; only revolute and continuous joints can be held"
-        )
-    xyz = _numbers(_attribute(block, "origin", "xyz"), 3)
-    rpy = _numbers(_attribute(block, "origin", "rpy"), 3)
-    axis = np.array(_numbers(_attribute(block, "axis", "xyz") or "1 0 0", 3))
-    turn = RotationMatrix(AngleAxis(angle, axis / np.linalg.norm(axis)))
-    held = RollPitchYaw(RotationMatrix(RollPitchYaw(rpy)).multiply(turn)).vector()
-    parent, child = _attribute(block, "parent", "link"), _attribute(block, "child", "link")
-    return (
-        f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
-        f'<origin xyz="{_text(xyz)}" rpy="{_text(held)}"/>'
-        f"</joint>"
-    )
-
-
-def _text(values) -> str:
-    return " ".join(repr(float(x)) for x in values)
-
-
-def _attribute(block: str, tag: str, name: str) -> str:
-    match = re.search(rf"<{tag}\b[^>]*?\b{name}\s*=\s*[\"']([^\"']*)[\"']", block)
-    return match.group(1) if match else ""
-
-
-def _numbers(text: str, n: int) -> list[float]:
-    values = [float(x) for x in text.split()] if text.strip() else [0.0] * n
-    return values if len(values) == n else [0.0] * n

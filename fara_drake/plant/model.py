@@ -14,10 +14,10 @@ from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, SpatialInertia
 
 from ..errors import ScenarioError
 from ..resources import FARA_AT2_URDF, resolve_path
+from .holding import hold_entries
 from .loading import (
     add_models,
     check_joints,
-    hold_entries,
     package_entries,
     resolve_arm_path,
     weld_base,
@@ -294,14 +294,20 @@ def make_plant(arm: ArmSpec = ArmSpec(), time_step: float = 0.0) -> MultibodyPla
     return plant
 
 
-def check_fully_actuated(plant: MultibodyPlant, arm: ArmSpec) -> None:
-    """The controllers need one actuator per degree of freedom, in joint order."""
-    n = plant.num_positions()
-    if n == 0:
+def check_moving_joints(plant: MultibodyPlant, arm: ArmSpec) -> None:
+    """A model with no moving joint (none in the file, or every one held) is refused."""
+    if plant.num_positions() == 0:
+        held = f"; arm.hold = {list(arm.hold)} holds every one" if arm.hold else ""
         raise ScenarioError(
             f"arm.urdf = {arm.urdf!r}: the model has no moving joint (links: "
-            f"{', '.join(_body_names(plant))})"
+            f"{', '.join(_body_names(plant))}){held}"
         )
+
+
+def check_fully_actuated(plant: MultibodyPlant, arm: ArmSpec) -> None:
+    """The controllers need one actuator per degree of freedom, in joint order."""
+    check_moving_joints(plant, arm)
+    n = plant.num_positions()
     actuated = {
         plant.get_joint_actuator(JointActuatorIndex(i)).joint().index()
         for i in range(plant.num_actuators())

@@ -61,6 +61,16 @@ PRISMATIC_URDF = URDF.replace(
     '<joint name="joint3" type="revolute">', '<joint name="joint3" type="floating">'
 )
 BINARY = bytes(range(256)) * 8
+ONE_URDF = (  # one revolute joint, range [-1, 1], actuated
+    '<robot name="r"><link name="base"/><link name="l1"><inertial><mass value="1"/>'
+    '<origin xyz="0 0 0.5"/><inertia ixx="0.1" iyy="0.1" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+    '</inertial></link><joint name="j1" type="revolute"><parent link="base"/>'
+    '<child link="l1"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="50" '
+    'velocity="3"/></joint><transmission name="t1"><type>SimpleTransmission</type>'
+    '<joint name="j1"/><actuator name="a1"><mechanicalReduction>1</mechanicalReduction>'
+    "</actuator></transmission></robot>\n"
+)
+ARM = ["arm", "one.urdf"]
 
 
 def case(category, name, argv, expect, files=None):
@@ -415,6 +425,42 @@ CASES = [
             "a.urdf": NO_BASE_URDF,
             "c.toml": 'base = "sinusoidal"\n[arm]\nurdf = "a.urdf"\n',
         },
+    ),
+    case(
+        "urdf",
+        "arm-over-a-users-file",
+        ARM + ["--write-scenario", "mine.toml"],
+        "--write-scenario 'mine.toml': an existing file that `fara-drake arm` did not write",
+        {"one.urdf": ONE_URDF, "mine.toml": "my hand-written scenario\n"},
+    ),
+    case(
+        "urdf",
+        "arm-scenario-a-folder",
+        ARM + ["--write-scenario", "adir"],
+        "--write-scenario 'adir': is a folder",
+        {"one.urdf": ONE_URDF, "adir/keep.txt": "x"},
+    ),
+    case("urdf", "arm-no-joint", ["arm", "a.urdf"], "no moving joint", {"a.urdf": NO_BASE_URDF}),
+    case(
+        "urdf",
+        "arm-every-joint-held",
+        ARM + ["--hold", "j1=0.1"],
+        "no moving joint",
+        {"one.urdf": ONE_URDF},
+    ),
+    case(
+        "urdf",
+        "arm-held-outside-its-range",
+        ARM + ["--hold", "j1=2", "--write-scenario", "s.toml"],
+        "arm.hold[0] = 'j1=2': 2 rad is outside the range [-1.00, 1.00] of joint 'j1'",
+        {"one.urdf": ONE_URDF},
+    ),
+    case(
+        "urdf",
+        "arm-held-twice",
+        ARM + ["--hold", "j1=0.1", "--hold", "j1=0.2"],
+        "joint 'j1' is listed twice",
+        {"one.urdf": ONE_URDF},
     ),
     # ---------------------------------------------------------------- sweep specs
     case("sweep", "axis-5", ["sweep", "s.toml"], "axis", {"s.toml": SWEEP + "axis = 5\n"}),

@@ -497,3 +497,116 @@ def test_held_joints_leave_the_others_the_full_arms_dynamics(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert load_scenario(str(tmp_path / "arm.toml")).num_joints == 4
+
+
+# ------------------------------------------- fara-drake arm refuses, and never overwrites
+
+SECOND = """<link name="l2"><inertial><mass value="1"/><origin xyz="0 0 -0.5"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j2" type="{kind}"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 -1"/><axis xyz="0 1 0"/><limit {range} effort="50" velocity="3"/></joint>
+  <transmission name="t2" type="SimpleTransmission"><actuator name="m2"/><joint name="j2"/>
+    <mechanicalReduction>1</mechanicalReduction></transmission>"""
+
+
+def _two_joints(tmp_path, kind="revolute", limits='lower="-1" upper="0.5"') -> str:
+    joints = REVOLUTE + SECOND.format(kind=kind, range=limits)
+    return _urdf(tmp_path, joints, name=f"two-{kind}.urdf")
+
+
+def test_arm_replaces_only_a_scenario_file_it_wrote(tmp_path):
+    """A user's file at --write-scenario is refused in one line and left as it was; one
+    that `arm` wrote (first line "# Written by `fara-drake arm ...") is replaced."""
+    urdf = _urdf(tmp_path, REVOLUTE)
+    mine = tmp_path / "mine.toml"
+    for text in ("my hand-written scenario\n", "# Written by me\n", ""):
+        mine.write_text(text)
+        refused = fara("arm", urdf, "--write-scenario", "mine.toml", cwd=tmp_path)
+        assert refused.returncode == 2 and refused.stdout == "", refused
+        assert refused.stderr.count("\n") == 1 and "--write-scenario 'mine.toml'" in refused.stderr
+        assert "did not write" in refused.stderr and "remove it or choose" in refused.stderr
+        assert mine.read_text() == text
+    (tmp_path / "adir").mkdir()
+    folder = fara("arm", urdf, "--write-scenario", "adir", cwd=tmp_path)
+    assert folder.returncode == 2 and "'adir': is a folder" in folder.stderr, folder
+    assert list((tmp_path / "adir").iterdir()) == []
+    for _ in range(2):  # the second replaces the first's file
+        done = fara("arm", urdf, "--write-scenario", "own.toml", cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+    assert (tmp_path / "own.toml").read_text().startswith(f"# Written by `fara-drake arm {urdf}`")
+    assert load_scenario(str(tmp_path / "own.toml")).num_joints == 1
+
+
+def test_a_model_without_a_moving_joint_is_refused_as_run_refuses_it(tmp_path):
+    """No joint in the file, or every joint held: exit 2, the wording of `run --urdf`."""
+    bare = tmp_path / "nj.urdf"
+    bare.write_text('<robot name="r"><link name="a"/></robot>\n')
+    urdf = _urdf(tmp_path, REVOLUTE)
+    for args, extra in (([bare], ""), ([urdf, "--hold", "j1=0.1"], "holds every one")):
+        done = fara("arm", *args, cwd=tmp_path)
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, done
+        assert "the model has no moving joint (links: " in done.stderr and extra in done.stderr
+    run = fara("run", "--case", "sinusoidal", "--controller", "A5", "--urdf", bare, cwd=tmp_path)
+    assert run.returncode == 2 and "the model has no moving joint (links: a)" in run.stderr
+
+
+def test_a_held_angle_lies_in_the_joints_urdf_range(tmp_path):
+    """j2's <limit lower="-1" upper="0.5">: held at 0.5 (the bound) and -1, it is fixed;
+    at 0.5 + 1e-9 refused naming entry, joint, value and range. Drake's reading: a missing
+    bound is none, a continuous joint keeps the limits it gives."""
+    urdf = _two_joints(tmp_path)
+    for angle in ("0.5", "-1"):
+        assert make_plant(ArmSpec(urdf=urdf, hold=(f"j2={angle}",))).num_positions() == 1
+    rule = r"arm.hold\[0\] = 'j2=0.500000001': 0.5 rad is outside the range \[-1.00, 0.50\] of "
+    with pytest.raises(ScenarioError, match=rule + "joint 'j2' \\(its URDF <limit>\\)"):
+        make_plant(ArmSpec(urdf=urdf, hold=("j2=0.500000001",)))
+    free = _two_joints(tmp_path, "continuous", 'lower="-1"')
+    assert make_plant(ArmSpec(urdf=free, hold=("j2=100",))).num_positions() == 1
+    with pytest.raises(ScenarioError, match=r"outside the range \[-1.00, inf\] of joint 'j2'"):
+        make_plant(ArmSpec(urdf=free, hold=("j2=-1.5",)))
+    done = fara("arm", urdf, "--hold", "j2=3", "--write-scenario", "s.toml", cwd=tmp_path)
+    assert done.returncode == 2 and "'j2=3': 3 rad is outside the range" in done.stderr
+    assert not (tmp_path / "s.toml").exists()
+
+
+def test_run_refuses_a_scenario_file_that_holds_a_joint_outside_its_range(tmp_path):
+    urdf = _two_joints(tmp_path)
+    done = fara("arm", urdf, "--hold", "j2=0.25", "--write-scenario", "s.toml", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(scenario.read_text().replace('"j2=0.25"', '"j2=3"'))
+    run = fara(
+        "run",
+        "--case",
+        "s.toml",
+        "--controller",
+        "A1",
+        "--duration",
+        "2",
+        "--out",
+        "r",
+        cwd=tmp_path,
+    )
+    assert run.returncode == 2 and run.stderr.count("\n") == 1, run
+    assert "arm.hold[0] = 'j2=3': 3 rad is outside the range [-1.00, 0.50]" in run.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_joint_held_twice_is_named_as_listed_twice(tmp_path):
+    urdf = _two_joints(tmp_path)
+    done = fara("arm", urdf, "--hold", "j2=0.1", "--hold", "j2=0.3", cwd=tmp_path)
+    assert done.returncode == 2, done
+    assert done.stderr == (
+        "fara-drake: error: arm.hold[1] = 'j2=0.3': joint 'j2' is listed twice "
+        "(also arm.hold[0] = 'j2=0.1'); hold each joint once\n"
+    )
+
+
+def test_a_continuous_joints_limits_print_as_minus_and_plus_inf(tmp_path):
+    urdf = _urdf(tmp_path, REVOLUTE.replace('type="revolute"', 'type="continuous"'))
+    urdf_text = Path(urdf).read_text().replace('lower="-2" upper="2" ', "")
+    Path(urdf).write_text(urdf_text)
+    done = fara("arm", urdf, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    (row,) = [line for line in done.stdout.splitlines() if line.startswith("j1 ")]
+    assert row.split()[1:4] == ["revolute", "-inf", "inf"], row  # Drake's name for it
