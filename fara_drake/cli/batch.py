@@ -1,7 +1,8 @@
 """The one shape of the batch commands (sweep, study, tune, calibrate): the spec loaded and
 checked once with Drake's warnings held, the output folder checked (new, or made by this
-command: output/ownership.py), the cost checked against --yes, a --scheduler reached,
-then the work, timed, and its last line."""
+command: output/ownership.py), the cost checked against --yes, a --storage opened and a
+--scheduler reached (a Dask client made and closed), then the work, timed, and its last
+line. A refusal comes before the output folder is made, so it writes nothing."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import UsageError
+from ..optimize.storage import check_storage
 from ..output.ownership import check_owned
 from ..output.results import check_output_dir, output_path
 from ..runtime.pool import check_scheduler
@@ -39,7 +42,9 @@ def run_batch(args, command: str, folder: str, plan, work, last_line=None) -> in
         check_output_dir(out, "--out")
         check_owned(out, command)
         check_cost(planned.cost, planned.what, args.yes)
-        if getattr(args, "scheduler", None):
+        if getattr(args, "storage", None) is not None:
+            check_storage(args.storage, UsageError)
+        if getattr(args, "scheduler", None) is not None:
             check_scheduler(args.scheduler)
     start = time.perf_counter()
     result = work(planned.spec, out, args.jobs or os.cpu_count())

@@ -70,6 +70,7 @@ def cmd_reproduce(args) -> int:
 def check_reproduce(args):
     """(the calibrated model or None, the output folder), every input checked."""
     from ..reproduce import check_reproduce_dir, load_reproduce_model
+    from ..reproduce.readme import check_markers
 
     model = load_reproduce_model(args.model)
     out = reproduce_out(args)
@@ -80,7 +81,8 @@ def check_reproduce(args):
                 f"--update-readme with --model {args.model}: the README's table "
                 f"is the representative model's; run without --model"
             )
-        check_writable_file(args.update_readme, "--update-readme")
+        text = check_writable_file(args.update_readme, "--update-readme")
+        check_markers(args.update_readme, text, UsageError, "--update-readme")
     return model, out
 
 
@@ -94,16 +96,17 @@ def reproduce_out(args) -> str:
     return str(output_path("results", f"paper-{Path(args.model).stem}"))
 
 
-def check_writable_file(path, field: str) -> None:
-    """An existing text file that can be rewritten (a README to refresh)."""
+def check_writable_file(path, field: str) -> str:
+    """An existing text file that can be rewritten (a README to refresh); its text."""
     file = Path(path)
     if not file.is_file():
         raise UsageError(f"{field} {path!r}: no such file")
     try:
-        file.read_text(encoding="utf-8")
+        text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise UsageError(
             f"{field} {path!r}: cannot be read as text "
             f"({getattr(err, 'strerror', None) or type(err).__name__})"
         ) from None
     check_output_dir(file.parent, field)
+    return text

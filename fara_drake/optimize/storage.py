@@ -4,8 +4,12 @@ per study at a time.
 - `check_storage(url, error)`: a database that already holds tables but not Optuna's
   (`OPTUNA_TABLES`) is someone else's: it is refused, never given Optuna's tables beside
   its own. An SQLite file that is not an SQLite database is refused too. A new file, an
-  empty database or an Optuna storage (made by fara-drake or not) is accepted. The check
-  only reads: a refused URL is left as it was, and a missing SQLite file is not created.
+  empty database or an Optuna storage (made by fara-drake or not) is accepted. An empty
+  URL and an in-memory SQLite database (`sqlite:///:memory:`, `sqlite:///`) are refused:
+  they keep nothing for the next run, so a resume would start again and no claim would
+  hold. A new SQLite file must be creatable (its folder exists and takes a file, tried
+  with a temporary file removed at once). The check only reads: a refused URL is left
+  as it was, and a missing SQLite file is not created.
 - `claimed(url, names, error)`: this process holds the studies `names` while the block
   runs. Two processes on one study would interleave their trials (each marks the other's
   running trials as interrupted and queues them again), so a second one is refused in one
@@ -42,6 +46,11 @@ def check_storage(url: str, error=InputError, made_here: bool = False) -> None:
     from ..runtime.progress import hide_password
 
     shown = hide_password(url)
+    if not str(url).strip():
+        raise error(
+            f"--storage {url!r}: an empty URL is not a database; give one "
+            f"(sqlite:///PATH.db), or leave --storage out for DIR/study.db"
+        )
     try:
         parsed = make_url(url)
     except Exception as err:  # SQLAlchemy's ArgumentError: not a URL
@@ -62,12 +71,17 @@ def check_storage(url: str, error=InputError, made_here: bool = False) -> None:
 
 
 def _sqlite_tables(database, shown: str, error, made_here: bool = False) -> list[str]:
-    if not database or database == ":memory:" or database.startswith("file:"):
+    if not database or database == ":memory:":
+        raise error(
+            f"--storage {shown!r}: an in-memory SQLite database keeps nothing after the "
+            f"run; a tuning's storage must be a file or a server the next run can reach"
+        )
+    if database.startswith("file:"):
         return []
     path = Path(database)
     if not path.exists():
-        if not made_here and not path.parent.is_dir():
-            raise error(f"--storage {shown!r}: the folder {path.parent} does not exist")
+        if not made_here:
+            _check_creatable(path, shown, error)
         return []
     if not path.is_file():
         raise error(f"--storage {shown!r}: {database} is not a file")
@@ -92,6 +106,23 @@ def _sqlite_tables(database, shown: str, error, made_here: bool = False) -> list
             f"--storage {shown!r}: {database} cannot be read as SQLite ({_first_line(err)})"
         ) from None
     return [r[0] for r in rows if not r[0].startswith("sqlite_")]
+
+
+def _check_creatable(path: Path, shown: str, error) -> None:
+    """Raises `error` unless SQLite can create `path`: its folder exists and a file can be
+    made there (tried with a temporary file, removed at once: /proc, a read-only mount)."""
+    import tempfile
+
+    if not path.parent.is_dir():
+        raise error(f"--storage {shown!r}: the folder {path.parent} does not exist")
+    try:
+        with tempfile.NamedTemporaryFile(dir=path.parent, prefix=".fara-drake-probe-"):
+            pass
+    except OSError as err:
+        raise error(
+            f"--storage {shown!r}: no file can be made in {path.parent} "
+            f"({err.strerror or type(err).__name__})"
+        ) from None
 
 
 def _server_tables(url: str, shown: str, error) -> list[str]:

@@ -40,7 +40,7 @@ def study_session(
     from .storage import check_storage, claimed
 
     made_here = storage is None
-    storage = storage or default_storage(out_dir)
+    storage = default_storage(out_dir) if made_here else storage
     check_storage(storage, error, made_here)
     with Executor(jobs, scheduler, timeout) as pool:
         claim(out_dir, command)

@@ -39,6 +39,15 @@ def headline_table(results) -> str:
     return "\n".join(lines)
 
 
+def check_markers(readme, text: str, error=InputError, field: str = "") -> None:
+    """Raises `error` unless `text` (of the file `readme`) has a START ... END block for
+    `update_readme` to replace; `field` names the option that gave the file."""
+    start = text.find(START)
+    if start < 0 or text.find(END, start) < 0:
+        named = f"{field} {str(readme)!r}" if field else str(readme)
+        raise error(f"{named}: no {START} ... {END} block to replace")
+
+
 def update_readme(readme, done) -> None:
     """Replaces the block between the headline markers and copies the two figures to
     docs/figures/, next to the README."""
@@ -62,7 +71,6 @@ def update_readme(readme, done) -> None:
         ]
     )
     text = readme.read_text()
-    if START not in text or END not in text:
-        raise InputError(f"{readme}: no {START} ... {END} block to replace")
+    check_markers(readme, text)
     text = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
     atomic_write_text(readme, text)

@@ -42,29 +42,42 @@ CONNECT_TIMEOUT = 5.0  # s: how long to wait for a Dask scheduler to answer
 
 def connect(scheduler: str, error=InputError):
     """The one way to a Dask cluster: a client of `scheduler`, or `error` (InputError) in
-    one line: at once where nothing listens, within CONNECT_TIMEOUT seconds where no
+    one line: at once for an empty address, where nothing listens or for an address Dask
+    cannot parse ("not a scheduler address"), within CONNECT_TIMEOUT seconds where no
     scheduler answers (runtime.scheduler_probe), and Dask's own refusal after that."""
     try:
         from dask.distributed import Client
     except ImportError:
         raise error("--scheduler needs dask.distributed: pip install 'fara-drake[dask]'") from None
-    check_scheduler(scheduler, error)
-    try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT)
-    except (OSError, TimeoutError, ValueError, TypeError) as err:
-        reason = str(err).splitlines()[0][:200] if str(err) else type(err).__name__
+    if not str(scheduler).strip():
         raise error(
-            f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
-            f"{CONNECT_TIMEOUT:g} s ({reason})"
-        ) from None
-
-
-def check_scheduler(scheduler: str, error=InputError) -> None:
-    """`error` in one line unless a Dask scheduler may be at `scheduler`: nothing listens
-    there, or no handshake came within CONNECT_TIMEOUT (runtime.scheduler_probe)."""
+            f"--scheduler {scheduler!r}: an empty address is not a Dask scheduler; give "
+            f"one (tcp://host:8786), or leave --scheduler out to run on local processes"
+        )
     absent = not_a_scheduler(scheduler, CONNECT_TIMEOUT)
     if absent:
         raise error(f"--scheduler {scheduler!r}: no Dask scheduler reached there ({absent})")
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (ValueError, TypeError, AttributeError) as err:  # Dask's parse of the address
+        raise error(
+            f"--scheduler {scheduler!r}: not a scheduler address ({_reason(err)})"
+        ) from None
+    except (OSError, TimeoutError) as err:
+        raise error(
+            f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
+            f"{CONNECT_TIMEOUT:g} s ({_reason(err)})"
+        ) from None
+
+
+def _reason(err: BaseException) -> str:
+    return str(err).splitlines()[0][:200] if str(err) else type(err).__name__
+
+
+def check_scheduler(scheduler: str, error=InputError) -> None:
+    """`error` in one line unless a Dask scheduler answers at `scheduler` (`connect`): the
+    whole connection is made, then closed, so a command refuses before it writes."""
+    connect(scheduler, error).close()
 
 
 class WorkerCrashed(RuntimeError):

@@ -126,6 +126,7 @@ def hide_password(url: str) -> str:
     from sqlalchemy.engine import make_url
 
     try:
-        return make_url(url).render_as_string(hide_password=True)
+        parsed = make_url(url)
     except Exception:  # not a URL SQLAlchemy parses: the error says so
         return url
+    return parsed.render_as_string(hide_password=True) if parsed.password else url

@@ -238,6 +238,54 @@ CASES = [
         ["reproduce", "--quick", "--out", "r", "--update-readme", "no.md"],
         "--update-readme",
     ),
+    *(  # B6: a README without a whole marker block was refused after the 24 s of work
+        case(
+            "cli",
+            f"update-readme-{name}",
+            ["reproduce", "--quick", "--no-recordings", "--out", "o4", "--update-readme", "h.md"],
+            "--update-readme 'h.md': no <!-- headline:start --> ... <!-- headline:end --> "
+            "block to replace",
+            {"h.md": text},
+        )
+        for name, text in [
+            ("no-end", "# mine\n<!-- headline:start -->\nno end marker\n"),
+            ("end-first", "<!-- headline:end -->\n<!-- headline:start -->\n"),
+        ]
+    ),
+    # B5, D7: every --scheduler refusal comes before the --out folder (and its marker)
+    *(
+        case("cli", f"{command}-scheduler-{name}", argv + ["--scheduler", address], expect, files)
+        for command, argv, files in [
+            ("sweep", ["sweep", "s.toml", "--out", "o"], {"s.toml": SWEEP}),
+            ("study", ["study", "noise", "--out", "o"], {}),
+            ("tune", ["tune", "t.toml", "--out", "o"], {"t.toml": TUNE}),
+        ]
+        for name, address, expect in [
+            (
+                "no-port",
+                "tcp://localhost",
+                "--scheduler 'tcp://localhost': not a scheduler address (missing port number",
+            ),
+            ("empty", "", "--scheduler '': an empty address is not a Dask scheduler"),
+        ]
+    ),
+    *(
+        case(
+            "cli",
+            f"sweep-scheduler-{address}",
+            ["sweep", "s.toml", "--scheduler", address],
+            f"--scheduler {address!r}: not a scheduler address (",
+            {"s.toml": SWEEP},
+        )
+        for address in [
+            "tcp://",
+            "inproc://x",
+            "ucx://h:1",
+            "http://h:1",
+            "tls://h:1",
+            "scheduler.json",
+        ]
+    ),
     # -------------------------------------------------------------- TOML scenarios
     case(
         "toml",
@@ -613,6 +661,48 @@ CASES = [
         ["tune", "t.toml", "--out", "x/../afile/o"],
         "--out",
         {"t.toml": TUNE, "afile": "x"},
+    ),
+    # B2, A6, D6: a --storage that cannot hold the study is refused before any folder
+    *(
+        case(
+            "tune",
+            f"storage-{name}",
+            ["tune", "t.toml", "--out", "o", "--storage", url],
+            expect,
+            {"t.toml": TUNE},
+        )
+        for name, url, expect in [
+            (
+                "proc",
+                "sqlite:////proc/self/x.db",
+                "--storage 'sqlite:////proc/self/x.db': no file can be made in /proc/self (",
+            ),
+            ("read-only", "sqlite:///{ro}/x.db", "no file can be made in"),
+            (
+                "memory",
+                "sqlite:///:memory:",
+                "--storage 'sqlite:///:memory:': an in-memory SQLite database keeps nothing",
+            ),
+            (
+                "no-file",
+                "sqlite:///",
+                "--storage 'sqlite:///': an in-memory SQLite database keeps nothing",
+            ),
+            ("empty", "", "--storage '': an empty URL is not a database"),
+        ]
+    ),
+    case(
+        "tune",
+        "calibrate-storage-proc",
+        [
+            "calibrate",
+            str(REPO / "scenarios" / "calibrate" / "paper.toml"),
+            "--out",
+            "o",
+            "--storage",
+            "sqlite:////proc/1/x.db",
+        ],
+        "--storage 'sqlite:////proc/1/x.db': no file can be made in /proc/1 (",
     ),
     case(
         "tune",

@@ -280,6 +280,19 @@ def test_a_refused_storage_leaves_no_output_folder(tmp_path, monkeypatch, capsys
     assert tree(tmp_path) == before and sorted(os.listdir(tmp_path)) == ["t.toml"]
 
 
+def test_the_storage_check_of_a_new_file_creates_nothing(tmp_path):
+    """B2: the check tries a file in the new database's folder (/proc refused it only when
+    Optuna opened the database, after the --out folder was made) and leaves none."""
+    from fara_drake.optimize.storage import check_storage
+
+    check_storage(f"sqlite:///{tmp_path}/new.db")
+    assert os.listdir(tmp_path) == []
+    for url in ("sqlite:///:memory:", "sqlite:///", ""):  # A6, D6: they keep nothing
+        with pytest.raises(InputError) as err:
+            check_storage(url)
+        assert str(err.value).startswith(f"--storage {url!r}: an ")
+
+
 @pytest.mark.parametrize(
     "argv",
     [

@@ -4,6 +4,7 @@ then (Dask itself would wait forever), naming the address and why."""
 
 import socket
 import threading
+import time
 
 import pytest
 
@@ -96,3 +97,30 @@ def test_a_whole_handshake_is_left_to_dask(server):
 @pytest.mark.parametrize("address", ["tls://127.0.0.1:1", "inproc://x", "ucx://h:1", "[::1]:1"])
 def test_other_address_forms_are_left_to_dask(address):
     assert not_a_scheduler(address, timeout=0.5) is None
+
+
+@pytest.mark.parametrize(
+    "address, reason",
+    [
+        ("tcp://localhost", "missing port number in address 'localhost'"),
+        ("http://h:1", "unknown address scheme 'http'"),
+    ],
+)
+def test_an_address_dask_cannot_parse_is_refused_at_once_without_a_wait(address, reason):
+    """B5: a parse error said "no Dask scheduler reached there within 5 s" at once."""
+    start = time.perf_counter()
+    with pytest.raises(InputError) as err:
+        pool.connect(address)
+    assert str(err.value).startswith(f"--scheduler {address!r}: not a scheduler address (")
+    assert reason in str(err.value) and "within" not in str(err.value)
+    assert time.perf_counter() - start < pool.CONNECT_TIMEOUT
+
+
+@pytest.mark.parametrize("address", ["", "  "])
+def test_an_empty_address_is_refused_not_taken_for_no_scheduler(address):
+    """D7: `--scheduler ''` ran on local processes."""
+    with pytest.raises(InputError) as err:
+        pool.check_scheduler(address)
+    assert str(err.value).startswith(
+        f"--scheduler {address!r}: an empty address is not a Dask scheduler"
+    )
