@@ -10,7 +10,9 @@
   such as a typo in a user's controller); reported as such, never as a divergence or as
   bad input. The command line exits 3. `ControllerExit`, one kind of it: a controller
   that ended the process (`sys.exit` at import, in its factory or in its law; `os._exit` or
-  a crash of the process that ran it, which `run` reports from its parent).
+  a crash of the process that ran it, which `run` reports from its parent). Any other
+  BaseException a controller raises (GeneratorExit, a library's own kind) is its bug too;
+  only `INTERRUPTIONS` (Ctrl-C, `RunTimedOut`) pass through a controller as themselves.
 """
 
 MAX_MESSAGE = 1000  # characters of a message; the rest is cut (a value can be huge)
@@ -139,3 +141,11 @@ class RunTimedOut(BaseException):
 
     def __reduce__(self):
         return type(self), (self.what, self.seconds, self.where)
+
+
+# What a controller's code may raise that is not its bug: interruptions from outside the
+# controller (Ctrl-C, a wall-clock limit). Every other BaseException raised by its module,
+# factory or law (an Exception, GeneratorExit, a library's own `class Cancelled(BaseException)`)
+# is its bug, caught as `except BaseException` after `except INTERRUPTIONS: raise`; SystemExit
+# is caught before either, as ControllerExit (the controller tried to end the process).
+INTERRUPTIONS = (KeyboardInterrupt, RunTimedOut)

@@ -10,6 +10,7 @@ import sys
 from . import arm, calibrate, hardware, reproduce, run, study, sweep, tune
 from .exits import exit_status
 from .options import Parser
+from .startup import interrupted_while_starting
 
 COMMANDS = {  # name: the function that runs it; each module also adds its parser
     "run": run.cmd_run,
@@ -68,6 +69,8 @@ def main(argv=None) -> int:
 
 
 def _run_command(argv) -> int:
+    if interrupted_while_starting():  # Ctrl-C while the commands were imported
+        raise KeyboardInterrupt
     args = build_parser().parse_args(argv)
     if args.command in POOL_COMMANDS:
         preload_workers()

@@ -11,6 +11,8 @@ tuning and calibration specs, calibrated models): `read_table_file` for a file,
   before Drake's loader builds any data. More than `MAX_NODES`, deeper than `MAX_DEPTH`,
   or aliases that make it more than `MAX_ALIAS_GROWTH` times the document's own nodes
   (and above 10 000) is refused.
+- YAML: a key given twice in one mapping, at any depth, is refused naming it and both its
+  lines (a YAML loader keeps the last value silently; TOML refuses it too).
 """
 
 from __future__ import annotations
@@ -64,6 +66,31 @@ def check_yaml(text: str, path, error) -> None:
             f"{path}: its aliases expand to {_count(nodes)} values; at most "
             f"{MAX_NODES:g} are read (a YAML alias bomb?)"
         )
+    _check_unique_keys(root, path, error)
+
+
+def _check_unique_keys(root, path, error) -> None:
+    """Raises `error` for a mapping that gives a key twice; each node is visited once (an
+    aliased one is shared), without recursion."""
+    import yaml
+
+    stack, visited = [root], set()
+    while stack:
+        node = stack.pop()
+        if id(node) in visited or not isinstance(node.value, list):
+            continue
+        visited.add(id(node))
+        first = {}
+        for item in node.value:
+            if isinstance(node, yaml.MappingNode) and isinstance(item[0], yaml.ScalarNode):
+                key, line = item[0].value, item[0].start_mark.line + 1
+                if key in first:
+                    raise error(
+                        f"{path}: line {line}: key {key!r} is given twice (first on line "
+                        f"{first[key]}); give each key once"
+                    )
+                first[key] = line
+            stack.extend(item if isinstance(item, tuple) else (item,))
 
 
 def _expanded(node, seen: dict) -> tuple[int, int]:

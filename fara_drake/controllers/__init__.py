@@ -26,7 +26,7 @@ from functools import cache
 from importlib import metadata
 from pathlib import Path
 
-from ..errors import ControllerExit, ControllerFailure, InputError, ParameterError
+from ..errors import INTERRUPTIONS, ControllerExit, ControllerFailure, InputError, ParameterError
 from ..plant.nominal import NominalModel
 from .a1_smc import A1Controller, A1Params
 from .a2_finite_time import A2Controller, A2Params
@@ -174,7 +174,9 @@ def _import_factory(name: str):
         raise InputError(f"controller = {name!r}: cannot import {module_name!r} ({err})") from None
     except SystemExit as err:
         raise ControllerExit(name, exit_call(err), "its module was imported") from None
-    except Exception as err:  # the user's module failed while loading: say so, briefly
+    except INTERRUPTIONS:
+        raise
+    except BaseException as err:  # the user's module failed while loading: say so, briefly
         raise InputError(
             f"controller = {name!r}: cannot load {module_name!r} ({type(err).__name__}: {err})"
         ) from None
@@ -214,7 +216,9 @@ def _plugin_build(name, factory, takes_params):
             raise
         except SystemExit as err:
             raise ControllerExit(name, exit_call(err), "its factory ran") from None
-        except Exception as err:  # the user's factory failed: its bug, said as such
+        except INTERRUPTIONS:
+            raise
+        except BaseException as err:  # the user's factory failed: its bug, said as such
             raise ControllerFailure(name, 0.0, err) from None
 
     return build

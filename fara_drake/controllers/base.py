@@ -13,7 +13,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from ..errors import ControllerFailure, ScenarioError, SimulationDiverged
+from ..errors import INTERRUPTIONS, ControllerFailure, ScenarioError, SimulationDiverged
 
 
 class SampledController(LeafSystem):
@@ -70,9 +70,9 @@ class SampledController(LeafSystem):
                 joint,
                 f"{self.name}'s control law failed ({err}); largest tracking error on this joint",
             ) from None
-        except SimulationDiverged:
+        except (SimulationDiverged, SystemExit, *INTERRUPTIONS):  # SystemExit: sim/simulation.py
             raise
-        except Exception as err:  # anything else is a bug in the law, not a divergence
+        except BaseException as err:  # anything else is a bug in the law, not a divergence
             raise ControllerFailure(self.name, t, err) from err
         if not math.isfinite(math.fsum(abs(v) for v in tau)):
             joint = next(i for i, v in enumerate(tau) if not math.isfinite(v)) + 1

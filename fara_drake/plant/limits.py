@@ -131,12 +131,27 @@ def guard_bounds(limits: JointLimits, spec: LimitSpec, position: float, velocity
     return lower, upper, speed
 
 
-def check_start(scenario, limits: JointLimits) -> None:
-    """q0 must lie inside each joint's range widened by the margin (when runs stop at it):
-    a run that would stop at t = 0 is bad input, refused naming the joint."""
-    if not scenario.limits.stop:
+def check_start(scenario, limits: JointLimits, velocity: float) -> None:
+    """q0 must lie inside each joint's range widened by the margin (when runs stop at it),
+    and v0 inside the divergence guard's speed bound (guard_bounds, with `velocity` its
+    fixed limit): a run that would stop at t = 0 is bad input, refused naming the joint."""
+    spec = scenario.limits
+    _, _, speed = guard_bounds(limits, spec, math.inf, velocity)
+    for i, v in enumerate(scenario.v0):
+        if not abs(v) <= speed[i]:
+            rule = f"the divergence guard's limit {speed[i]:g} rad/s"
+            if speed[i] < velocity:
+                rule += (
+                    f" (limits.velocity_factor = {spec.velocity_factor:g} x its velocity "
+                    f"limit {limits.velocity[i]:g} rad/s)"
+                )
+            raise ScenarioError(
+                f"v0[{i}] = {v:g}: joint {i + 1}'s speed is beyond {rule} (the run would "
+                f"stop at once)"
+            )
+    if not spec.stop:
         return
-    m = scenario.limits.position_margin
+    m = spec.position_margin
     for i, x in enumerate(scenario.q0):
         if not limits.lower[i] - m <= x <= limits.upper[i] + m:
             raise ScenarioError(

@@ -107,7 +107,7 @@ def check_buildable(scenario, controller: str, params=None) -> None:
     parts = build_diagram(scenario, controller, params)
     from ..plant.limits import JointLimits, check_start
 
-    check_start(scenario, JointLimits.of_plant(parts.plant))
+    check_start(scenario, JointLimits.of_plant(parts.plant), VELOCITY_LIMIT)
     _check_first_sample(scenario, parts, params)
 
 

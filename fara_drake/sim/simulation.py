@@ -9,6 +9,7 @@ import numpy as np
 from ..config.scenario import Scenario, apply_overrides
 from ..controllers.params import ControllerParams
 from ..errors import (
+    INTERRUPTIONS,
     ControllerExit,
     ControllerFailure,
     SimulationDiverged,
@@ -95,7 +96,7 @@ def _guarded(step, guard, parts, context) -> None:
     it is."""
     try:
         step()
-    except (SimulationDiverged, ControllerFailure):
+    except (SimulationDiverged, ControllerFailure, *INTERRUPTIONS):
         raise
     except SystemExit as err:  # a controller that tries to end the process
         from ..controllers import exit_call
@@ -109,7 +110,7 @@ def _guarded(step, guard, parts, context) -> None:
         if _raised_in_python(err):  # by a Python system, not by Drake's integrator
             raise ControllerFailure(parts.controller_name, context.get_time(), err) from err
         raise guard.explain(err, context) from None
-    except Exception as err:  # raised by a Python system: a user's controller has a bug
+    except BaseException as err:  # raised by a Python system: a user's controller has a bug
         raise ControllerFailure(parts.controller_name, context.get_time(), err) from err
 
 

@@ -128,6 +128,19 @@ CASES = [
     case("cli", "set-syntax", RUN + ["--set", "duration"], "--set"),
     case("cli", "set-unknown", RUN + ["--set", "nosuch=1"], "nosuch"),
     case("cli", "set-index", RUN + ["--set", "q0[5]=0.1"], "q0"),
+    case(  # probe B11: exited 1, "diverged at t = 0.0000 s"
+        "cli",
+        "v0-beyond-guard",
+        RUN + ["--set", "v0=[100.0,0,0]"],
+        "v0[0] = 100: joint 1's speed is beyond the divergence guard's limit 50 rad/s "
+        "(limits.velocity_factor = 10 x its velocity limit 5 rad/s) (the run would stop at once)",
+    ),
+    case(
+        "cli",
+        "v0-beyond-fixed-guard",
+        RUN + ["--set", "limits.stop=false", "--set", "v0=[0,-2000.0,0]"],
+        "v0[1] = -2000: joint 2's speed is beyond the divergence guard's limit 1000 rad/s (the",
+    ),
     case(
         "cli",
         "max-step-zero",
@@ -342,6 +355,20 @@ CASES = [
         ["run", "--case", "c.toml", "--controller", "A5"],
         "q0",
         {"c.toml": 'base = "sinusoidal"\nq0 = [nan, 0.0, 0.0]\n'},
+    ),
+    case(  # probe A5: the last q0 was taken silently
+        "toml",
+        "yaml-duplicate-key",
+        ["run", "--case", "y.yaml", "--controller", "A5", "--duration", "2"],
+        "y.yaml: line 3: key 'q0' is given twice (first on line 2); give each key once",
+        {"y.yaml": "base: sinusoidal\nq0: [0.3, -0.2, -0.9]\nq0: [0.1, 0.1, 0.1]\n"},
+    ),
+    case(
+        "toml",
+        "yaml-duplicate-nested-key",
+        ["run", "--case", "y.yaml", "--controller", "A5", "--duration", "2"],
+        "y.yaml: line 4: key 'kind' is given twice (first on line 3)",
+        {"y.yaml": "base: sinusoidal\nreference:\n  kind: sinusoidal\n  kind: exponential\n"},
     ),
     case(
         "toml",

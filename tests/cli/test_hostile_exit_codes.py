@@ -8,6 +8,8 @@ run in process, each in a fresh working folder that must stay as it was.
 
 from __future__ import annotations
 
+import ast
+import json
 import os
 import subprocess
 import sys
@@ -75,6 +77,54 @@ def test_a_runtime_error_in_a_law_is_the_controllers_bug_not_a_divergence(tmp_pa
     assert "failed at t = 0.0000 s with RuntimeError: boom" in err and "diverged" not in err
 
 
+CANCELLED = "raise type('Cancelled', (BaseException,), {})('custom')"  # a library's own kind
+BASE_EXCEPTIONS = [
+    ("law", CANCELLED, "failed at t = 0.0000 s with Cancelled: custom"),
+    ("law", "raise GeneratorExit('g')", "failed at t = 0.0000 s with GeneratorExit: g"),
+    ("factory", CANCELLED, "failed at t = 0.0000 s with Cancelled: custom"),
+]
+
+
+@pytest.mark.parametrize(
+    "where, code, message", BASE_EXCEPTIONS, ids=["law-Cancelled", "law-GeneratorExit", "factory"]
+)
+def test_a_base_exception_from_a_plugin_is_the_controllers_bug(
+    tmp_path, monkeypatch, capsys, where, code, message
+):
+    """Probe B1: a BaseException that is neither Exception, SystemExit nor
+    KeyboardInterrupt, raised in a law or a factory, exited 1 with a 58-line traceback."""
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, where, code)
+    assert main([*RUN[:3], "--controller", name, *RUN[5:], "--out", "o"]) == 3
+    err = one_line(capsys.readouterr().err)
+    assert message in err and "a bug in the control law" in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_sweep_and_tune_record_a_base_exception_as_a_failure_and_go_on(tmp_path):
+    """Probe B1: the same plugin aborted a sweep (no results.csv) and a tune with exit 1
+    and a traceback; now a failed point and a failed, penalised trial."""
+    name = plugin(tmp_path, "law", CANCELLED)
+    (tmp_path / "s.toml").write_text(
+        f'methods = ["A4", "{name}"]\nduration = 2.0\n'
+        '[[axis]]\nname = "perturbations.noise_q"\nvalues = [0.0]\n'
+    )
+    done = fara_drake("sweep", "s.toml", "--out", "o", "--jobs", "1", cwd=tmp_path)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    rows = {r["method"]: r for r in read_table(tmp_path / "o" / "results.csv")}
+    assert rows["A4"]["status"] == "ok" and rows[name]["status"] == "error"
+    assert "with Cancelled: custom" in rows[name]["error"]
+    (tmp_path / "t.toml").write_text(
+        f'methods = ["{name}"]\ntrials = 2\nobjectives = ["iae"]\ntrain = ["exponential"]\n'
+        "duration = 2.0\n"
+    )
+    done = fara_drake("tune", "t.toml", "--out", "t", "--jobs", "1", cwd=tmp_path)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert "failed ControllerFailure" in done.stdout + done.stderr
+    summary = json.loads((tmp_path / "t" / "summary.json").read_text())
+    assert summary["methods"][name]["counts"]["failed"] == 2
+
+
 EXITS = [
     ("import", "sys.exit(0)", "called sys.exit(0) while its module was imported"),
     ("factory", "sys.exit(0)", "called sys.exit(0) while its factory ran"),
@@ -106,7 +156,6 @@ def test_a_built_in_run_is_unchanged_by_its_own_process(tmp_path):
     from fara_drake.sim.simulation import simulate
 
     assert main(RUN + ["--out", str(tmp_path / "o")]) == 0
-    import json
 
     record = json.loads((tmp_path / "o" / "metrics.json").read_text())
     here = metrics.compute(simulate(PAPER_CASES["exponential"].replace(duration=2.0), "A5"))
@@ -316,3 +365,92 @@ def test_bad_input_exits_2_in_one_line_and_writes_nothing(
     err = one_line(capsys.readouterr().err)
     assert err.startswith("fara-drake: error: ") and expect in err, err
     assert (sorted(os.listdir(tmp_path)), sorted(os.listdir(work))) == before
+
+
+# ------------------------------------------------------------------ Ctrl-C while starting
+
+# The command line, started as its console script starts it, that sends itself SIGINT
+# the moment it begins to import one module: a deterministic early Ctrl-C.
+INTERRUPTED_AT_IMPORT = """
+import os, signal, sys
+MODULE = sys.argv.pop(1)
+class Hook:
+    def find_spec(self, name, path=None, target=None):
+        if name == MODULE:
+            os.kill(os.getpid(), signal.SIGINT)
+sys.meta_path.insert(0, Hook())
+from fara_drake.cli import main
+sys.exit(main())
+"""
+EARLY_RUN = ["run", "--case", "sinusoidal", "--controller", "A4", "--duration", "2"]
+
+
+def default_sigint():  # a child of a shell's background job inherits SIGINT ignored
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_ctrl_c_while_the_command_line_starts_exits_130_in_one_line(tmp_path):
+    """Probe B10: Ctrl-C in the first ~0.5 s exited 1 with `ImportError: initialization
+    failed` (pydrake's import interrupted) or 130 with a KeyboardInterrupt traceback."""
+    import signal
+    import time
+
+    started = []
+    for module in ("fara_drake.cli.main", "pydrake", "pydrake.multibody.plant"):
+        argv = [sys.executable, "-c", INTERRUPTED_AT_IMPORT, module, *EARLY_RUN]
+        started.append((module, argv))
+    script = Path(sys.executable).with_name("fara-drake")  # the console script itself
+    if script.exists():
+        started.append(("0.3 s after start", [str(script), *EARLY_RUN]))
+    children = []
+    for what, argv in started:
+        out = tmp_path / f"o{len(children)}"
+        child = subprocess.Popen(
+            [*argv, "--out", str(out), "--no-figure"],
+            cwd=tmp_path,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=default_sigint,
+        )
+        children.append((what, child, out))
+    time.sleep(0.3)
+    if script.exists():
+        children[-1][1].send_signal(signal.SIGINT)
+    for what, child, out in children:
+        err = child.communicate(timeout=120)[1]
+        assert child.returncode == 130, (what, child.returncode, err)
+        assert one_line(err) == "fara-drake: interrupted\n", (what, err)
+        assert not out.exists(), what
+
+
+def test_the_public_api_imports_on_first_use_and_is_the_same_objects():
+    """The hold above needs `import fara_drake` to import no Drake; every name of the API
+    is still there, the object of the module it comes from."""
+    import importlib
+
+    import fara_drake
+
+    for name in fara_drake.__all__:
+        module = importlib.import_module(f"fara_drake.{fara_drake.EXPORTS[name]}")
+        expected = module if module.__name__.endswith(f".{name}") else getattr(module, name)
+        assert getattr(fara_drake, name) is expected, name
+    assert set(fara_drake.__all__) == set(fara_drake.EXPORTS) <= set(dir(fara_drake))
+    with pytest.raises(AttributeError, match="no attribute 'nosuch'"):
+        fara_drake.nosuch  # noqa: B018
+    light = (
+        "import sys, fara_drake, fara_drake.errors; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('pydrake', 'numpy')))"
+    )
+    done = subprocess.run([sys.executable, "-c", light], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout == "[]\n", done.stdout + done.stderr
+    startup = ast.parse((REPO / "fara_drake" / "cli" / "startup.py").read_text())
+    imported = {
+        alias.name
+        for node in ast.walk(startup)
+        if isinstance(node, (ast.Import, ast.ImportFrom))
+        for alias in node.names
+    }
+    assert imported == {"annotations", "signal"}  # cli/__init__ holds Ctrl-C right after it

@@ -168,3 +168,23 @@ def test_one_joints_friction_is_overridden_by_its_element():
     assert refused(apply_overrides, base, {"friction.coulomb_width[0]": 3.0}) == (
         "override 'friction.coulomb_width[0]': friction.coulomb_width has no fields or elements"
     )
+
+
+def test_a_yaml_key_given_twice_is_refused_at_any_depth_and_an_alias_is_no_repeat(tmp_path):
+    """Probe A5: a YAML loader keeps a repeated key's last value silently (TOML refuses)."""
+    from fara_drake.config.documents import read_table_file
+
+    path = tmp_path / "d.yaml"
+    nested = "a:\n  - b: 1\n  - c:\n      d: [1, 2]\n      e: 3\n      d: [3]\n"
+    path.write_text(nested)
+    assert refused(read_table_file, path) == (
+        f"{path}: line 6: key 'd' is given twice (first on line 4); give each key once"
+    )
+    shared = "x: &s {p: 1, q: 2}\ny: *s\nz: [*s, *s]\nw: {p: 1}\n"  # same keys, other maps
+    path.write_text(shared)
+    assert read_table_file(path) == {
+        "x": {"p": 1, "q": 2},
+        "y": {"p": 1, "q": 2},
+        "z": [{"p": 1, "q": 2}] * 2,
+        "w": {"p": 1},
+    }
