@@ -236,9 +236,8 @@ class CalibrateSpec:
         return list(dict.fromkeys(c.method for c in cells if case is None or c.case == case))
 
     def fingerprint(self) -> dict:
-        """What a resumed study must share with the spec (the budget may change); the
-        cases also by content, a user's controller by its file's, and the sampler's seed
-        (tune.TuneSpec.fingerprint)."""
+        """What a resumed study must share with the spec (the budget may change): the cases
+        and a plugin's file also by content, the sampler's seed (tune.TuneSpec.fingerprint)."""
         from ..spec_checks import code_fingerprint, scenario_digest
 
         return {
