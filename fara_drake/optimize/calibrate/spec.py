@@ -65,8 +65,7 @@ class Group:
 
 @dataclass(frozen=True)
 class Targets:
-    """`[targets.CASE.METHOD]`: targets of one's own instead of the paper's tables (then
-    every fitted and held-out cell needs one)."""
+    """`[targets.CASE.METHOD]`: one's own targets for the paper's (every cell needs one)."""
 
     iae: tuple[float, ...] | None = entry(None, **TARGET)
     rmse: tuple[float, ...] | None = entry(None, **TARGET)
