@@ -1,7 +1,7 @@
 """Every error fara-drake raises on purpose, in one place.
 
-- `InputError` (and its kinds `ScenarioError`, `ParameterError`, `SweepError`,
-  `UsageError`): bad input,
+- `InputError` (and its kinds `ScenarioError`, `ParameterError` with
+  `ParameterRangeError`, `SweepError`, `UsageError`): bad input,
   found before any simulation starts; the message names the field, its value and the rule.
   The command line exits 2.
 - `SimulationDiverged`: a closed loop left the admissible region; says when and which
@@ -42,6 +42,12 @@ class ScenarioError(InputError):
 
 class ParameterError(InputError):
     """A controller parameter outside its admissible range, or unknown."""
+
+
+class ParameterRangeError(ParameterError):
+    """A controller parameter that breaks one of the paper's admissible ranges (or a
+    relation between parameters) by itself, whatever the arm: the one refusal a sweep
+    leaves to its points past an axis's first value, so it can probe where a range ends."""
 
 
 class SweepError(InputError):

@@ -21,18 +21,16 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import sys
 import time
 
 from ..controllers import METHODS
-from ..errors import UsageError
 from ..output.results import RUN_FILES, check_output_dir, output_path, write_run
 from ..output.run_table import format_table
 from ..runtime.deadline import MIN_SECONDS, deadline, default_timeout
 from ..sim import metrics as metrics_lib
 from ..sim.isolation import ProcessDied, call_isolated, died_error
-from ..sim.preflight import check_buildable, check_cost, describe, run_cost
+from ..sim.preflight import check_buildable, check_cost, check_window, describe, run_cost
 from ..sim.run_record import effort_check, joint_limits, settling_bounds
 from ..sim.simulation import simulate
 from .inputs import (
@@ -102,11 +100,6 @@ def run_bounds(scenario, controller: str, params, metrics):
 def check_run(args):
     """(scenario, params, output folder) of `run`, every input checked before it starts."""
     scenario, params = resolve_run(args.case, args.controller, args.duration, args.param, args)
-    if scenario.duration <= metrics_lib.RMSE_START:
-        raise UsageError(
-            f"duration = {scenario.duration:g}: the RMSE window starts at "
-            f"{metrics_lib.RMSE_START:g} s, so a run must be longer"
-        )
     check_window(scenario)
     out = (
         out_arg(args.out)
@@ -117,21 +110,6 @@ def check_run(args):
     check_options_apply(args, scenario, params)
     check_cost(run_cost(scenario), describe(scenario), args.yes)
     return scenario, params, out
-
-
-def check_window(scenario) -> None:
-    """The metrics' window t >= RMSE_START must hold two control samples (the chattering
-    index is a mean of sample-to-sample differences, sim/metrics.py): refused before the
-    run, naming duration and control_period, rather than after it."""
-    period, start = scenario.control_period, metrics_lib.RMSE_START
-    first = math.ceil((start - 1e-12) / period - 1e-9)  # the samples are t = k period
-    count = math.floor(scenario.duration / period + 1e-9) - first + 1
-    if count < 2:
-        raise UsageError(
-            f"duration = {scenario.duration:g} with control_period = {period:g}: the "
-            f"metrics' window t >= {start:g} s holds {max(count, 0)} control sample(s) and "
-            f"the chattering index needs 2; run at least {(first + 1) * period:g} s"
-        )
 
 
 def run_closed_loop(scenario, controller: str, params, meshcat=None):

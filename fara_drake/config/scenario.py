@@ -51,6 +51,7 @@ __all__ = [
     "MIN_ACCURACY",
     "SEED_LIMIT",
     "load_scenario",
+    "case_source",
     "shipped_scenarios",
     "from_dict",
     "read_table_file",
@@ -71,9 +72,8 @@ def load_scenario(text_or_path: str | Path) -> Scenario:
     if key in PAPER_CASES:
         return PAPER_CASES[key]
     path = Path(key)
-    shipped = scenarios_dir() / f"{key}.toml"
-    if not path.is_file() and key.isidentifier() and shipped.is_file():
-        path = shipped
+    if _is_shipped_name(key, path):
+        path = scenarios_dir() / f"{key}.toml"
     if not path.is_file():
         raise ScenarioError(
             f"case = {key!r}: not a paper case ({', '.join(PAPER_CASES)}), "
@@ -92,6 +92,24 @@ def load_scenario(text_or_path: str | Path) -> Scenario:
             "packages": [_relative_package(p, path.parent) for p in arm["packages"]],
         }
     return from_dict(data, source=str(path))
+
+
+def case_source(case: str, folder: str | Path = ".") -> str:
+    """The one reading of a case named in a spec (`base`, relative to the spec's `folder`)
+    or on the command line (`--case`, relative to the working folder), as `load_scenario`
+    reads it: a paper case's name, a shipped scenario's name (when `folder` has no such
+    file), or else the file's absolute path (so it loads from any folder)."""
+    path = Path(folder) / case
+    if case in PAPER_CASES or _is_shipped_name(case, path):
+        return case
+    return str(path.resolve())
+
+
+def _is_shipped_name(key: str, path: Path) -> bool:
+    """`key` names a scenario in the package's scenarios/ and `path` is no file."""
+    return (
+        not path.is_file() and key.isidentifier() and (scenarios_dir() / f"{key}.toml").is_file()
+    )
 
 
 def _relative_package(entry, folder: Path):

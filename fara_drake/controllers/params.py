@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ParameterRangeError
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ class ControllerParams:
         """Rules that tie several parameters together; overridden per method."""
 
     def fail(self, name: str, value, rule: str):
-        raise ParameterError(
+        raise ParameterRangeError(
             f"{self.method}: parameter {self.symbol(name)} = {show_value(value)} is out of range "
             f"(the paper requires {rule})"
         )

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config.scenario import PAPER_CASES, apply_overrides, load_scenario
+from ..config.scenario import PAPER_CASES, apply_overrides, case_source, load_scenario
 from ..errors import InputError
 from ..sim import metrics as metrics_lib
 
@@ -51,7 +51,7 @@ def scenarios(value, folder: Path, duration, where, sources: dict, error, requir
         raise error(f"{where} = {list(value)!r}: expected a non-empty {CASES_RULE[11:]}")
     out = []
     for name in value:
-        source = name if name in PAPER_CASES else str((folder / name).resolve())
+        source = case_source(name, folder)
         try:
             scenario = load_scenario(source)
             if duration is not None:

@@ -24,9 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, ParameterError, ScenarioError, SimulationDiverged
+from ..errors import InputError, ParameterError, ScenarioError, SimulationDiverged, UsageError
 from .diagram import build_diagram
 from .guard import POSITION_LIMIT, VELOCITY_LIMIT
+from .metrics import RMSE_START
 from .simulator import initial_simulator
 
 MAX_TORQUE = 1e6  # N m: about 700x the FARA AT2's effort limits
@@ -96,6 +97,43 @@ def _check_tde_delays(scenario, params) -> None:
                 f"must not exceed duration = {scenario.duration:g} s (TDE would see no "
                 f"delayed sample of this run)",
             )
+
+
+def check_window(scenario) -> None:
+    """The metrics' window t >= RMSE_START (sim/metrics.py) must hold two control samples
+    (the chattering index is a mean of sample-to-sample differences): refused before the
+    run, naming duration and control_period, rather than after it."""
+    period, start = scenario.control_period, RMSE_START
+    if scenario.duration <= start:
+        raise UsageError(
+            f"duration = {scenario.duration:g}: the RMSE window starts at "
+            f"{start:g} s, so a run must be longer"
+        )
+    first = math.ceil((start - 1e-12) / period - 1e-9)  # the samples are t = k period
+    count = math.floor(scenario.duration / period + 1e-9) - first + 1
+    if count < 2:
+        raise UsageError(
+            f"duration = {scenario.duration:g} with control_period = {period:g}: the "
+            f"metrics' window t >= {start:g} s holds {max(count, 0)} control sample(s) and "
+            f"the chattering index needs 2; run at least {(first + 1) * period:g} s"
+        )
+
+
+def check_fits(scenario, params) -> None:
+    """A built-in method's parameters fit the scenario as its controller reads them, found
+    without building it: each parameter given per joint has one value per joint of the arm
+    (`ControllerParams.per_joint`), and A5's (A5R's) TDE delay j is a whole number of
+    control periods (eqs 33-34, `delay_samples`). Raises ParameterError, the controller's
+    own message."""
+    from ..controllers.a5_mf_nfxtsmc import delay_samples
+
+    if params is None:
+        return
+    for f in dataclasses.fields(params):
+        if f.metadata.get("rule") is not None and np.ndim(getattr(params, f.name)) == 1:
+            params.per_joint(f.name, scenario.num_joints)
+    if {"j", "P"} <= set(params.as_dict()):
+        delay_samples(params.method, params.j, scenario.control_period)
 
 
 def check_buildable(scenario, controller: str, params=None) -> None:

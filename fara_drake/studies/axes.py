@@ -21,9 +21,21 @@ def _canonical(method: str, name: str) -> str:
     return cls.aliases.get(name, name) if cls is not None else name
 
 
-def _has(method: str, name: str) -> bool:
+def has_param(method: str, name: str) -> bool:
+    """Method `method` has a parameter `name` (or one of its aliases)."""
     cls = get_method(method).params
     return cls is not None and _canonical(method, name) in cls.__dataclass_fields__
+
+
+def param_axis(name: str) -> tuple[str | None, str] | None:
+    """(method, parameter) of a parameter axis: `params.NAME` (or `params.NAME[i]`) gives
+    (None, NAME), `params.METHOD.NAME...` gives (METHOD, NAME); any other axis None."""
+    keys = parse_path(name)
+    if keys[0] != "params" or len(keys) < 2:
+        return None
+    if len(keys) == 2 or isinstance(keys[2], int):
+        return None, str(keys[1])
+    return str(keys[1]), str(keys[2])
 
 
 def targets(axis_name: str, methods) -> list[tuple]:
@@ -33,15 +45,16 @@ def targets(axis_name: str, methods) -> list[tuple]:
         return [("q0", *keys[1:])]
     if keys[0] == "perturbations" and keys[1:] == ["tde_delay"]:
         return [tuple(keys)] + [
-            ("params", m, "j") for m in methods if _has(m, "j") and _has(m, "P")
+            ("params", m, "j") for m in methods if has_param(m, "j") and has_param(m, "P")
         ]
-    if keys[0] != "params" or len(keys) < 2:
+    target = param_axis(axis_name)
+    if target is None:
         return [tuple(keys)]
-    if len(keys) == 2 or isinstance(keys[2], int):  # params.NAME: each method that has it
-        name, rest = keys[1], keys[2:]
-        return [("params", m, _canonical(m, name), *rest) for m in methods if _has(m, name)]
-    method, name, rest = keys[1], keys[2], keys[3:]
-    return [("params", method, _canonical(method, name), *rest)]
+    method, name = target
+    if method is None:  # params.NAME: each method that has it
+        rest = keys[2:]
+        return [("params", m, _canonical(m, name), *rest) for m in methods if has_param(m, name)]
+    return [("params", method, _canonical(method, name), *keys[3:])]
 
 
 def _overlap(a: tuple, b: tuple) -> bool:

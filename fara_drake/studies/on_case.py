@@ -18,9 +18,7 @@ Values per joint are sized to the arm:
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from ..config.scenario import PAPER_CASES, load_scenario, read_table_file
+from ..config.scenario import PAPER_CASES, case_source, load_scenario, read_table_file
 from ..errors import InputError, SweepError
 from ..output.results import safe_name
 from ..plant.limits import JointLimits
@@ -29,12 +27,6 @@ from ..resources import scenarios_dir
 STUDIES_DIR = scenarios_dir() / "studies"
 INITIAL_CONDITIONS = ("initial-conditions", "initial-conditions-6dof")
 INSIDE = 0.05  # rad: a drawn q0 stays this far inside each joint's range
-
-
-def case_source(case: str) -> str:
-    """A paper case's name, or the scenario file's absolute path (a spec's base is read
-    relative to the spec's folder otherwise)."""
-    return case if case in PAPER_CASES else str(Path(case).resolve())
 
 
 def case_label(case: str) -> str:

@@ -16,11 +16,17 @@ import numpy as np
 
 from ..config.documents import read_table_file
 from ..config.presets import with_preset
-from ..config.scenario import PAPER_CASES, Scenario, apply_overrides, load_scenario, to_dict
+from ..config.scenario import (
+    Scenario,
+    apply_overrides,
+    case_source,
+    load_scenario,
+    to_dict,
+)
 from ..config.spec import Refused, entry, is_number, load, resolved, whole_at_least
 from ..controllers import PAPER_METHODS, code_digest, get_method
-from ..errors import InputError, ParameterError, SweepError
-from .axes import check_distinct
+from ..errors import InputError, ParameterRangeError, SweepError
+from .axes import check_distinct, has_param, param_axis
 
 MAX_POINTS = 1_000_000
 NON_EMPTY = {"rule": "expected a non-empty string", "test": lambda s: bool(s.strip())}
@@ -150,7 +156,7 @@ def load_spec(path, base: str | None = None, yes: bool = True) -> SweepSpec:
         )
     data = read_table_file(path, SweepError)
     if base is not None:
-        data["base"] = base if base in PAPER_CASES else str(Path(base).resolve())
+        data["base"] = case_source(base)
     return spec_from_dict(data, path.parent, source=str(path), yes=yes)
 
 
@@ -182,7 +188,7 @@ def spec_from_dict(
 def _base(table: SweepFile, folder: Path, source: str) -> Scenario:
     """The base scenario, with the spec's duration and preset applied."""
     try:
-        base = load_scenario(table.base if table.base in PAPER_CASES else folder / table.base)
+        base = load_scenario(case_source(table.base, folder))
         if table.duration is not None:
             base = apply_overrides(base, {"duration": table.duration})
     except InputError as err:
@@ -261,50 +267,89 @@ def _check_runs(spec: SweepSpec, source: str) -> None:
     user's controller is only built in the worker processes, where a crash costs one
     point, not the sweep.)"""
     from ..controllers import METHODS
-    from ..sim.preflight import check_buildable, check_inputs
-    from ..sim.simulation import resolve_params
+    from ..sim.preflight import check_buildable
 
     for method in spec.methods:
         try:
-            params = resolve_params(spec.base, method)
-            check_inputs(spec.base, params)
+            params = check_point(spec.base, Point(0, method))
             if method in METHODS:
                 check_buildable(spec.base, method, params)
         except InputError as err:
             raise SweepError(f"{source}: {method} on the base scenario: {err}") from None
 
 
+def check_point(base: Scenario, point: Point):
+    """The point's scenario and its method's parameters, made as `run_point` makes them and
+    checked as `run` checks them before simulating (preflight: the inputs, the metrics'
+    window, a built-in method's parameters fitting the arm and the control period), without
+    building its diagram; returns the parameters. Raises InputError naming the field."""
+    from ..controllers import METHODS
+    from ..sim.preflight import check_fits, check_inputs, check_window
+    from ..sim.simulation import resolve_params
+
+    scenario = apply_point(base, point)
+    params = resolve_params(scenario, point.method)
+    check_window(scenario)
+    check_inputs(scenario, params)
+    if point.method in METHODS:
+        check_fits(scenario, params)
+    return params
+
+
 def _check_axis(spec: SweepSpec, axis: Axis, source: str) -> None:
-    """Applies the axis's values (a random axis: both ends of its range) to the base
-    scenario, so a misspelled field, a parameter no method has or a value of the wrong
-    kind (a string, NaN, inf) is a load-time error, not a sweep of failed points. Only a
-    parameter outside its admissible range, past the first value, is left to its point
-    (recorded as an error there): a sweep may probe where a range ends."""
+    """Checks each of the axis's values (a random axis: both ends of its range) on the base
+    scenario with each method it applies to (`check_point`), so a misspelled field, a
+    parameter no method has, a value of the wrong kind (a string, NaN, inf) or one that does
+    not fit the arm, the control period or the metrics' window is a load-time error naming
+    the axis and the value, not a sweep of failed points. Only a parameter outside the
+    paper's admissible range (ParameterRangeError), past the first value, is left to its
+    point (recorded as an error there): a sweep may probe where a range ends."""
     values = axis.range if axis.random else axis.values
-    if axis.name.startswith("params."):
-        name = axis.name[len("params.") :]
-        owners = [m for m in spec.methods if name.split("[")[0] in _param_names(m)]
+    owners = _owners(spec, axis, source)
+    for k, value in enumerate(values):
+        for method in owners:
+            try:
+                check_point(spec.base, Point(0, method, ((axis.name, value),)))
+            except ParameterRangeError as err:
+                if k == 0:
+                    raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
+            except InputError as err:
+                raise SweepError(
+                    f"{source}: axis {axis.name!r}, value {_shown(value)}: {err}"
+                ) from None
+
+
+def _owners(spec: SweepSpec, axis: Axis, source: str) -> list[str]:
+    """The methods whose points an axis changes: `params.NAME` each method that has NAME,
+    `params.METHOD.NAME` that method's, any other axis every method's."""
+    try:
+        target = param_axis(axis.name)
+    except InputError as err:
+        raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
+    if target is None:
+        return list(spec.methods)
+    method, name = target
+    if method is None:
+        owners = [m for m in spec.methods if has_param(m, name)]
         if not owners:
             raise SweepError(
                 f"{source}: axis {axis.name!r}: {name!r} is a parameter of none "
                 f"of the methods {', '.join(spec.methods)}"
             )
-    else:
-        owners = spec.methods[:1]
-    for k, value in enumerate(values):
-        for method in owners:
-            try:
-                apply_point(spec.base, Point(0, method, ((axis.name, value),)))
-            except ParameterError as err:
-                if k == 0:
-                    raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
-            except InputError as err:
-                raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
+        return owners
+    if method not in spec.methods:
+        raise SweepError(
+            f"{source}: axis {axis.name!r}: {method!r} is not one of the sweep's methods "
+            f"({', '.join(spec.methods)})"
+        )
+    if not has_param(method, name):
+        raise SweepError(f"{source}: axis {axis.name!r}: {name!r} is not a parameter of {method}")
+    return [method]
 
 
-def _param_names(method: str) -> set:
-    cls = get_method(method).params
-    return set(cls.__dataclass_fields__) | set(cls.aliases) if cls is not None else set()
+def _shown(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def points(spec: SweepSpec) -> list[Point]:
@@ -337,13 +382,13 @@ def points(spec: SweepSpec) -> list[Point]:
 
 def apply_point(base: Scenario, point: Point) -> Scenario:
     """The scenario of one point: its values as overrides of the base. An axis
-    `params.NAME` sets NAME for the point's method if that method has it."""
+    `params.NAME` sets NAME for the point's method if that method has it, an axis
+    `params.METHOD.NAME` only on METHOD's points (not on A5R's through inheritance)."""
     overrides = {}
     for name, value in point.values:
-        keys = name.split(".")
-        if keys[0] == "params" and len(keys) == 2:
-            if keys[1].split("[")[0] in _param_names(point.method):
-                overrides[f'params."{point.method}".{keys[1]}'] = value
-        else:
+        target = param_axis(name)
+        if target is None or target[0] == point.method:
             overrides[name] = value
+        elif target[0] is None and has_param(point.method, target[1]):
+            overrides[f'params."{point.method}".{name[len("params.") :]}'] = value
     return apply_overrides(base, overrides)

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from fara_drake.cli.main import main
-from fara_drake.studies.sweep import load_spec, points, read_table
+from fara_drake.studies.sweep import apply_point, load_spec, points, read_table
 
 SPEC = """
 name = "test"
@@ -27,6 +27,13 @@ values = [0.0, 1e-4]
 name = "disturbance.scale"
 values = [1.0, 2.0]
 """
+
+
+# One axis on the sinusoidal case (3 joints), in 1.6 s runs.
+AXIS = (
+    'base = "sinusoidal"\nmethods = {methods}\nduration = 1.6\n'
+    '[[axis]]\nname = "{name}"\nvalues = {values}\n'
+)
 
 
 def write_spec(folder: Path, text=SPEC) -> Path:
@@ -146,6 +153,34 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_points(tmp_path):
         ),
         ('base = "sinusoidal"\nmethods = ["A1", "A1"]\n', "some points repeat"),
         ('base = "sinusoidal"\nseed = "x"\n', "seed = 'x'"),
+        # Values no point can run with: refused at load, naming the axis, value and rule.
+        (
+            AXIS.format(methods='["A5"]', name="params.Hbar", values="[[0.4, 0.8]]"),
+            "axis 'params.Hbar', value [0.4, 0.8]: A5: parameter Hbar = (0.4, 0.8) has 2 "
+            "values; the arm has 3 joints",
+        ),
+        (
+            AXIS.format(methods='["A5"]', name="duration", values="[2.0, 1.0]"),
+            "axis 'duration', value 1.0: duration = 1: the RMSE window starts at 1.5 s",
+        ),
+        (
+            AXIS.format(methods='["A1", "A5"]', name="control_period", values="[0.05]"),
+            "axis 'control_period', value 0.05: A5: parameter j = 0.001 must be a whole "
+            "number of control periods (0.05 s)",
+        ),
+        # The per-method form names a method of the sweep and one of its parameters.
+        (
+            AXIS.format(methods='["A4"]', name="params.A5.a", values="[1.5]"),
+            "axis 'params.A5.a': 'A5' is not one of the sweep's methods (A4)",
+        ),
+        (
+            AXIS.format(methods='["A5"]', name="params.A5.speed", values="[1.5]"),
+            "axis 'params.A5.speed': 'speed' is not a parameter of A5",
+        ),
+        (
+            AXIS.format(methods='["A5"]', name="params.A5.lambda", values="[0.5, 1.25]"),
+            "axis 'params.A5.lambda': A5: parameter lambda = 0.5 is out of range",
+        ),
     ],
 )
 def test_bad_specs_are_named(tmp_path, text, message, capsys):
@@ -153,6 +188,40 @@ def test_bad_specs_are_named(tmp_path, text, message, capsys):
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
+
+
+def test_a_per_method_parameter_axis_applies_to_that_method_only(tmp_path):
+    """`params.A5.a` is the path a scenario file and `--set` use (README): it loads, and
+    changes A5's points, not A5R's (which would otherwise inherit A5's table)."""
+    text = AXIS.format(methods='["A5", "A5R"]', name="params.A5.a", values="[1.25, 1.5]")
+    spec = load_spec(write_spec(tmp_path, text))
+    scenarios = {(p.method, p.values[0][1]): apply_point(spec.base, p) for p in points(spec)}
+    assert len(scenarios) == 4
+    assert scenarios["A5", 1.25].params_for("A5").a == 1.25
+    assert scenarios["A5", 1.5].params_for("A5").a == 1.5
+    table1 = spec.base.params_for("A5R").a
+    assert {scenarios["A5R", v].params_for("A5R").a for v in (1.25, 1.5)} == {table1}
+    indexed = AXIS.format(methods='["A5"]', name="params.A5.Hbar[0]", values="[0.3]")
+    (point,) = points(load_spec(write_spec(tmp_path, indexed)))
+    assert apply_point(spec.base, point).params_for("A5").Hbar[0] == 0.3
+
+
+def test_sweep_and_study_cases_resolve_names_as_run_does(tmp_path, monkeypatch):
+    """`--case fara_at2_6dof` (a shipped scenario's name) and a spec's `base` of that name,
+    the spec in another folder than the working one: the shipped six-joint scenario, as
+    `run --case` reads it; a file of that name in the working folder wins."""
+    from fara_drake.studies.on_case import study_specs
+
+    specs, work = tmp_path / "specs", tmp_path / "work"
+    specs.mkdir(), work.mkdir()
+    spec = write_spec(specs, AXIS.format(methods='["A4"]', name="q0[0]", values="[0.1]"))
+    monkeypatch.chdir(work)
+    assert load_spec(spec, base="fara_at2_6dof").base.num_joints == 6
+    assert study_specs("noise", "fara_at2_6dof")[0].base.num_joints == 6
+    spec.write_text(spec.read_text().replace("sinusoidal", "fara_at2_6dof"))
+    assert load_spec(spec).base.num_joints == 6
+    (work / "fara_at2_6dof").write_text('base = "exponential"\nname = "mine"\n')
+    assert load_spec(spec, base="fara_at2_6dof").base.name == "mine"
 
 
 def test_a_changed_base_scenario_is_not_resumed_from_old_points(tmp_path, capsys):
