@@ -28,8 +28,8 @@ def add_parser(sub) -> None:
     )
     study.add_argument(
         "--case",
-        help="run the study on this scenario (a paper case or "
-        "PATH.toml, any arm) instead of its own base",
+        help="run the study on this scenario (as run --case reads it: a paper case, a "
+        "shipped scenario or PATH.toml, any arm) instead of its own base",
     )
 
 

@@ -17,7 +17,9 @@ def add_parser(sub) -> None:
     )
     sweep.add_argument("spec", help="the sweep spec, see fara_drake/studies/sweep.py")
     sweep.add_argument(
-        "--case", help="the base scenario (a paper case or PATH.toml), in place of the spec's base"
+        "--case",
+        help="the base scenario, as run --case reads it (a paper case, a shipped scenario "
+        "or PATH.toml), in place of the spec's base",
     )
 
 

@@ -54,7 +54,9 @@ class Axis:
 
     name: str = entry(
         doc="any path of `apply_overrides` (a field, `q0[i]`, `params.A5.a`, "
-        '`initial_error[i]`, ...); `"params.NAME"` sets NAME for each method that has it',
+        '`initial_error[i]`, ...); `"params.NAME"` sets NAME for each method that has it, '
+        '`"params.A5.NAME"` on A5\'s points only. Each value is checked on the base scenario '
+        "with each method it changes before any point runs",
         rule='expected a field path such as "perturbations.noise_q"',
         test=bool,
         hint='e.g. name = "perturbations.noise_q"',
@@ -86,7 +88,8 @@ class SweepFile:
 
     base: str = entry(
         "sinusoidal",
-        doc="a paper case or a scenario file (relative to the spec)",
+        doc="a paper case, a shipped scenario (`fara_at2_6dof`) or a scenario file (relative "
+        "to the spec), read as `run --case` reads it",
         **NON_EMPTY,
     )
     methods: tuple[str, ...] = entry(
@@ -178,10 +181,10 @@ def spec_from_dict(
     check_size(spec, source)
     if not yes:
         check_work(spec, source)
+    _check_runs(spec, source)  # the base first: what no point can run is the base's fault
     for axis in spec.axes:
         _check_axis(spec, axis, source)
     check_distinct(spec.axes, spec.methods, source)
-    _check_runs(spec, source)
     return spec
 
 
