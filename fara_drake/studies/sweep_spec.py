@@ -281,16 +281,17 @@ def _check_runs(spec: SweepSpec, source: str) -> None:
             raise SweepError(f"{source}: {method} on the base scenario: {err}") from None
 
 
-def check_point(base: Scenario, point: Point):
-    """The point's scenario and its method's parameters, made as `run_point` makes them and
-    checked as `run` checks them before simulating (preflight: the inputs, the metrics'
-    window, a built-in method's parameters fitting the arm and the control period), without
-    building its diagram; returns the parameters. Raises InputError naming the field."""
+def check_point(base: Scenario, point: Point, scenario: Scenario | None = None):
+    """The point's scenario (or `scenario`, when made already) and its method's parameters,
+    made as `run_point` makes them and checked as `run` checks them before simulating
+    (preflight: the inputs, the metrics' window, a built-in method's parameters fitting the
+    arm and the control period), without building its diagram; returns the parameters.
+    Raises InputError naming the field."""
     from ..controllers import METHODS
     from ..sim.preflight import check_fits, check_inputs, check_window
     from ..sim.simulation import resolve_params
 
-    scenario = apply_point(base, point)
+    scenario = scenario or apply_point(base, point)
     params = resolve_params(scenario, point.method)
     check_window(scenario)
     check_inputs(scenario, params)
@@ -309,10 +310,14 @@ def _check_axis(spec: SweepSpec, axis: Axis, source: str) -> None:
     point (recorded as an error there): a sweep may probe where a range ends."""
     values = axis.range if axis.random else axis.values
     owners = _owners(spec, axis, source)
+    same = not axis.name.startswith("params.")  # one scenario for every method's point
     for k, value in enumerate(values):
-        for method in owners:
+        points = [Point(0, method, ((axis.name, value),)) for method in owners]
+        scenario = None
+        for point in points:
             try:
-                check_point(spec.base, Point(0, method, ((axis.name, value),)))
+                scenario = scenario or (apply_point(spec.base, point) if same else None)
+                check_point(spec.base, point, scenario)
             except ParameterRangeError as err:
                 if k == 0:
                     raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
