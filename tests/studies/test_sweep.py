@@ -207,9 +207,11 @@ def test_a_per_method_parameter_axis_applies_to_that_method_only(tmp_path):
 
 
 def test_sweep_and_study_cases_resolve_names_as_run_does(tmp_path, monkeypatch):
-    """`--case fara_at2_6dof` (a shipped scenario's name) and a spec's `base` of that name,
-    the spec in another folder than the working one: the shipped six-joint scenario, as
-    `run --case` reads it; a file of that name in the working folder wins."""
+    """`--case fara_at2_6dof` (a shipped scenario's name), a sweep spec's `base` and a tuning
+    spec's `train` of that name, the spec in another folder than the working one: the
+    shipped six-joint scenario, as `run --case` reads it; a file of that name in the working
+    folder wins."""
+    from fara_drake.optimize.tune.spec import load_spec as load_tune_spec
     from fara_drake.studies.on_case import study_specs
 
     specs, work = tmp_path / "specs", tmp_path / "work"
@@ -220,6 +222,12 @@ def test_sweep_and_study_cases_resolve_names_as_run_does(tmp_path, monkeypatch):
     assert study_specs("noise", "fara_at2_6dof")[0].base.num_joints == 6
     spec.write_text(spec.read_text().replace("sinusoidal", "fara_at2_6dof"))
     assert load_spec(spec).base.num_joints == 6
+    tune = specs / "tune.toml"
+    tune.write_text(
+        'methods = ["A4"]\ntrials = 2\ntrain = ["fara_at2_6dof"]\n'
+        'validate = ["fara_at2_6dof"]\nduration = 2.0\n'
+    )
+    assert [s.num_joints for s in load_tune_spec(tune).train] == [6]
     (work / "fara_at2_6dof").write_text('base = "exponential"\nname = "mine"\n')
     assert load_spec(spec, base="fara_at2_6dof").base.name == "mine"
 
