@@ -16,13 +16,7 @@ import numpy as np
 
 from ..config.documents import read_table_file
 from ..config.presets import with_preset
-from ..config.scenario import (
-    Scenario,
-    apply_overrides,
-    case_source,
-    load_scenario,
-    to_dict,
-)
+from ..config.scenario import Scenario, apply_overrides, case_source, load_scenario, to_dict
 from ..config.spec import Refused, entry, is_number, load, resolved, whole_at_least
 from ..controllers import PAPER_METHODS, code_digest, get_method
 from ..errors import InputError, ParameterRangeError, SweepError
