@@ -1,6 +1,7 @@
 """The command line end to end: files, schema, exit codes, one-line errors."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -120,11 +121,15 @@ def test_ctc_converges_on_both_paper_cases(case):
 
 def test_a_diverging_run_says_when_and_which_joint_and_writes_nothing(tmp_path, capsys):
     case = tmp_path / "fast.toml"
-    case.write_text('base = "sinusoidal"\nname = "fast"\nv0 = [0.0, 0.0, 2000.0]\n')
+    # A start beyond the guard is refused up front (exit 2); a disturbance 10^4 times the
+    # paper's drives joint 1 past it within 0.1 s.
+    case.write_text('base = "sinusoidal"\nname = "fast"\n[disturbance]\nscale = 1e4\n')
     out = tmp_path / "out"
-    assert main(["run", "--case", str(case), "--controller", "A5", "--out", str(out)]) == 1
+    argv = ["run", "--case", str(case), "--controller", "A5", "--duration", "2"]
+    assert main([*argv, "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "diverged at t = 0.0000 s on joint 3" in err and err.count("\n") == 1
+    assert re.search(r"diverged at t = 0\.0\d{3} s on joint 1: velocity [\d.]+ beyond", err), err
+    assert err.count("\n") == 1, err
     assert not out.exists()
 
 

@@ -24,7 +24,8 @@ def run_with_fault(target: str, argv: list[str], cwd: Path) -> subprocess.Comple
     """`fara-drake ARGV` with `target` ("module:attribute" or "module:Class.attribute")
     replaced by a function that raises ValueError(BUG). The replacement is made by a
     sitecustomize module, so it holds in every process of the run: `run` composes its
-    closed loop in a process of its own (sim/isolation.py)."""
+    closed loop in a process of its own (sim/isolation.py). The command line is imported
+    first: the bug is in what a command calls, not in a default made at import."""
     module, _, path = target.partition(":")
     owner, _, attribute = path.rpartition(".")
     inject = cwd / "inject"
@@ -33,6 +34,7 @@ def run_with_fault(target: str, argv: list[str], cwd: Path) -> subprocess.Comple
         "\n".join(
             [
                 "import importlib",
+                "importlib.import_module('fara_drake.cli.main')  # defaults made at import",
                 "def bug(*args, **kwargs):",
                 f"    raise ValueError({BUG!r})",
                 f"owner = importlib.import_module({module!r})",
