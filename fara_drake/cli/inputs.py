@@ -54,6 +54,11 @@ def check_options_apply(args, scenario, params) -> None:
             f"--tde-delay {delay:g}: controller {args.controller} has no TDE "
             f"delay (A5 has, as its parameter j)"
         )
+    if delay == 0:  # the scenario's 0 means "the method's own j": never what was typed
+        raise UsageError(
+            "--tde-delay 0: the TDE delay j must be > 0 (leave --tde-delay out for the "
+            "method's own j)"
+        )
 
 
 def out_arg(text: str) -> Path:

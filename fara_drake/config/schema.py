@@ -108,8 +108,8 @@ class PerturbationSpec:
       the actuator clamps the command;
     - payload: a point mass (kg) at the arm's tip (ArmSpec.tip_link/tip_offset);
     - tde_delay: A5's TDE delay j (s), a whole number of control periods; P follows as
-      max(P, 2 j). (The disturbance scale and the model-error factor of A1-A4 are
-      `disturbance.scale` and `model_uncertainty`.)"""
+      max(P, 2 j); 0, the default, leaves the method's own j. (The disturbance scale and
+      the model-error factor of A1-A4 are `disturbance.scale` and `model_uncertainty`.)"""
 
     noise_q: float = 0.0
     noise_v: float = 0.0

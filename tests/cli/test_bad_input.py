@@ -120,6 +120,7 @@ CASES = [
     case("cli", "torque-limit-words", RUN + ["--torque-limit", "a,b"], "--torque-limit"),
     case("cli", "tde-delay-long", RUN + ["--tde-delay", "1e5"], "perturbations.tde_delay"),
     case("cli", "tde-delay-fraction", RUN + ["--tde-delay", "0.0015"], "parameter j"),
+    case("cli", "tde-delay-zero", RUN + ["--tde-delay", "0"], "--tde-delay 0: the TDE delay j"),
     case("cli", "disturbance-1e308", RUN + ["--disturbance-scale", "1e308"], "disturbance.scale"),
     case("cli", "seed", RUN + ["--seed", "1.5"], "--seed"),
     case("cli", "joints-empty", RUN + ["--joints", ","], "--joints"),
