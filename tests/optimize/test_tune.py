@@ -248,6 +248,10 @@ def test_the_choice_rule():
         ("trials = 0\n", "trials = 0: expected a whole number >= 1"),
         ("train = []\n", "train = []: expected a non-empty list"),
         ('train = ["nowhere.toml"]\n', "train: case = "),
+        (
+            'train = ["exponential"]\nvalidate = ["sinusoidal", "exponential"]\n',
+            "'exponential' is also a train scenario; a held-out scenario must not be trained on",
+        ),
         ("duration = 1.0\n", "duration = 1.0: must be a number of seconds above 1.5"),
         (
             'sampler = "nsga2"\n',

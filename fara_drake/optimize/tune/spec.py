@@ -260,6 +260,12 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     validate = scenarios(
         table.validate, folder, table.duration, f"{source}: validate", sources, TuneError
     )
+    trained = [s.name for s in validate if s.name in {t.name for t in train}]
+    if trained:  # the summary ranks the methods on validate as held out
+        raise TuneError(
+            f"{source}: validate = {list(table.validate)!r}: {trained[0]!r} is also a train "
+            "scenario; a held-out scenario must not be trained on"
+        )
     if table.preset is not None:
         train, validate = (
             with_preset(s, table.preset, source, TuneError) for s in (train, validate)
