@@ -70,8 +70,10 @@ def lemma2_bound(q1, q2, w1, w2):
 
 
 def _shaped_bound(gain, floor, rate, power):
-    """(shape_bar + power) / (2 gain (power - 1)): the common form of eqs (11), (25), (43)."""
-    return (gain_shape_bar(floor, rate) + power) / (2.0 * gain * (power - 1.0))
+    """(shape_bar + power) / (2 gain (power - 1)): the common form of eqs (11), (25), (43);
+    inf where a tiny gain makes it overflow (the bound's limit as the gain goes to 0)."""
+    with np.errstate(over="ignore"):
+        return (gain_shape_bar(floor, rate) + power) / (2.0 * gain * (power - 1.0))
 
 
 def theorem1_bound(q, w, sigma, gamma):

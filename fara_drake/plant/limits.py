@@ -125,9 +125,10 @@ def guard_bounds(limits: JointLimits, spec: LimitSpec, position: float, velocity
     n = len(limits.lower)
     if not spec.stop:
         return np.full(n, -position), np.full(n, position), np.full(n, velocity)
-    lower = np.maximum(limits.lower - spec.position_margin, -position)
-    upper = np.minimum(limits.upper + spec.position_margin, position)
-    speed = np.minimum(limits.velocity * spec.velocity_factor, velocity)
+    with np.errstate(over="ignore"):  # a URDF's 1e308 times the factor is inf: no bound
+        lower = np.maximum(limits.lower - spec.position_margin, -position)
+        upper = np.minimum(limits.upper + spec.position_margin, position)
+        speed = np.minimum(limits.velocity * spec.velocity_factor, velocity)
     return lower, upper, speed
 
 

@@ -3,6 +3,7 @@
 
 import math
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -280,3 +281,11 @@ def test_bounds_for_a_single_joint_and_the_default_state():
     )
     system = ScalarFixedTimeSystem(lambda r: -r)
     assert system.GetOutputPort("r").Eval(system.CreateDefaultContext()) == pytest.approx([0])
+
+
+def test_a_gain_so_small_that_the_bound_overflows_gives_inf_without_a_warning():
+    """q = 1e-320 (admissible: q > 0) makes eq (11)'s 1 / (2 q (w - 1)) overflow; the bound
+    is then its limit, inf, and no numpy RuntimeWarning reaches the user's terminal."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert theorem1_bound(**{**T1, "q": np.float64(1e-320)}) == math.inf

@@ -9,6 +9,7 @@ import json
 import re
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -206,3 +207,15 @@ def test_the_paper_runs_stay_inside_their_ranges(run_paper, case):
         assert np.all(run.q >= limits.lower + 1.39) and np.all(run.q <= limits.upper - 1.39)
         assert np.abs(run.v).max() < 0.3 * LimitSpec().velocity_factor * 5.0
         assert not np.any(excursions(run.q, run.v, limits)["position"])
+
+
+def test_a_urdf_velocity_limit_near_the_float_maximum_leaves_the_fixed_guard_silently():
+    """1e308 rad/s times velocity_factor overflows to inf; the guard then keeps its fixed
+    bound, and no numpy RuntimeWarning reaches the user's terminal."""
+    from fara_drake.plant.limits import JointLimits, LimitSpec, guard_bounds
+
+    limits = JointLimits(np.array([-1.0]), np.array([1.0]), np.array([1e308]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, _, speed = guard_bounds(limits, LimitSpec(), 100.0, 1000.0)
+    assert speed.tolist() == [1000.0]
