@@ -154,8 +154,8 @@ def test_candidates_skip_infeasible_trials_and_an_infeasible_table1_is_no_refere
         ('torque_constraint = "yes"\n', "torque_constraint = 'yes': expected true or false"),
         (
             'torque_constraint = true\nsampler = "cmaes"\n',
-            "torque_constraint = True: expected true or false; the cmaes sampler ignores "
-            "constraints, use tpe",
+            "torque_constraint = true with sampler = 'cmaes': the cmaes sampler ignores "
+            "constraints; use sampler = 'tpe', or leave torque_constraint out",
         ),
         (
             f'train = ["{ROOT / "scenarios" / "fara_at2_6dof.toml"}"]\npreset = "realistic"\n',

@@ -325,8 +325,8 @@ def _sampler_and_pruner(table: TuneFile, source: str) -> tuple[str, str]:
         )
     if table.torque_constraint and sampler == "cmaes":
         raise TuneError(
-            f"{source}: torque_constraint = True: expected true or false; the cmaes "
-            f"sampler ignores constraints, use tpe"
+            f"{source}: torque_constraint = true with sampler = 'cmaes': the cmaes sampler "
+            "ignores constraints; use sampler = 'tpe', or leave torque_constraint out"
         )
     return sampler, pruner
 
