@@ -225,7 +225,7 @@ def test_sweep_and_study_cases_resolve_names_as_run_does(tmp_path, monkeypatch):
     tune = specs / "tune.toml"
     tune.write_text(
         'methods = ["A4"]\ntrials = 2\ntrain = ["fara_at2_6dof"]\n'
-        'validate = ["fara_at2_6dof"]\nduration = 2.0\n'
+        'validate = ["sinusoidal"]\nduration = 2.0\n'
     )
     assert [s.num_joints for s in load_tune_spec(tune).train] == [6]
     (work / "fara_at2_6dof").write_text('base = "exponential"\nname = "mine"\n')

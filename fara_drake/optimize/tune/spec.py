@@ -250,9 +250,7 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     methods, objectives, scenarios, sampler, pruner, horizons and spaces."""
     table = load(TuneFile, data, source, TuneError)
     _check_methods(table.methods, source)
-    for o in table.objectives:
-        if o not in OBJECTIVES:
-            raise TuneError(f"{source}: objectives: {o!r} is not one of {', '.join(OBJECTIVES)}")
+    _check_objectives(table.objectives, source)
     sources = {}
     train = scenarios(
         table.train, folder, table.duration, f"{source}: train", sources, TuneError, True
@@ -260,12 +258,7 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
     validate = scenarios(
         table.validate, folder, table.duration, f"{source}: validate", sources, TuneError
     )
-    trained = [s.name for s in validate if s.name in {t.name for t in train}]
-    if trained:  # the summary ranks the methods on validate as held out
-        raise TuneError(
-            f"{source}: validate = {list(table.validate)!r}: {trained[0]!r} is also a train "
-            "scenario; a held-out scenario must not be trained on"
-        )
+    _check_held_out(train, validate, f"{source}: validate = {list(table.validate)!r}")
     if table.preset is not None:
         train, validate = (
             with_preset(s, table.preset, source, TuneError) for s in (train, validate)
@@ -291,6 +284,23 @@ def spec_from_dict(data: dict, folder: Path = Path("."), source: str = "tune") -
         pruner=pruner,
         prune_at=prune_at,
     )
+
+
+def _check_objectives(objectives, source: str) -> None:
+    for o in objectives:
+        if o not in OBJECTIVES:
+            raise TuneError(f"{source}: objectives: {o!r} is not one of {', '.join(OBJECTIVES)}")
+
+
+def _check_held_out(train, validate, where: str) -> None:
+    """No validate scenario is a train one: the summary ranks the methods on validate as
+    held out."""
+    trained = [s.name for s in validate if s.name in {t.name for t in train}]
+    if trained:
+        raise TuneError(
+            f"{where}: {trained[0]!r} is also a train scenario; a held-out scenario must not "
+            "be trained on"
+        )
 
 
 def _check_methods(methods, source: str) -> None:
