@@ -54,6 +54,12 @@ def connect(scheduler: str, error=InputError):
             f"--scheduler {scheduler!r}: an empty address is not a Dask scheduler; give "
             f"one (tcp://host:8786), or leave --scheduler out to run on local processes"
         )
+    try:
+        _parse(scheduler)
+    except ValueError as err:
+        raise error(
+            f"--scheduler {scheduler!r}: not a scheduler address ({_reason(err)})"
+        ) from None
     absent = not_a_scheduler(scheduler, CONNECT_TIMEOUT)
     if absent:
         raise error(f"--scheduler {scheduler!r}: no Dask scheduler reached there ({absent})")
@@ -68,6 +74,18 @@ def connect(scheduler: str, error=InputError):
             f"--scheduler {scheduler!r}: no Dask scheduler reached there within "
             f"{CONNECT_TIMEOUT:g} s ({_reason(err)})"
         ) from None
+
+
+def _parse(scheduler) -> None:
+    """Dask's own reading of the address (ValueError), without starting a client (whose
+    IO-loop thread once failed its own start assertion in the suite, on a loaded machine)."""
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import get_backend
+
+    scheme, location = parse_address(str(scheduler))
+    backend = get_backend(scheme)
+    if scheme in ("tcp", "tls", "ws", "wss"):
+        backend.get_address_host_port(location)
 
 
 def _reason(err: BaseException) -> str:
