@@ -65,7 +65,7 @@ def connect(scheduler: str, error=InputError):
         raise error(f"--scheduler {scheduler!r}: no Dask scheduler reached there ({absent})")
     try:
         return Client(scheduler, timeout=CONNECT_TIMEOUT)
-    except (ValueError, TypeError, AttributeError) as err:  # Dask's parse of the address
+    except (ValueError, TypeError, AttributeError) as err:  # what its client refuses of it
         raise error(
             f"--scheduler {scheduler!r}: not a scheduler address ({_reason(err)})"
         ) from None

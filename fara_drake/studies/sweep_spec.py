@@ -17,7 +17,7 @@ import numpy as np
 from ..config.documents import read_table_file
 from ..config.presets import with_preset
 from ..config.scenario import Scenario, apply_overrides, case_source, load_scenario, to_dict
-from ..config.spec import Refused, entry, is_number, load, resolved, whole_at_least
+from ..config.spec import Refused, entry, is_number, load, resolved, shown, whole_at_least
 from ..controllers import PAPER_METHODS, code_digest, get_method
 from ..errors import InputError, ParameterRangeError, SweepError
 from .axes import check_distinct, has_param, param_axis
@@ -306,18 +306,19 @@ def _check_axis(spec: SweepSpec, axis: Axis, source: str) -> None:
     owners = _owners(spec, axis, source)
     same = not axis.name.startswith("params.")  # one scenario for every method's point
     for k, value in enumerate(values):
-        points = [Point(0, method, ((axis.name, value),)) for method in owners]
         scenario = None
-        for point in points:
+        for method in owners:
+            point = Point(0, method, ((axis.name, value),))
             try:
-                scenario = scenario or (apply_point(spec.base, point) if same else None)
+                if same and scenario is None:
+                    scenario = apply_point(spec.base, point)
                 check_point(spec.base, point, scenario)
             except ParameterRangeError as err:
                 if k == 0:
                     raise SweepError(f"{source}: axis {axis.name!r}: {err}") from None
             except InputError as err:
                 raise SweepError(
-                    f"{source}: axis {axis.name!r}, value {_shown(value)}: {err}"
+                    f"{source}: axis {axis.name!r}, value {shown(value, 60)}: {err}"
                 ) from None
 
 
@@ -347,11 +348,6 @@ def _owners(spec: SweepSpec, axis: Axis, source: str) -> list[str]:
     if not has_param(method, name):
         raise SweepError(f"{source}: axis {axis.name!r}: {name!r} is not a parameter of {method}")
     return [method]
-
-
-def _shown(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def points(spec: SweepSpec) -> list[Point]:
